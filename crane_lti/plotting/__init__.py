@@ -1,0 +1,4 @@
+"""Plots of the crane: configurations, modes, frequency responses, simulations.
+
+Plots compute no physics: they draw results produced by the rest of the package.
+"""
