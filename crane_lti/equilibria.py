@@ -1,0 +1,583 @@
+"""Equilibria, trimming and calibration of the reduced model.
+
+* :func:`find_equilibria` lists *all* equilibria in a box: a quasi-random multistart
+  of batched Newton iterations (every start at once, exact complex-step Jacobians),
+  polished one by one with :func:`scipy.optimize.root`, deduplicated (angles modulo
+  2 pi), each with its residual, eigenvalues and stability verdict.
+* :func:`trim` finds the inputs and free coordinates that hold a chosen pose, by
+  bounded least squares (square or not), reporting the residual and active bounds.
+* :func:`calibrate_kw` solves for the buoyancy stiffness that floats the boat at a
+  given heave and pitch (section 2.1a).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares, root
+from scipy.stats import qmc
+
+from .derivatives import complex_step_jacobian
+from .errors import ConvergenceError
+from .geometry import check_names
+from .linearize import LinearModel, equilibrium_residual, linearize
+from .nonlinear import CraneModel
+from .params import CraneParams
+
+__all__ = [
+    "Equilibrium",
+    "TrimResult",
+    "default_bounds",
+    "find_equilibria",
+    "nearest",
+    "trim",
+    "calibrate_kw",
+]
+
+_ANGLES = ("th1", "th2")
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """A static equilibrium ``dV/dq(q) = S(q) u`` with its stability.
+
+    Attributes
+    ----------
+    q : numpy.ndarray, shape (n,)
+        Coordinates, named by ``coords``.
+    u : numpy.ndarray, shape (4,)
+        Inputs (Fw1, Fw2, M, F) held constant.
+    coords : tuple of str
+        Coordinate names.
+    residual : float
+        Norm of the static residual at ``q`` [N, N m] (SI, unrounded ``q``).
+    eigenvalues : numpy.ndarray
+        Eigenvalues of the linearized state matrix, sorted by real part, descending.
+    verdict : str
+        ``"stable"`` (all real parts < 0), ``"unstable"`` (one > 0) or ``"marginal"``.
+    linear : LinearModel
+        The linearization at this point.
+    """
+
+    q: np.ndarray
+    u: np.ndarray
+    coords: tuple[str, ...]
+    residual: float
+    eigenvalues: np.ndarray
+    verdict: str
+    linear: LinearModel = field(repr=False)
+
+    @property
+    def stable(self) -> bool:
+        """True if asymptotically stable (all eigenvalues in the open left half plane)."""
+        return self.verdict == "stable"
+
+    def __getitem__(self, name: str) -> float:
+        """Coordinate value by name, e.g. ``eq["th2"]``."""
+        check_names(name, self.coords, "coordinate")
+        return float(self.q[self.coords.index(name)])
+
+    def as_dict(self) -> dict:
+        """JSON-able dictionary: coordinates by name, ``residual`` and ``stable``."""
+        d = {c: float(v) for c, v in zip(self.coords, self.q, strict=True)}
+        d["residual"] = self.residual
+        d["stable"] = self.stable
+        return d
+
+    def __repr__(self) -> str:
+        qs = ", ".join(f"{c}={v:.6g}" for c, v in zip(self.coords, self.q, strict=True))
+        return f"Equilibrium({qs}; residual={self.residual:.2e}, {self.verdict})"
+
+
+def default_bounds(model: CraneModel) -> dict[str, tuple[float, float]]:
+    """Default search box: th1 in [-pi/2, pi/2], th2 in [-pi, pi], y1 and s generous.
+
+    y1 in [-L, L] with L = h1 + h2 + l1 (the crane's height), s in [0, 2 (l2 + l4)].
+    """
+    p = model.params
+    L = p.h1 + p.h2 + p.l1
+    b = {"y1": (-L, L), "th1": (-np.pi / 2, np.pi / 2), "th2": (-np.pi, np.pi)}
+    if "s" in model.coords:
+        b["s"] = (0.0, 2.0 * (p.l2 + p.l4))
+    return b
+
+
+def _check_bounds(model: CraneModel, bounds: Mapping[str, Sequence[float]] | None):
+    box = default_bounds(model)
+    if bounds is not None:
+        check_names(list(bounds), model.coords, "coordinate")
+        for name, lim in bounds.items():
+            lo, hi = (float(v) for v in lim)
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                raise ValueError(
+                    f"bounds[{name!r}] must be finite (lo, hi) with lo < hi, got {lim!r}"
+                )
+            box[name] = (lo, hi)
+    lo = np.array([box[c][0] for c in model.coords])
+    hi = np.array([box[c][1] for c in model.coords])
+    return lo, hi
+
+
+def _check_u(u) -> np.ndarray:
+    u = np.zeros(4) if u is None else np.asarray(u, dtype=float)
+    if u.shape != (4,) or not np.all(np.isfinite(u)):
+        raise ValueError(f"u must be 4 finite inputs (Fw1, Fw2, M, F), got {u!r}")
+    return u
+
+
+def _static(model: CraneModel, Q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Static residual dV/dq - S u for a batch Q (k, n)."""
+    zero = np.zeros_like(Q)
+    S = model.input_matrix(Q)
+    return model.H(Q, zero) - np.einsum("...aj,j->...a", S, u)
+
+
+def _batched_jacobian(model: CraneModel, Q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Static stiffness d(static)/dq for a batch Q (k, n) -> (k, n, n), complex step."""
+    k, n = Q.shape
+    h = 1e-30
+    Z = Q[:, None, :] + 1j * h * np.eye(n)[None, :, :]
+    G = _static(model, Z.reshape(k * n, n), u).reshape(k, n, n)  # [start, perturbed j, eq i]
+    return np.swapaxes(G.imag / h, 1, 2)
+
+
+def _newton_batch(model, Q, u, iters: int = 40, max_step: float = 0.5):
+    """Damped Newton on all starts at once; returns final points."""
+    for _ in range(iters):
+        g = _static(model, Q, u)
+        J = _batched_jacobian(model, Q, u)
+        dq = -np.einsum("kij,kj->ki", np.linalg.pinv(J, rcond=1e-13), g)
+        scale = np.maximum(1.0, np.max(np.abs(dq), axis=1) / max_step)
+        Q = Q + dq / scale[:, None]
+    return Q
+
+
+def _wrap_angles(model: CraneModel, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Shift angles by multiples of 2 pi into [lo, hi] where possible."""
+    q = q.copy()
+    for i, c in enumerate(model.coords):
+        if c in _ANGLES:
+            k = np.ceil((lo[i] - q[i]) / (2 * np.pi) - 1e-12)
+            shifted = q[i] + 2 * np.pi * k
+            if shifted <= hi[i] + 1e-9:
+                q[i] = shifted
+    return q
+
+
+def _same(model: CraneModel, a: np.ndarray, b: np.ndarray, tol: float) -> bool:
+    d = a - b
+    for i, c in enumerate(model.coords):
+        if c in _ANGLES:
+            d[i] = (d[i] + np.pi) % (2 * np.pi) - np.pi
+    return bool(np.max(np.abs(d)) < tol)
+
+
+def _classify(eigs: np.ndarray, tol: float = 1e-9) -> str:
+    scale = max(1.0, float(np.max(np.abs(eigs))))
+    top = float(np.max(eigs.real))
+    if top < -tol * scale:
+        return "stable"
+    if top > tol * scale:
+        return "unstable"
+    return "marginal"
+
+
+def make_equilibrium(model: CraneModel, q, u=None) -> Equilibrium:
+    """Build an :class:`Equilibrium` at ``q`` (checked) with eigenvalues and verdict.
+
+    Parameters
+    ----------
+    model : CraneModel
+        The model.
+    q : array_like, shape (n,)
+        An equilibrium (the static residual must vanish to rounding).
+    u : array_like, shape (4,), optional
+        Constant inputs (zero if omitted).
+
+    Returns
+    -------
+    Equilibrium
+
+    Raises
+    ------
+    NotAnEquilibriumError
+        If ``q`` is not an equilibrium.
+    """
+    u = _check_u(u)
+    lin = linearize(model, np.asarray(q, dtype=float), u)
+    eigs = np.linalg.eigvals(lin.A)
+    eigs = eigs[np.lexsort((eigs.imag, -eigs.real))]
+    return Equilibrium(
+        q=lin.q0,
+        u=u,
+        coords=model.coords,
+        residual=lin.residual,
+        eigenvalues=eigs,
+        verdict=_classify(eigs),
+        linear=lin,
+    )
+
+
+def find_equilibria(
+    model: CraneModel,
+    u=None,
+    bounds: Mapping[str, Sequence[float]] | None = None,
+    *,
+    n_starts: int = 1024,
+    seed: int = 0,
+    tol: float = 1e-6,
+) -> list[Equilibrium]:
+    """All equilibria of the model in a box, with residual, eigenvalues and stability.
+
+    Parameters
+    ----------
+    model : CraneModel
+        The model (any locking).
+    u : array_like, shape (4,), optional
+        Constant inputs (Fw1, Fw2, M, F); zero if omitted.
+    bounds : dict, optional
+        ``{coordinate: (lo, hi)}`` overriding :func:`default_bounds`
+        (th1 in [-pi/2, pi/2], th2 in [-pi, pi]).
+    n_starts : int, optional
+        Number of quasi-random (Sobol) starting points; rounded up to a power of 2.
+    seed : int, optional
+        Seed of the scrambled Sobol sequence (results are deterministic).
+    tol : float, optional
+        Two solutions closer than this (max abs difference, angles modulo 2 pi)
+        are the same equilibrium.
+
+    Returns
+    -------
+    list of Equilibrium
+        Stable ones first, then by distance from q = 0.
+
+    Raises
+    ------
+    ConvergenceError
+        If no equilibrium lies in the box.
+    ValueError
+        For unknown coordinate names or malformed bounds or inputs.
+
+    Notes
+    -----
+    Every start is iterated at once (damped Newton with exact Jacobians); converged
+    points are polished with ``scipy.optimize.root`` (``hybr``) and kept only if it
+    reports success, the relative residual is below 1e-9 and the point lies in the box.
+    """
+    if not isinstance(model, CraneModel):
+        raise TypeError(f"model must be a CraneModel, got {type(model).__name__}")
+    u = _check_u(u)
+    lo, hi = _check_bounds(model, bounds)
+    if n_starts < 1:
+        raise ValueError(f"n_starts must be >= 1, got {n_starts}")
+    m = int(np.ceil(np.log2(max(n_starts, 2))))
+    starts = qmc.scale(qmc.Sobol(model.n, scramble=True, seed=seed).random_base2(m), lo, hi)
+    Q = _newton_batch(model, starts, u)
+    g = _static(model, Q, u)
+    ok = np.all(np.isfinite(Q), axis=1) & (
+        np.linalg.norm(g, axis=1) < 1e-3 * model.params.g * model.params.total_mass
+    )
+    candidates: list[np.ndarray] = []
+    for q in Q[ok]:
+        q = _wrap_angles(model, q, lo, hi)
+        if not any(_same(model, q, c, tol) for c in candidates):
+            candidates.append(q)
+
+    def fun(q):
+        return _static(model, q[None, :], u)[0]
+
+    def jac(q):
+        return _batched_jacobian(model, q[None, :], u)[0]
+
+    found: list[Equilibrium] = []
+    for q in candidates:
+        sol = root(fun, q, jac=jac, method="hybr", options={"xtol": 1e-14})
+        if not sol.success:
+            continue
+        qs = _wrap_angles(model, sol.x, lo, hi)
+        res, scale = equilibrium_residual(model, qs, u)
+        inside = np.all(qs >= lo - 1e-9) and np.all(qs <= hi + 1e-9)
+        if not inside or res > 1e-9 * max(scale, 1.0):
+            continue
+        if any(_same(model, qs, e.q, tol) for e in found):
+            continue
+        found.append(make_equilibrium(model, qs, u))
+    if not found:
+        box = {c: (float(a), float(b)) for c, a, b in zip(model.coords, lo, hi, strict=True)}
+        raise ConvergenceError(
+            f"no equilibrium found in the box {box} for inputs u={u.tolist()} "
+            f"({2**m} starts); widen bounds or change the inputs"
+        )
+    found.sort(key=lambda e: (not e.stable, float(np.linalg.norm(e.q))))
+    return found
+
+
+def nearest(equilibria: Sequence[Equilibrium], q, stable_only: bool = False) -> Equilibrium:
+    """The equilibrium nearest to ``q`` (over the shared coordinates).
+
+    Parameters
+    ----------
+    equilibria : sequence of Equilibrium
+        Candidates (e.g. from :func:`find_equilibria`).
+    q : array_like or dict
+        Reference coordinates; a dict ``{name: value}`` compares only those names.
+    stable_only : bool, optional
+        Consider only asymptotically stable equilibria.
+
+    Returns
+    -------
+    Equilibrium
+    """
+    pool = [e for e in equilibria if e.stable or not stable_only]
+    if not pool:
+        raise ValueError("no (stable) equilibrium to choose from")
+    if isinstance(q, Mapping):
+        ref = dict(q)
+    else:
+        ref = dict(zip(pool[0].coords, np.asarray(q, dtype=float), strict=False))
+
+    def dist(e: Equilibrium) -> float:
+        return float(sum((e[c] - v) ** 2 for c, v in ref.items()))
+
+    return min(pool, key=dist)
+
+
+@dataclass(frozen=True)
+class TrimResult:
+    """Result of :func:`trim`.
+
+    Attributes
+    ----------
+    q : numpy.ndarray
+        Coordinates of the trimmed pose (fixed and solved ones).
+    u : numpy.ndarray
+        Inputs (Fw1, Fw2, M, F): the free ones solved, the others as given.
+    coords : tuple of str
+        Coordinate names.
+    inputs : tuple of str
+        Input names.
+    residual : float
+        Norm of the static residual [N, N m].
+    relative_residual : float
+        Residual over the scale of the static forces.
+    exact : bool
+        True if the pose is held exactly (relative residual below ``tol``).
+    active_bounds : dict
+        ``{name: "lower" | "upper"}`` for unknowns that ended on a bound.
+    unknowns : tuple of str
+        The names solved for.
+    """
+
+    q: np.ndarray
+    u: np.ndarray
+    coords: tuple[str, ...]
+    inputs: tuple[str, ...]
+    residual: float
+    relative_residual: float
+    exact: bool
+    active_bounds: dict[str, str]
+    unknowns: tuple[str, ...]
+
+    def as_dict(self) -> dict:
+        """JSON-able dictionary of coordinates, inputs and residual."""
+        d = {c: float(v) for c, v in zip(self.coords, self.q, strict=True)}
+        d.update({i: float(v) for i, v in zip(self.inputs, self.u, strict=True)})
+        d.update(residual=self.residual, exact=self.exact, active_bounds=self.active_bounds)
+        return d
+
+
+def trim(
+    model: CraneModel,
+    fixed: Mapping[str, float],
+    free_inputs: Sequence[str] | str = ("M", "F"),
+    u=None,
+    *,
+    guess: Mapping[str, float] | None = None,
+    bounds: Mapping[str, Sequence[float]] | None = None,
+    tol: float = 1e-9,
+    strict: bool = True,
+) -> TrimResult:
+    """Inputs and remaining coordinates that hold a chosen pose (bounded least squares).
+
+    Parameters
+    ----------
+    model : CraneModel
+        The model.
+    fixed : dict
+        ``{coordinate: value}`` held, e.g. ``{"th2": 0.3, "s": 22.0}``.
+    free_inputs : str or sequence of str, optional
+        Inputs to solve for (default M and F).
+    u : array_like, shape (4,), optional
+        Values of the other inputs (zero if omitted); free entries are initial guesses.
+    guess : dict, optional
+        Initial guesses for free coordinates (default: 0, s: its rest length).
+    bounds : dict, optional
+        ``{name: (lo, hi)}`` for any unknown (coordinate or free input).
+    tol : float, optional
+        Relative residual under which the pose counts as held exactly.
+    strict : bool, optional
+        If True (default) raise when the pose cannot be held exactly; if False return
+        the least-squares best fit with ``exact=False``.
+
+    Returns
+    -------
+    TrimResult
+
+    Raises
+    ------
+    ConvergenceError
+        If the optimizer fails, or (``strict``) the residual stays above ``tol``.
+    ValueError
+        Unknown names, a coordinate both fixed and bounded, non-finite values.
+
+    Examples
+    --------
+    >>> from crane_lti import CraneModel, trim
+    >>> r = trim(CraneModel(), fixed={"th2": 0.3, "s": 22.0}, free_inputs=("M", "F"))
+    >>> r.exact
+    True
+    """
+    fixed = dict(fixed)
+    check_names(list(fixed), model.coords, "coordinate")
+    free_inputs = check_names(free_inputs, model.inputs, "input")
+    u0 = _check_u(u)
+    for name, v in fixed.items():
+        if not np.isfinite(v):
+            raise ValueError(f"fixed[{name!r}] must be finite, got {v!r}")
+    free_coords = [c for c in model.coords if c not in fixed]
+    unknowns = free_coords + free_inputs
+    if not unknowns:
+        raise ValueError("nothing to solve for: every coordinate fixed and no free input")
+    lo = np.full(len(unknowns), -np.inf)
+    hi = np.full(len(unknowns), np.inf)
+    if bounds is not None:
+        check_names(list(bounds), unknowns, "unknown (free coordinate or free input)")
+        for name, lim in bounds.items():
+            i = unknowns.index(name)
+            lo[i], hi[i] = (float(v) for v in lim)
+            if not lo[i] < hi[i]:
+                raise ValueError(f"bounds[{name!r}] must have lo < hi, got {lim!r}")
+    p = model.params
+    g0 = {"s": p.l2 + p.l4}
+    if guess is not None:
+        check_names(list(guess), free_coords, "free coordinate")
+        g0.update(guess)
+    z0 = np.array(
+        [g0.get(c, 0.0) for c in free_coords] + [u0[model.inputs.index(i)] for i in free_inputs]
+    )
+    z0 = np.clip(z0, np.where(np.isfinite(lo), lo, z0), np.where(np.isfinite(hi), hi, z0))
+    # scale unknowns and residuals so that the least-squares problem is well posed
+    force_scale = p.g * p.total_mass
+    length = p.h1 + p.h2 + p.l1
+    zscale = np.array([1.0] * len(free_coords) + [force_scale * length] * len(free_inputs))
+    icoord = [model.coords.index(c) for c in free_coords]
+    iinput = [model.inputs.index(i) for i in free_inputs]
+
+    def assemble(Z):
+        Z = np.atleast_2d(Z)
+        Q = np.empty((Z.shape[0], model.n), dtype=Z.dtype)
+        for c, v in fixed.items():
+            Q[:, model.coords.index(c)] = v
+        Q[:, icoord] = Z[:, : len(free_coords)]
+        U = np.broadcast_to(u0, (Z.shape[0], 4)).astype(Z.dtype)
+        U[:, iinput] = Z[:, len(free_coords) :]
+        return Q, U
+
+    def resid(Z):
+        Q, U = assemble(Z)
+        S = model.input_matrix(Q)
+        r = model.H(Q, np.zeros_like(Q)) - np.einsum("kaj,kj->ka", S, U)
+        return r / force_scale
+
+    def fun(zs):
+        return resid(zs * zscale)[0]
+
+    def jac(zs):
+        return complex_step_jacobian(lambda Z: resid(Z * zscale), zs)
+
+    sol = least_squares(
+        fun, z0 / zscale, jac=jac, bounds=(lo / zscale, hi / zscale), xtol=1e-15, ftol=1e-15,
+        gtol=1e-15, max_nfev=2000,
+    )
+    if sol.status <= 0:
+        raise ConvergenceError(f"trim: least squares did not converge: {sol.message}")
+    z = sol.x * zscale
+    Q, U = assemble(z)
+    q, uu = Q[0], U[0]
+    res, scale = equilibrium_residual(model, q, uu)
+    rel = res / max(scale, 1.0)
+    active = {}
+    for i, name in enumerate(unknowns):
+        if sol.active_mask[i] < 0:
+            active[name] = "lower"
+        elif sol.active_mask[i] > 0:
+            active[name] = "upper"
+    exact = bool(rel < tol)
+    if strict and not exact:
+        raise ConvergenceError(
+            f"trim: the pose {fixed} cannot be held with free inputs {free_inputs}: "
+            f"static residual {res:.3e} (relative {rel:.3e} > tol={tol:g}); active bounds "
+            f"{active or 'none'}; pass strict=False for the least-squares best fit"
+        )
+    return TrimResult(
+        q=q, u=uu, coords=model.coords, inputs=model.inputs, residual=res,
+        relative_residual=rel, exact=exact, active_bounds=active, unknowns=tuple(unknowns),
+    )
+
+
+def calibrate_kw(
+    model: CraneModel | CraneParams | None = None,
+    y1: float = 0.0,
+    th1: float = 0.0,
+    th2: float = 0.0,
+    s: float | None = None,
+) -> float:
+    """Buoyancy stiffness kw for which the boat floats at heave ``y1``, pitch ``th1``.
+
+    Section 2.1a: the heave equation of equilibrium is linear in kw,
+    ``G(kw) = a + b kw``; it is evaluated for two values of kw and solved.
+
+    Parameters
+    ----------
+    model : CraneModel or CraneParams, optional
+        Model or parameters (default: Problem 2 model with s locked at s0).
+    y1, th1 : float, optional
+        Floating condition (default: level at y1 = 0).
+    th2 : float, optional
+        Arm angle used to evaluate the heave equation (it does not enter at th1 = 0).
+    s : float, optional
+        Telescope extension for a free-s model (default s0).
+
+    Returns
+    -------
+    float
+        kw [N/m].
+
+    Raises
+    ------
+    ValueError
+        If no positive kw floats the boat at that heave and pitch.
+    """
+    if model is None:
+        model = CraneModel(lock_s=CraneParams().s0)
+    elif isinstance(model, CraneParams):
+        model = CraneModel(model, lock_s=model.s0)
+    pose = {"y1": y1, "th1": th1, "th2": th2, "s": model.params.s0 if s is None else s}
+    q = np.array([pose[c] for c in model.coords], dtype=float)
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"floating condition must be finite, got {pose}")
+    i = model.coords.index("y1")
+    g1 = model.replace(kw=1.0).static_force(q)[i]
+    g2 = model.replace(kw=2.0).static_force(q)[i]
+    slope = g2 - g1
+    if slope == 0:
+        raise ValueError(f"the heave equation does not depend on kw at {pose}")
+    kw = 1.0 - g1 / slope
+    if not kw > 0:
+        raise ValueError(
+            f"no positive kw floats the boat at y1={y1}, th1={th1}: solution kw={kw:.6g}; "
+            "the buoyancy points must lie below sea level"
+        )
+    return float(kw)
