@@ -31,6 +31,7 @@ __all__ = [
     "TrimResult",
     "default_bounds",
     "find_equilibria",
+    "make_equilibrium",
     "nearest",
     "trim",
     "calibrate_kw",

@@ -25,12 +25,12 @@ import numpy as np
 from .derivatives import complex_step_jacobian
 from .errors import NotAnEquilibriumError
 from .geometry import check_names
-from .nonlinear import CraneModel
+from .nonlinear import SecondOrderSystem
 
-__all__ = ["LinearModel", "linearize", "equilibrium_residual"]
+__all__ = ["LinearModel", "LinearPlant", "linearize", "equilibrium_residual"]
 
 
-def equilibrium_residual(model: CraneModel, q, u=None) -> tuple[float, float]:
+def equilibrium_residual(model: SecondOrderSystem, q, u=None) -> tuple[float, float]:
     """Static residual ``|dV/dq - S(q) u|`` at ``q`` and the scale it is judged by.
 
     Parameters
@@ -82,8 +82,8 @@ class LinearModel:
         ``f(x0, u0)``: zero at an equilibrium, the affine term otherwise.
     residual : float
         Static residual at the operating point (see :func:`equilibrium_residual`).
-    model : CraneModel
-        The nonlinear model it came from.
+    model : SecondOrderSystem
+        The model it came from (a :class:`CraneModel` or a :class:`LinearPlant`).
     """
 
     M: np.ndarray
@@ -97,7 +97,7 @@ class LinearModel:
     u0: np.ndarray
     drift: np.ndarray
     residual: float
-    model: CraneModel = field(repr=False)
+    model: SecondOrderSystem = field(repr=False)
 
     @property
     def n(self) -> int:
@@ -121,6 +121,10 @@ class LinearModel:
     def B(self) -> np.ndarray:
         """Input matrix (2n, 4) for all inputs ``Fw1, Fw2, M, F``."""
         return np.vstack([np.zeros((self.n, 4)), np.linalg.solve(self.M, self.S)])
+
+    def plant(self) -> LinearPlant:
+        """This linear model as a plant in absolute coordinates (see :class:`LinearPlant`)."""
+        return LinearPlant(self)
 
     def x0(self) -> np.ndarray:
         """The operating state ``(q0, qd0)``."""
@@ -183,7 +187,58 @@ class LinearModel:
         )
 
 
-def _operating_point(model: CraneModel, operating_point, u0):
+class LinearPlant(SecondOrderSystem):
+    """A linear model as a plant in absolute coordinates and inputs.
+
+    ``M qdd + D qd + K (q - q0) = S (u - u0)``: the same interface as
+    :class:`~crane_lti.nonlinear.CraneModel` (mass matrix, forces, input matrix,
+    accelerations, state derivative, ``to_iosys``), so one simulation or analysis call
+    serves the linear model and the nonlinear plant, and linearizing it returns the
+    linear model unchanged.
+
+    Parameters
+    ----------
+    linear : LinearModel
+        The linearization.
+    """
+
+    def __init__(self, linear: LinearModel) -> None:
+        self.linear = linear
+        self.coords = linear.coords
+        self.inputs = linear.inputs
+        self.states = linear.states
+        self.n = linear.n
+        self.params = getattr(linear.model, "params", None)
+
+    def __repr__(self) -> str:
+        return f"LinearPlant(coords={self.coords}, q0={self.linear.q0})"
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Constant mass matrix, broadcast to the batch of ``q``."""
+        q = np.asarray(q)
+        return np.broadcast_to(self.linear.M, q.shape[:-1] + (self.n, self.n))
+
+    def forces(self, q, qd) -> dict[str, np.ndarray]:
+        """``springs = K (q - q0) + S u0``, ``dampers = D qd``; no inertial, gravity terms."""
+        lin = self.linear
+        q = np.asarray(q)
+        qd = np.asarray(qd)
+        springs = (q - lin.q0) @ lin.K.T + lin.S @ lin.u0
+        zero = np.zeros(np.broadcast_shapes(q.shape, qd.shape), dtype=np.result_type(q, qd))
+        return {
+            "inertial": zero,
+            "gravity": zero,
+            "springs": springs + zero,
+            "dampers": qd @ lin.D.T + zero,
+        }
+
+    def input_matrix(self, q) -> np.ndarray:
+        """Constant input matrix, broadcast to the batch of ``q``."""
+        q = np.asarray(q)
+        return np.broadcast_to(self.linear.S, q.shape[:-1] + self.linear.S.shape)
+
+
+def _operating_point(model: SecondOrderSystem, operating_point, u0):
     """Accept an Equilibrium-like object, q (n,) or x (2n,)."""
     if hasattr(operating_point, "q"):
         q0 = np.asarray(operating_point.q, dtype=float)
@@ -211,7 +266,7 @@ def _operating_point(model: CraneModel, operating_point, u0):
 
 
 def linearize(
-    model: CraneModel,
+    model: SecondOrderSystem,
     operating_point,
     u0=None,
     *,
@@ -222,8 +277,8 @@ def linearize(
 
     Parameters
     ----------
-    model : CraneModel
-        The nonlinear model.
+    model : CraneModel or LinearPlant
+        The model.
     operating_point : Equilibrium or array_like
         An :class:`~crane_lti.equilibria.Equilibrium` (its ``q`` and ``u``), the
         coordinates ``q0`` (rates zero) or a state ``x0 = (q0, qd0)``.
@@ -250,12 +305,12 @@ def linearize(
     --------
     >>> from crane_lti import CraneModel, linearize
     >>> model = CraneModel(lock_s=20.0)
-    >>> lin = linearize(model, [0.0, 0.0, np.pi / 2])
+    >>> lin = linearize(model, [0.0, 0.0, 1.5707963267948966])
     >>> lin.K.shape
     (3, 3)
     """
-    if not isinstance(model, CraneModel):
-        raise TypeError(f"model must be a CraneModel, got {type(model).__name__}")
+    if not isinstance(model, SecondOrderSystem):
+        raise TypeError(f"model must be a CraneModel or LinearPlant, got {type(model).__name__}")
     q0, qd0, u0 = _operating_point(model, operating_point, u0)
     res, scale = equilibrium_residual(model, q0, u0)
     qdd0 = model.accelerations(q0, qd0, u0)

@@ -27,7 +27,7 @@ import numpy as np
 from .geometry import COORDS, INPUTS, POINTS, Kinematics, check_names
 from .params import CraneParams
 
-__all__ = ["CraneModel", "FORCE_TERMS"]
+__all__ = ["CraneModel", "SecondOrderSystem", "FORCE_TERMS"]
 
 #: Names of the terms of H(q, qd), by physical origin (all on the left-hand side).
 FORCE_TERMS: tuple[str, ...] = ("inertial", "gravity", "springs", "dampers")
@@ -50,7 +50,150 @@ def _as_array(value, name: str, last: int | None = None) -> np.ndarray:
     return arr
 
 
-class CraneModel:
+class SecondOrderSystem:
+    """Shared machinery of models ``M(q) qdd + H(q, qd) = S(q) u``.
+
+    Subclasses define ``coords``, ``inputs``, ``n``, ``states``, :meth:`mass_matrix`,
+    :meth:`forces` and :meth:`input_matrix`; this class adds the residual, the
+    accelerations, the state derivative and the kinetic energy, all batched.
+    """
+
+    coords: tuple[str, ...]
+    inputs: tuple[str, ...]
+    states: tuple[str, ...]
+    n: int
+
+    def mass_matrix(self, q) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def forces(self, q, qd) -> dict[str, np.ndarray]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def input_matrix(self, q) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _inputs(self, u, shape: tuple[int, ...]) -> np.ndarray:
+        if u is None:
+            return np.zeros(shape + (len(self.inputs),))
+        return _as_array(u, "u", len(self.inputs))
+
+    def split_state(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Split a state (..., 2n) into coordinates and rates, checking it."""
+        x = _as_array(x, "x", 2 * self.n)
+        return x[..., : self.n], x[..., self.n :]
+
+    def H(self, q, qd) -> np.ndarray:
+        """Sum of all non-input terms of the equations of motion, (..., n)."""
+        return sum(self.forces(q, qd).values())
+
+    def static_force(self, q) -> np.ndarray:
+        """Gravity plus spring terms ``dV/dq`` (the equilibrium residual at u = 0)."""
+        return self.H(q, np.zeros(np.shape(q)))
+
+    def residual(self, q, qd, qdd, u=None) -> np.ndarray:
+        """Equation residual ``M(q) qdd + H(q, qd) - S(q) u``, (..., n)."""
+        qdd = _as_array(qdd, "qdd", self.n)
+        M = self.mass_matrix(q)
+        S = self.input_matrix(q)
+        u = self._inputs(u, np.shape(q)[:-1])
+        return (
+            np.einsum("...ab,...b->...a", M, qdd)
+            + self.H(q, qd)
+            - np.einsum("...aj,...j->...a", S, u)
+        )
+
+    def accelerations(self, q, qd, u=None) -> np.ndarray:
+        """Accelerations ``qdd = M^-1 (S u - H)``, (..., n).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., n)
+            Coordinates and rates.
+        u : array_like, shape (..., 4), optional
+            Inputs (Fw1, Fw2, M, F); zero if omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        M = self.mass_matrix(q)
+        S = self.input_matrix(q)
+        u = self._inputs(u, np.shape(q)[:-1])
+        rhs = np.einsum("...aj,...j->...a", S, u) - self.H(q, qd)
+        M, rhs = np.broadcast_arrays(M, rhs[..., None])
+        return np.linalg.solve(M, rhs)[..., 0]
+
+    def state_derivative(self, x, u=None) -> np.ndarray:
+        """State derivative ``xdot = (qd, qdd)`` for x = (q, qd), (..., 2n).
+
+        Parameters
+        ----------
+        x : array_like, shape (..., 2n)
+            States.
+        u : array_like, shape (..., 4), optional
+            Inputs; zero if omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        q, qd = self.split_state(x)
+        qdd = self.accelerations(q, qd, u)
+        qd = np.broadcast_to(qd, qdd.shape)
+        return np.concatenate([qd, qdd], axis=-1)
+
+    def kinetic_energy(self, q, qd) -> np.ndarray:
+        """Kinetic energy ``T = qd^T M(q) qd / 2`` [J], shape (...)."""
+        qd = _as_array(qd, "qd", self.n)
+        return 0.5 * np.einsum("...a,...ab,...b->...", qd, self.mass_matrix(q), qd)
+
+    def output_names(self) -> tuple[str, ...]:
+        """Signals that :meth:`outputs` can return (here: the states)."""
+        return self.states
+
+    def outputs(self, x, names: Sequence[str] | str | None = None) -> np.ndarray:
+        """Named state signals of states x (..., 2n) -> (..., n_out)."""
+        names = check_names(self.coords if names is None else names, self.output_names(), "output")
+        x = _as_array(x, "x", 2 * self.n)
+        return np.stack([x[..., self.states.index(n)] for n in names], axis=-1)
+
+    def to_iosys(self, outputs: Sequence[str] | None = None, name: str = "crane"):
+        """A :class:`control.NonlinearIOSystem` of the model, with named signals.
+
+        Parameters
+        ----------
+        outputs : sequence of str, optional
+            Output signals (see :meth:`output_names`); default: the full state.
+        name : str, optional
+            System name.
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            States ``y1, th1, ..., y1_dot, ...``, inputs ``Fw1, Fw2, M, F``.
+        """
+        import control
+
+        out_names = list(self.states if outputs is None else outputs)
+        check_names(out_names, self.output_names(), "output")
+
+        def updfcn(t, x, u, params):
+            return self.state_derivative(x, u)
+
+        def outfcn(t, x, u, params):
+            return self.outputs(x, out_names)
+
+        return control.nlsys(
+            updfcn,
+            outfcn,
+            states=list(self.states),
+            inputs=list(self.inputs),
+            outputs=out_names,
+            name=name,
+        )
+
+
+class CraneModel(SecondOrderSystem):
     """The crane in reduced coordinates, optionally with the telescope locked.
 
     Parameters
@@ -138,16 +281,6 @@ class CraneModel:
     def _reduce_vec(self, v: np.ndarray) -> np.ndarray:
         return v[..., self._free]
 
-    def _inputs(self, u, shape: tuple[int, ...]) -> np.ndarray:
-        if u is None:
-            return np.zeros(shape + (4,))
-        return _as_array(u, "u", 4)
-
-    def split_state(self, x) -> tuple[np.ndarray, np.ndarray]:
-        """Split a state (..., 2n) into coordinates and rates, checking it."""
-        x = _as_array(x, "x", 2 * self.n)
-        return x[..., : self.n], x[..., self.n :]
-
     # ------------------------------------------------------------------ terms
     def mass_matrix(self, q) -> np.ndarray:
         """Mass matrix M(q), shape (..., n, n), symmetric positive definite.
@@ -213,15 +346,6 @@ class CraneModel:
         terms = self._force_terms(self._full(q), self._full_rate(qd))
         return {k: self._reduce_vec(v) for k, v in terms.items()}
 
-    def H(self, q, qd) -> np.ndarray:
-        """Sum of all non-input terms of the equations of motion, (..., n)."""
-        terms = self._force_terms(self._full(q), self._full_rate(qd))
-        return self._reduce_vec(sum(terms.values()))
-
-    def static_force(self, q) -> np.ndarray:
-        """Gravity plus spring terms ``dV/dq`` (the equilibrium residual at u = 0)."""
-        return self.H(q, np.zeros(np.shape(q)))
-
     def input_matrix(self, q) -> np.ndarray:
         """Input matrix S(q), shape (..., n, 4), columns (Fw1, Fw2, M, F).
 
@@ -235,63 +359,6 @@ class CraneModel:
         S[..., :, 2] = [0.0, -1.0, 1.0, 0.0]
         S[..., :, 3] = [0.0, 0.0, 0.0, 1.0]
         return S[..., self._free, :]
-
-    def residual(self, q, qd, qdd, u=None) -> np.ndarray:
-        """Equation residual ``M(q) qdd + H(q, qd) - S(q) u``, (..., n)."""
-        qdd = _as_array(qdd, "qdd", self.n)
-        M = self.mass_matrix(q)
-        S = self.input_matrix(q)
-        u = self._inputs(u, np.shape(q)[:-1])
-        return (
-            np.einsum("...ab,...b->...a", M, qdd)
-            + self.H(q, qd)
-            - np.einsum("...aj,...j->...a", S, u)
-        )
-
-    def accelerations(self, q, qd, u=None) -> np.ndarray:
-        """Accelerations ``qdd = M^-1 (S u - H)``, (..., n).
-
-        Parameters
-        ----------
-        q, qd : array_like, shape (..., n)
-            Coordinates and rates.
-        u : array_like, shape (..., 4), optional
-            Inputs (Fw1, Fw2, M, F); zero if omitted.
-
-        Returns
-        -------
-        numpy.ndarray
-        """
-        M = self.mass_matrix(q)
-        S = self.input_matrix(q)
-        u = self._inputs(u, np.shape(q)[:-1])
-        rhs = np.einsum("...aj,...j->...a", S, u) - self.H(q, qd)
-        M, rhs = np.broadcast_arrays(M, rhs[..., None])
-        return np.linalg.solve(M, rhs)[..., 0]
-
-    def state_derivative(self, x, u=None) -> np.ndarray:
-        """State derivative ``xdot = (qd, qdd)`` for x = (q, qd), (..., 2n).
-
-        Parameters
-        ----------
-        x : array_like, shape (..., 2n)
-            States.
-        u : array_like, shape (..., 4), optional
-            Inputs; zero if omitted.
-
-        Returns
-        -------
-        numpy.ndarray
-        """
-        q, qd = self.split_state(x)
-        qdd = self.accelerations(q, qd, u)
-        qd = np.broadcast_to(qd, qdd.shape)
-        return np.concatenate([qd, qdd], axis=-1)
-
-    def kinetic_energy(self, q, qd) -> np.ndarray:
-        """Kinetic energy ``T = qd^T M(q) qd / 2`` [J], shape (...)."""
-        qd = _as_array(qd, "qd", self.n)
-        return 0.5 * np.einsum("...a,...ab,...b->...", qd, self.mass_matrix(q), qd)
 
     def potential_energy(self, q) -> np.ndarray:
         """Potential energy of gravity and all springs [J], shape (...)."""
@@ -355,38 +422,3 @@ class CraneModel:
                     pts = self.kin.positions(q)
                 cols.append(pts[..., POINTS.index(name[1:]), "xy".index(name[0])])
         return np.stack(cols, axis=-1)
-
-    def to_iosys(self, outputs: Sequence[str] | None = None, name: str = "crane"):
-        """A :class:`control.NonlinearIOSystem` of the model, with named signals.
-
-        Parameters
-        ----------
-        outputs : sequence of str, optional
-            Output signals (see :meth:`output_names`); default: the full state.
-        name : str, optional
-            System name.
-
-        Returns
-        -------
-        control.NonlinearIOSystem
-            States ``y1, th1, ..., y1_dot, ...``, inputs ``Fw1, Fw2, M, F``.
-        """
-        import control
-
-        out_names = list(self.states if outputs is None else outputs)
-        check_names(out_names, self.output_names(), "output")
-
-        def updfcn(t, x, u, params):
-            return self.state_derivative(x, u)
-
-        def outfcn(t, x, u, params):
-            return self.outputs(x, out_names)
-
-        return control.nlsys(
-            updfcn,
-            outfcn,
-            states=list(self.states),
-            inputs=list(self.inputs),
-            outputs=out_names,
-            name=name,
-        )
