@@ -96,6 +96,16 @@ def default_bounds(model: CraneModel) -> dict[str, tuple[float, float]]:
     """Default search box: th1 in [-pi/2, pi/2], th2 in [-pi, pi], y1 and s generous.
 
     y1 in [-L, L] with L = h1 + h2 + l1 (the crane's height), s in [0, 2 (l2 + l4)].
+
+    Parameters
+    ----------
+    model : CraneModel
+        The model (its parameters and coordinates).
+
+    Returns
+    -------
+    dict
+        ``{coordinate: (lo, hi)}``.
     """
     p = model.params
     L = p.h1 + p.h2 + p.l1

@@ -202,7 +202,15 @@ class Kinematics:
         return base + ra + rc
 
     def position(self, name: str, q: np.ndarray) -> np.ndarray:
-        """Position (..., 2) of one point; see :meth:`positions`."""
+        """Position (..., 2) of one point; see :meth:`positions`.
+
+        Parameters
+        ----------
+        name : str
+            Point name (see :data:`POINTS`).
+        q : array_like, shape (..., 4)
+            Reduced coordinates.
+        """
         return self.positions(q, [name])[..., 0, :]
 
     def jacobians(self, q: np.ndarray, names: Sequence[str] | str | None = None) -> np.ndarray:
@@ -234,7 +242,15 @@ class Kinematics:
     def velocities(
         self, q: np.ndarray, qd: np.ndarray, names: Sequence[str] | str | None = None
     ) -> np.ndarray:
-        """Velocities ``J(q) qd`` of points, shape (..., n_points, 2)."""
+        """Velocities ``J(q) qd`` of points, shape (..., n_points, 2).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., 4)
+            Coordinates and rates.
+        names : str or sequence of str, optional
+            Points (default: all).
+        """
         J = self.jacobians(q, names)
         return np.einsum("...pij,...j->...pi", J, np.asarray(qd))
 

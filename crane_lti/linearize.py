@@ -214,12 +214,24 @@ class LinearPlant(SecondOrderSystem):
         return f"LinearPlant(coords={self.coords}, q0={self.linear.q0})"
 
     def mass_matrix(self, q) -> np.ndarray:
-        """Constant mass matrix, broadcast to the batch of ``q``."""
+        """Constant mass matrix, broadcast to the batch of ``q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates (only their batch shape is used).
+        """
         q = np.asarray(q)
         return np.broadcast_to(self.linear.M, q.shape[:-1] + (self.n, self.n))
 
     def forces(self, q, qd) -> dict[str, np.ndarray]:
-        """``springs = K (q - q0) + S u0``, ``dampers = D qd``; no inertial, gravity terms."""
+        """``springs = K (q - q0) + S u0``, ``dampers = D qd``; no inertial, gravity terms.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., n)
+            Coordinates and rates.
+        """
         lin = self.linear
         q = np.asarray(q)
         qd = np.asarray(qd)
@@ -233,7 +245,13 @@ class LinearPlant(SecondOrderSystem):
         }
 
     def input_matrix(self, q) -> np.ndarray:
-        """Constant input matrix, broadcast to the batch of ``q``."""
+        """Constant input matrix, broadcast to the batch of ``q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates (only their batch shape is used).
+        """
         q = np.asarray(q)
         return np.broadcast_to(self.linear.S, q.shape[:-1] + self.linear.S.shape)
 

@@ -64,12 +64,33 @@ class SecondOrderSystem:
     n: int
 
     def mass_matrix(self, q) -> np.ndarray:  # pragma: no cover - abstract
+        """Mass matrix M(q), (..., n, n).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates.
+        """
         raise NotImplementedError
 
     def forces(self, q, qd) -> dict[str, np.ndarray]:  # pragma: no cover - abstract
+        """Terms of H(q, qd) by origin, each (..., n).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., n)
+            Coordinates and rates.
+        """
         raise NotImplementedError
 
     def input_matrix(self, q) -> np.ndarray:  # pragma: no cover - abstract
+        """Input matrix S(q), (..., n, n_inputs).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates.
+        """
         raise NotImplementedError
 
     def _inputs(self, u, shape: tuple[int, ...]) -> np.ndarray:
@@ -78,20 +99,48 @@ class SecondOrderSystem:
         return _as_array(u, "u", len(self.inputs))
 
     def split_state(self, x) -> tuple[np.ndarray, np.ndarray]:
-        """Split a state (..., 2n) into coordinates and rates, checking it."""
+        """Split a state (..., 2n) into coordinates and rates, checking it.
+
+        Parameters
+        ----------
+        x : array_like, shape (..., 2n)
+            States (q, qd).
+        """
         x = _as_array(x, "x", 2 * self.n)
         return x[..., : self.n], x[..., self.n :]
 
     def H(self, q, qd) -> np.ndarray:
-        """Sum of all non-input terms of the equations of motion, (..., n)."""
+        """Sum of all non-input terms of the equations of motion, (..., n).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., n)
+            Coordinates and rates.
+        """
         return sum(self.forces(q, qd).values())
 
     def static_force(self, q) -> np.ndarray:
-        """Gravity plus spring terms ``dV/dq`` (the equilibrium residual at u = 0)."""
+        """Gravity plus spring terms ``dV/dq`` (the equilibrium residual at u = 0).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates.
+        """
         return self.H(q, np.zeros(np.shape(q)))
 
     def residual(self, q, qd, qdd, u=None) -> np.ndarray:
-        """Equation residual ``M(q) qdd + H(q, qd) - S(q) u``, (..., n)."""
+        """Equation residual ``M(q) qdd + H(q, qd) - S(q) u``, (..., n).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., n)
+            Coordinates and rates.
+        qdd : array_like, shape (..., n)
+            Accelerations.
+        u : array_like, shape (..., 4), optional
+            Inputs; zero if omitted.
+        """
         qdd = _as_array(qdd, "qdd", self.n)
         M = self.mass_matrix(q)
         S = self.input_matrix(q)
@@ -143,7 +192,13 @@ class SecondOrderSystem:
         return np.concatenate([qd, qdd], axis=-1)
 
     def kinetic_energy(self, q, qd) -> np.ndarray:
-        """Kinetic energy ``T = qd^T M(q) qd / 2`` [J], shape (...)."""
+        """Kinetic energy ``T = qd^T M(q) qd / 2`` [J], shape (...).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., n)
+            Coordinates and rates.
+        """
         qd = _as_array(qd, "qd", self.n)
         return 0.5 * np.einsum("...a,...ab,...b->...", qd, self.mass_matrix(q), qd)
 
@@ -152,7 +207,15 @@ class SecondOrderSystem:
         return self.states
 
     def outputs(self, x, names: Sequence[str] | str | None = None) -> np.ndarray:
-        """Named state signals of states x (..., 2n) -> (..., n_out)."""
+        """Named state signals of states x (..., 2n) -> (..., n_out).
+
+        Parameters
+        ----------
+        x : array_like, shape (..., 2n)
+            States.
+        names : str or sequence of str, optional
+            Signals from :meth:`output_names` (default: the coordinates).
+        """
         names = check_names(self.coords if names is None else names, self.output_names(), "output")
         x = _as_array(x, "x", 2 * self.n)
         return np.stack([x[..., self.states.index(n)] for n in names], axis=-1)
@@ -260,7 +323,13 @@ class CraneModel(SecondOrderSystem):
         return f"CraneModel(coords={self.coords}{lock})"
 
     def replace(self, **changes: float) -> CraneModel:
-        """The same model (same locking) with some parameters changed."""
+        """The same model (same locking) with some parameters changed.
+
+        Parameters
+        ----------
+        **changes : float
+            New parameter values by name (see :class:`CraneParams`).
+        """
         return CraneModel(self.params.replace(**changes), lock_s=self.lock_s)
 
     # ------------------------------------------------------------------ helpers
@@ -350,6 +419,11 @@ class CraneModel(SecondOrderSystem):
         """Input matrix S(q), shape (..., n, 4), columns (Fw1, Fw2, M, F).
 
         Column j is the generalized force of a unit input j (virtual work).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates.
         """
         qf = self._full(q)
         J = self.kin.jacobians(qf, ["H1", "H2"])[..., 1, :]  # (..., 2, 4)
@@ -361,7 +435,13 @@ class CraneModel(SecondOrderSystem):
         return S[..., self._free, :]
 
     def potential_energy(self, q) -> np.ndarray:
-        """Potential energy of gravity and all springs [J], shape (...)."""
+        """Potential energy of gravity and all springs [J], shape (...).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates.
+        """
         p = self.params
         qf = self._full(q)
         pos = self.kin.positions(qf)
@@ -377,12 +457,24 @@ class CraneModel(SecondOrderSystem):
         )
 
     def energy(self, x) -> np.ndarray:
-        """Total mechanical energy ``T + V`` of states x (..., 2n) [J]."""
+        """Total mechanical energy ``T + V`` of states x (..., 2n) [J].
+
+        Parameters
+        ----------
+        x : array_like, shape (..., 2n)
+            States.
+        """
         q, qd = self.split_state(x)
         return self.kinetic_energy(q, qd) + self.potential_energy(q)
 
     def full_coordinates(self, q) -> np.ndarray:
-        """Coordinates (..., n) completed to (y1, th1, th2, s) with the locked s."""
+        """Coordinates (..., n) completed to (y1, th1, th2, s) with the locked s.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates.
+        """
         return self._full(q)
 
     # ------------------------------------------------------------------ outputs

@@ -1,0 +1,347 @@
+"""Reproduction of the report's results: ``results.json`` and a Markdown report.
+
+This module gathers results computed elsewhere in the package and writes them out,
+each table with our value beside the value the report prints. It computes no physics
+of its own.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .equilibria import calibrate_kw, find_equilibria, nearest
+from .linearize import equilibrium_residual
+from .modal import asymptotes, eigen_analysis, frequency_sensitivities, frf, undamped_modes
+from .nonlinear import CraneModel
+from .params import CraneParams
+
+__all__ = ["REPORT", "problem2_results", "reproduce"]
+
+#: Values as printed in the source report (the first reference; see ERRATA.md).
+REPORT: dict[str, Any] = {
+    "kw": 32e6,
+    "equilibria": [(-0.008309, -0.057657, -0.028829), (0.0, 0.0, np.pi / 2)],
+    "residual_printed_point": 2.49e-8,
+    "M": 1e9 * np.array(
+        [[0.0320, 0.0012, 0.0725], [0.0012, 9.7625, 0.0209], [0.0725, 0.0209, 3.8090]]
+    ),
+    "D": 1e10 * np.array([[0.0045, -0.0013, 0], [-0.0013, 1.0350, -0.0300], [0, -0.0300, 0.0300]]),
+    "K": 1e10 * np.array([[0.0064, -0.0018, 0], [-0.0018, 1.2533, -0.0021], [0, -0.0021, 0.0042]]),
+    "eigenvalues": [
+        -0.7336 + 1.2465j, -0.7336 - 1.2465j, -0.5301 + 0.9995j, -0.5301 - 0.9995j,
+        -0.0393 + 0.0972j, -0.0393 - 0.0972j,
+    ],
+    "frequencies": [0.1047, 1.1324, 1.4464],
+    "frequencies_hz": [0.0167, 0.1802, 0.2302],
+    "mode_shapes": [[0.013, 0.002, 1.000], [-0.768, -1.000, 0.025], [1.000, -0.002, -0.019]],
+    "slopes": (0.0, -40.0),
+}
+
+#: Frequency grid of the FRF in results.json [rad/s].
+FRF_GRID = np.logspace(-2, 1, 400)
+SENSITIVITY_PARAMS = ("kw", "k1", "m1", "J1", "m2", "J2", "mL", "dw", "dt")
+
+
+def _c(z) -> list[float]:
+    return [float(np.real(z)), float(np.imag(z))]
+
+
+def problem2_results(params: CraneParams | None = None) -> tuple[dict, dict]:
+    """Everything of the report's Problem 2 (sections 2.1, 2.2) and the free-s check.
+
+    Parameters
+    ----------
+    params : CraneParams, optional
+        Parameters (default: PARAMETERS.md).
+
+    Returns
+    -------
+    results : dict
+        JSON-able dictionary (key ``problem2`` of results.json).
+    objects : dict
+        The result objects (model, equilibria, linearization, modal results) for
+        figures and the Markdown report.
+    """
+    params = CraneParams() if params is None else params
+    model = CraneModel(params, lock_s=params.s0)
+    kw = calibrate_kw(model)
+    eqs = find_equilibria(model)
+    first = nearest(eqs, REPORT["equilibria"][0])
+    lin = first.linear
+    eig = eigen_analysis(lin)
+    modes = undamped_modes(lin)
+    damped = frf(lin, "M", "y1", FRF_GRID, damped=True)
+    undamped = frf(lin, "M", "y1", FRF_GRID, damped=False)
+    asym = asymptotes(lin, "M", "y1", damped=True)
+    sens = frequency_sensitivities(model, first, params=SENSITIVITY_PARAMS)
+    free = CraneModel(params)
+    free_eqs = find_equilibria(free)
+    ref = dict(zip(model.coords, first.q, strict=True))
+    free_first = nearest(free_eqs, ref, stable_only=True)
+    printed_res, _ = equilibrium_residual(model, REPORT["equilibria"][0])
+    results = {
+        "kw": kw,
+        "equilibria": [e.as_dict() for e in eqs],
+        "linearization": {
+            "q0": first.q.tolist(),
+            "M": lin.M.tolist(),
+            "D": lin.D.tolist(),
+            "K": lin.K.tolist(),
+            "S": lin.S[:, model.inputs.index("M")].tolist(),
+            "S_all": {name: lin.S[:, j].tolist() for j, name in enumerate(model.inputs)},
+        },
+        "eigenvalues": [_c(z) for z in eig.eigenvalues],
+        "natural_frequencies": eig.wn.tolist(),
+        "damping_ratios": eig.zeta.tolist(),
+        "undamped_frequencies": modes.omega.tolist(),
+        "mode_shapes": [modes.shapes[:, i].tolist() for i in range(model.n)],
+        "mode_dominant": list(modes.dominant),
+        "frf": {
+            "w": FRF_GRID.tolist(),
+            "abs_undamped": np.abs(undamped.H[0, 0]).tolist(),
+            "abs_damped": np.abs(damped.H[0, 0]).tolist(),
+            "slopes_db_per_decade": [float(asym.low_slope[0, 0]), float(asym.high_slope[0, 0])],
+            "static_gain": float(asym.static_gain[0, 0]),
+        },
+        "residual_at_printed_point": printed_res,
+        "frequency_sensitivities": sens.as_dict(),
+        "free_s": {
+            "equilibria": [e.as_dict() for e in free_eqs],
+            "eigenvalues": [_c(z) for z in free_first.eigenvalues],
+            "reference_equilibrium": free_first.as_dict(),
+        },
+    }
+    objects = {
+        "model": model,
+        "equilibria": eqs,
+        "first": first,
+        "linear": lin,
+        "eig": eig,
+        "modes": modes,
+        "frf_damped": damped,
+        "frf_undamped": undamped,
+        "asymptotes": asym,
+        "sensitivities": sens,
+        "free_equilibria": free_eqs,
+        "free_first": free_first,
+    }
+    return results, objects
+
+
+# ---------------------------------------------------------------------- Markdown
+
+
+def _table(header: list[str], rows: list[list[Any]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _fmt(x: float, digits: int = 6) -> str:
+    return f"{x:.{digits}g}"
+
+
+def _fmt_c(z: complex) -> str:
+    return f"{z.real:.4f} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.4f}i"
+
+
+def _matrix_rows(ours: np.ndarray, printed: np.ndarray, scale: float) -> list[list[str]]:
+    rows = []
+    for i in range(ours.shape[0]):
+        rows.append(
+            [
+                " ".join(f"{v / scale:8.4f}" for v in ours[i]),
+                " ".join(f"{v / scale:8.4f}" for v in printed[i]),
+            ]
+        )
+    return rows
+
+
+def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
+    model = obj["model"]
+    lin = obj["linear"]
+    out = ["## Problem 2 (s locked at s0)", ""]
+    out += [
+        "### 2.1a Buoyancy stiffness",
+        "",
+        _table(["quantity", "ours", "report"], [["kw [N/m]", _fmt(res["kw"]), "3.2e+07"]]),
+        "",
+    ]
+    out += ["### 2.1b All equilibria (M = 0, th1 in [-pi/2, pi/2], th2 in [-pi, pi])", ""]
+    rows = []
+    for e in obj["equilibria"]:
+        listed = any(
+            np.allclose(e.q, r, atol=1e-5) for r in REPORT["equilibria"]
+        )
+        rows.append(
+            [_fmt(e.q[0]), _fmt(e.q[1]), _fmt(e.q[2]), f"{e.residual:.2e}", e.verdict,
+             "yes" if listed else "**missed**"]
+        )
+    out += [
+        _table(["y1 [m]", "th1 [rad]", "th2 [rad]", "residual [SI]", "stability",
+                "in report"], rows),
+        "",
+        f"The report lists 2 equilibria; the model has {len(obj['equilibria'])} in the box. "
+        "Residuals are the norm of the static force at the unrounded solution. "
+        f"At the report's rounded point the residual is {res['residual_at_printed_point']:.3g}"
+        " N m (the report prints 2.49e-8; ERRATA 9).",
+        "",
+    ]
+    if "fig2_1" in figs:
+        out += [f"![Figure 2.1: equilibrium configurations]({figs['fig2_1']})", ""]
+    out += [f"### 2.2b Linearization at q_e = {np.array2string(lin.q0, precision=6)}", ""]
+    for name, scale, unit in (("M", 1e9, "1e9"), ("D", 1e10, "1e10"), ("K", 1e10, "1e10")):
+        out += [
+            f"{name}_l / {unit}:",
+            "",
+            _table(["ours", "report"], _matrix_rows(getattr(lin, name), REPORT[name], scale)),
+            "",
+        ]
+    out += [f"S_l for input M: {np.round(lin.S[:, 2], 12).tolist()} (report [0, -1, 1])", ""]
+    eig = obj["eig"]
+    ours = sorted(eig.eigenvalues, key=lambda z: (z.real, -z.imag))
+    printed = sorted(REPORT["eigenvalues"], key=lambda z: (z.real, -z.imag))
+    out += ["### 2.2c Eigenvalues", ""]
+    out += [
+        _table(
+            ["ours", "report", "wn [rad/s]", "zeta"],
+            [
+                [_fmt_c(z), _fmt_c(r), f"{abs(z):.4f}", f"{-z.real / abs(z):.4f}"]
+                for z, r in zip(ours, printed, strict=True)
+            ],
+        ),
+        "",
+        f"Verdict: {eig.stability}. The last pair is -0.0393 +/- 0.09715i; the report "
+        "prints 0.0972 (ERRATA 6).",
+        "",
+    ]
+    modes = obj["modes"]
+    out += ["### 2.2d Undamped modes", ""]
+    rows = []
+    for i in range(model.n):
+        shape = modes.shapes[:, i]
+        rows.append(
+            [i + 1, f"{modes.omega[i]:.4f}", f"{REPORT['frequencies'][i]:.4f}",
+             f"{modes.omega[i] / (2 * np.pi):.4f}", f"{REPORT['frequencies_hz'][i]:.4f}",
+             "[" + ", ".join(f"{v:.3f}" for v in shape) + "]",
+             "[" + ", ".join(f"{v:.3f}" for v in REPORT["mode_shapes"][i]) + "]",
+             modes.dominant[i]]
+        )
+    out += [
+        _table(["mode", "w ours", "w report", "f ours [Hz]", "f report", "shape ours",
+                "shape report", "dominant"], rows),
+        "",
+        "Shapes are normalized to max |.| = 1 with the largest entry positive; the report's "
+        "mode 2 is the same mode with the opposite sign.",
+        "",
+    ]
+    if "fig2_2" in figs:
+        out += [f"![Figure 2.2: undamped mode shapes]({figs['fig2_2']})", ""]
+    asym = obj["asymptotes"]
+    out += ["### 2.2e-g FRF from M to y1", ""]
+    if "fig2_3" in figs:
+        out += [f"![Figure 2.3: FRF M -> y1]({figs['fig2_3']})", ""]
+    out += [
+        _table(
+            ["asymptote", "ours [dB/dec]", "report [dB/dec]"],
+            [["low frequency", f"{asym.low_slope[0, 0]:.0f}", "0"],
+             ["high frequency", f"{asym.high_slope[0, 0]:.0f}", "-40"]],
+        ),
+        "",
+        f"Static gain |K^-1 S| = {abs(asym.static_gain[0, 0]):.4g} m/(N m).",
+        "",
+    ]
+    sens = obj["sensitivities"]
+    out += [
+        "### 2.2h Sensitivity of the natural frequencies (p / w) dw/dp",
+        "",
+        sens.table() if hasattr(sens, "table") else str(sens),
+        "",
+    ]
+    ff = obj["free_first"]
+    out += [
+        "### The 4-DOF model (s free, all inputs zero)",
+        "",
+        _table(
+            ["y1 [m]", "th1 [rad]", "th2 [rad]", "s [m]", "residual", "stability"],
+            [[_fmt(e.q[0]), _fmt(e.q[1]), _fmt(e.q[2]), _fmt(e.q[3]), f"{e.residual:.2e}",
+              e.verdict] for e in obj["free_equilibria"]],
+        ),
+        "",
+        "Eigenvalues at the stable equilibrium nearest the first Problem 2 one: "
+        + ", ".join(_fmt_c(z) for z in ff.eigenvalues),
+        "",
+    ]
+    return "\n".join(out)
+
+
+def _save(fig, out: Path, name: str) -> str:
+    path = out / "figures" / f"{name}.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return f"figures/{name}.png"
+
+
+def _problem2_figures(obj: dict, out: Path) -> dict[str, str]:
+    from .plotting import linear as plots
+
+    figs = {}
+    figs["fig2_1"] = _save(plots.plot_equilibria(obj["model"], obj["equilibria"]), out, "fig2_1")
+    figs["fig2_2"] = _save(plots.plot_modes(obj["modes"]), out, "fig2_2")
+    figs["fig2_3"] = _save(
+        plots.plot_frf(obj["frf_damped"], obj["frf_undamped"], modes=obj["modes"]), out, "fig2_3"
+    )
+    return figs
+
+
+def reproduce(
+    out_dir: str | Path,
+    params: CraneParams | None = None,
+    *,
+    figures: bool = True,
+) -> dict:
+    """Reproduce the report's results into ``out_dir``.
+
+    Writes ``results.json`` and ``report.md`` (with ``figures/*.png``).
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Output folder (created if needed).
+    params : CraneParams, optional
+        Parameters (default: PARAMETERS.md).
+    figures : bool, optional
+        Also draw the figures.
+
+    Returns
+    -------
+    dict
+        The content of results.json.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    params = CraneParams() if params is None else params
+    t0 = time.perf_counter()
+    p2, obj2 = problem2_results(params)
+    results: dict[str, Any] = {"params": params.as_dict(), "problem2": p2}
+    figs = _problem2_figures(obj2, out) if figures else {}
+    md = [
+        "# crane_lti: reproduction of the report",
+        "",
+        "Our values beside the values printed in the report "
+        "(`shared/seed/000_5cd69c0b3e84197c.txt`). Parameters: `shared/PARAMETERS.md`.",
+        "",
+        _problem2_markdown(p2, obj2, figs),
+    ]
+    results["wall_time_s"] = time.perf_counter() - t0
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    (out / "report.md").write_text("\n".join(md) + "\n")
+    return results
