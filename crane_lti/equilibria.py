@@ -33,6 +33,7 @@ __all__ = [
     "find_equilibria",
     "make_equilibrium",
     "nearest",
+    "solve_equilibrium",
     "trim",
     "calibrate_kw",
 ]
@@ -195,6 +196,53 @@ def _classify(eigs: np.ndarray, tol: float = 1e-9) -> str:
     return "marginal"
 
 
+def solve_equilibrium(model: CraneModel, guess, u=None, *, rtol: float = 1e-9) -> np.ndarray:
+    """Solve ``dV/dq(q) = S(q) u`` from a guess (``scipy.optimize.root``, exact Jacobian).
+
+    Parameters
+    ----------
+    model : CraneModel
+        The model.
+    guess : array_like, shape (n,)
+        Starting coordinates.
+    u : array_like, shape (4,), optional
+        Constant inputs (zero if omitted).
+    rtol : float, optional
+        Relative static residual accepted.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        The equilibrium coordinates.
+
+    Raises
+    ------
+    ConvergenceError
+        If the root finder fails or the residual stays above ``rtol``.
+    """
+    u = _check_u(u)
+    guess = np.asarray(guess, dtype=float)
+    if guess.shape != (model.n,) or not np.all(np.isfinite(guess)):
+        raise ValueError(
+            f"guess must be {model.n} finite coordinates {model.coords}, got {guess!r}"
+        )
+
+    def fun(q):
+        return _static(model, q[None, :], u)[0]
+
+    def jac(q):
+        return _batched_jacobian(model, q[None, :], u)[0]
+
+    sol = root(fun, guess, jac=jac, method="hybr", options={"xtol": 1e-14})
+    res, scale = equilibrium_residual(model, sol.x, u)
+    if not np.all(np.isfinite(sol.x)) or res > rtol * max(scale, 1.0):
+        raise ConvergenceError(
+            f"no equilibrium found from {guess.tolist()} with u={u.tolist()}: {sol.message} "
+            f"(residual {res:.3e})"
+        )
+    return sol.x
+
+
 def make_equilibrium(model: CraneModel, q, u=None) -> Equilibrium:
     """Build an :class:`Equilibrium` at ``q`` (checked) with eigenvalues and verdict.
 
@@ -296,21 +344,13 @@ def find_equilibria(
         if not any(_same(model, q, c, tol) for c in candidates):
             candidates.append(q)
 
-    def fun(q):
-        return _static(model, q[None, :], u)[0]
-
-    def jac(q):
-        return _batched_jacobian(model, q[None, :], u)[0]
-
     found: list[Equilibrium] = []
     for q in candidates:
-        sol = root(fun, q, jac=jac, method="hybr", options={"xtol": 1e-14})
-        if not sol.success:
+        try:
+            qs = _wrap_angles(model, solve_equilibrium(model, q, u), lo, hi)
+        except ConvergenceError:
             continue
-        qs = _wrap_angles(model, sol.x, lo, hi)
-        res, scale = equilibrium_residual(model, qs, u)
-        inside = np.all(qs >= lo - 1e-9) and np.all(qs <= hi + 1e-9)
-        if not inside or res > 1e-9 * max(scale, 1.0):
+        if not (np.all(qs >= lo - 1e-9) and np.all(qs <= hi + 1e-9)):
             continue
         if any(_same(model, qs, e.q, tol) for e in found):
             continue

@@ -180,6 +180,53 @@ class Kinematics:
         rc = _rot(q[..., 2], c)
         return ra, rc
 
+    @staticmethod
+    def _pos(q, ra, rc) -> np.ndarray:
+        base = np.stack([np.zeros_like(q[..., 0]), q[..., 0]], axis=-1)[..., None, :]
+        return base + ra + rc
+
+    def _jac(self, q, idx, ra, rc) -> np.ndarray:
+        ex2 = _rot(q[..., 2], np.array([[1.0, 0.0]]))  # (..., 1, 2)
+        d_y1 = np.broadcast_to(np.array([0.0, 1.0]), ra.shape)
+        d_s = np.broadcast_to(self._k[idx][:, None] * ex2, ra.shape)
+        return np.stack([d_y1, _perp(ra), _perp(rc), d_s], axis=-1)
+
+    def _bias(self, q, qd, idx, ra, rc) -> np.ndarray:
+        w1 = qd[..., 1][..., None, None]
+        w2 = qd[..., 2][..., None, None]
+        sd = qd[..., 3][..., None, None]
+        ey2 = _rot(q[..., 2], np.array([[0.0, 1.0]]))  # (..., 1, 2)
+        k = self._k[idx][:, None]
+        return -ra * w1**2 - rc * w2**2 + 2.0 * k * sd * w2 * ey2
+
+    def evaluate(
+        self, q: np.ndarray, qd: np.ndarray | None = None, names: Sequence[str] | str | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Positions, Jacobians and (if ``qd`` is given) convective accelerations at once.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 4)
+            Reduced coordinates.
+        qd : array_like, shape (..., 4), optional
+            Their rates.
+        names : str or sequence of str, optional
+            Points (default: all of :data:`POINTS`).
+
+        Returns
+        -------
+        positions : numpy.ndarray, shape (..., n_points, 2)
+        jacobians : numpy.ndarray, shape (..., n_points, 2, 4)
+        biases : numpy.ndarray, shape (..., n_points, 2), or None without ``qd``
+        """
+        q = np.asarray(q)
+        _, idx = self._select(names)
+        ra, rc = self._arm_vectors(q, idx)
+        pos = self._pos(q, ra, rc)
+        jac = self._jac(q, idx, ra, rc)
+        bias = None if qd is None else self._bias(q, np.asarray(qd), idx, ra, rc)
+        return pos, jac, bias
+
     def positions(self, q: np.ndarray, names: Sequence[str] | str | None = None) -> np.ndarray:
         """Positions of points.
 
@@ -197,9 +244,7 @@ class Kinematics:
         """
         q = np.asarray(q)
         _, idx = self._select(names)
-        ra, rc = self._arm_vectors(q, idx)
-        base = np.stack([np.zeros_like(q[..., 0]), q[..., 0]], axis=-1)[..., None, :]
-        return base + ra + rc
+        return self._pos(q, *self._arm_vectors(q, idx))
 
     def position(self, name: str, q: np.ndarray) -> np.ndarray:
         """Position (..., 2) of one point; see :meth:`positions`.
@@ -231,13 +276,7 @@ class Kinematics:
         q = np.asarray(q)
         _, idx = self._select(names)
         ra, rc = self._arm_vectors(q, idx)
-        ex2 = _rot(q[..., 2], np.array([[1.0, 0.0]]))  # (..., 1, 2)
-        d_y1 = np.broadcast_to(np.array([0.0, 1.0]), ra.shape)
-        d_th1 = _perp(ra)
-        d_th2 = _perp(rc)
-        d_s = self._k[idx][:, None] * ex2
-        d_s = np.broadcast_to(d_s, ra.shape)
-        return np.stack([d_y1, d_th1, d_th2, d_s], axis=-1)
+        return self._jac(q, idx, ra, rc)
 
     def velocities(
         self, q: np.ndarray, qd: np.ndarray, names: Sequence[str] | str | None = None
@@ -273,15 +312,9 @@ class Kinematics:
         numpy.ndarray, shape (..., n_points, 2)
         """
         q = np.asarray(q)
-        qd = np.asarray(qd)
         _, idx = self._select(names)
         ra, rc = self._arm_vectors(q, idx)
-        w1 = qd[..., 1][..., None, None]
-        w2 = qd[..., 2][..., None, None]
-        sd = qd[..., 3][..., None, None]
-        ey2 = _rot(q[..., 2], np.array([[0.0, 1.0]]))  # (..., 1, 2)
-        k = self._k[idx][:, None]
-        return -ra * w1**2 - rc * w2**2 + 2.0 * k * sd * w2 * ey2
+        return self._bias(q, np.asarray(qd), idx, ra, rc)
 
     def body_poses(self, q: np.ndarray) -> np.ndarray:
         """Poses (x, y, theta) of the three bodies' centres of mass.

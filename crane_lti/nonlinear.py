@@ -33,6 +33,14 @@ __all__ = ["CraneModel", "SecondOrderSystem", "FORCE_TERMS"]
 FORCE_TERMS: tuple[str, ...] = ("inertial", "gravity", "springs", "dampers")
 
 _MASS_POINTS = ("CM1", "CM2", "CM3", "P")
+_IDX = {
+    "mass": [POINTS.index(n) for n in _MASS_POINTS],
+    "H": [POINTS.index("H1"), POINTS.index("H2")],
+    "CM2": POINTS.index("CM2"),
+    "B": POINTS.index("B"),
+}
+_E_S = np.array([0.0, 0.0, 0.0, 1.0])  # virtual work of a force along s
+_E_REL = np.array([0.0, -1.0, 1.0, 0.0])  # a torque between arm and boat, th2 - th1
 
 
 def _as_array(value, name: str, last: int | None = None) -> np.ndarray:
@@ -93,6 +101,10 @@ class SecondOrderSystem:
         """
         raise NotImplementedError
 
+    def _mhs(self, q, qd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """M(q), H(q, qd) and S(q) together (subclasses may share work)."""
+        return self.mass_matrix(q), self.H(q, qd), self.input_matrix(q)
+
     def _inputs(self, u, shape: tuple[int, ...]) -> np.ndarray:
         if u is None:
             return np.zeros(shape + (len(self.inputs),))
@@ -142,13 +154,10 @@ class SecondOrderSystem:
             Inputs; zero if omitted.
         """
         qdd = _as_array(qdd, "qdd", self.n)
-        M = self.mass_matrix(q)
-        S = self.input_matrix(q)
+        M, H, S = self._mhs(q, qd)
         u = self._inputs(u, np.shape(q)[:-1])
         return (
-            np.einsum("...ab,...b->...a", M, qdd)
-            + self.H(q, qd)
-            - np.einsum("...aj,...j->...a", S, u)
+            np.einsum("...ab,...b->...a", M, qdd) + H - np.einsum("...aj,...j->...a", S, u)
         )
 
     def accelerations(self, q, qd, u=None) -> np.ndarray:
@@ -165,10 +174,9 @@ class SecondOrderSystem:
         -------
         numpy.ndarray
         """
-        M = self.mass_matrix(q)
-        S = self.input_matrix(q)
+        M, H, S = self._mhs(q, qd)
         u = self._inputs(u, np.shape(q)[:-1])
-        rhs = np.einsum("...aj,...j->...a", S, u) - self.H(q, qd)
+        rhs = np.einsum("...aj,...j->...a", S, u) - H
         M, rhs = np.broadcast_arrays(M, rhs[..., None])
         return np.linalg.solve(M, rhs)[..., 0]
 
@@ -351,6 +359,48 @@ class CraneModel(SecondOrderSystem):
         return v[..., self._free]
 
     # ------------------------------------------------------------------ terms
+    def _evaluate(self, qf: np.ndarray, qdf: np.ndarray | None, want_terms: bool = True):
+        """One kinematic pass: full (4-coordinate) M, the H terms and S."""
+        p = self.params
+        ix = _IDX
+        pos, J, bias = self.kin.evaluate(qf, qdf)  # all points
+        Jm = J[..., ix["mass"], :, :]
+        M = np.einsum("p,...pia,...pib->...ab", self._masses, Jm, Jm) + self._inertia
+        jh = J[..., ix["H"], 1, :]  # vertical Jacobian rows of H1, H2 (..., 2, 4)
+        S = np.zeros(qf.shape[:-1] + (4, 4), dtype=J.dtype)
+        S[..., :, 0] = jh[..., 0, :]
+        S[..., :, 1] = jh[..., 1, :]
+        S[..., :, 2] = _E_REL
+        S[..., :, 3] = _E_S
+        if not want_terms:
+            return M, None, S
+        inertial = np.einsum("p,...pia,...pi->...a", self._masses, Jm, bias[..., ix["mass"], :])
+        gravity = p.g * np.einsum("p,...pa->...a", self._masses, Jm[..., 1, :])
+        yh = pos[..., ix["H"], 1]  # spring deflections from sea level
+        ydh = np.einsum("...pa,...a->...p", jh, qdf)
+        cable = pos[..., ix["CM2"], :] - pos[..., ix["B"], :]
+        jcable = J[..., ix["CM2"], :, :] - J[..., ix["B"], :, :]
+        springs = (
+            p.kw * np.einsum("...p,...pa->...a", yh, jh)
+            + p.k1 * np.einsum("...i,...ia->...a", cable, jcable)
+            + p.k2 * (qf[..., 3] - p.l2 - p.l4)[..., None] * _E_S
+        )
+        dampers = (
+            p.dw * np.einsum("...p,...pa->...a", ydh, jh)
+            + p.dt * (qdf @ _E_REL)[..., None] * _E_REL
+            + p.d * qdf[..., 3][..., None] * _E_S
+        )
+        terms = {"inertial": inertial, "gravity": gravity, "springs": springs, "dampers": dampers}
+        return M, terms, S
+
+    def _reduce_mat(self, M: np.ndarray) -> np.ndarray:
+        return M[..., self._free[:, None], self._free[None, :]]
+
+    def _mhs(self, q, qd):
+        M, terms, S = self._evaluate(self._full(q), self._full_rate(qd))
+        H = self._reduce_vec(sum(terms.values()))
+        return self._reduce_mat(M), H, S[..., self._free, :]
+
     def mass_matrix(self, q) -> np.ndarray:
         """Mass matrix M(q), shape (..., n, n), symmetric positive definite.
 
@@ -363,39 +413,8 @@ class CraneModel(SecondOrderSystem):
         -------
         numpy.ndarray
         """
-        qf = self._full(q)
-        J = self.kin.jacobians(qf, _MASS_POINTS)  # (..., 4, 2, 4)
-        M = np.einsum("p,...pia,...pib->...ab", self._masses, J, J) + self._inertia
-        return M[..., self._free[:, None], self._free[None, :]]
-
-    def _force_terms(self, qf: np.ndarray, qdf: np.ndarray) -> dict[str, np.ndarray]:
-        p = self.params
-        kin = self.kin
-        J = kin.jacobians(qf)  # all points (..., 9, 2, 4)
-        idx = {n: i for i, n in enumerate(POINTS)}
-        mp = [idx[n] for n in _MASS_POINTS]
-        bias = kin.biases(qf, qdf, _MASS_POINTS)
-        inertial = np.einsum("p,...pia,...pi->...a", self._masses, J[..., mp, :, :], bias)
-        gravity = p.g * np.einsum("p,...pa->...a", self._masses, J[..., mp, 1, :])
-        pos = kin.positions(qf)
-        jh = J[..., [idx["H1"], idx["H2"]], 1, :]  # vertical Jacobian rows (..., 2, 4)
-        yh = pos[..., [idx["H1"], idx["H2"]], 1]  # spring deflections from sea level
-        ydh = np.einsum("...pa,...a->...p", jh, qdf)
-        cable = pos[..., idx["CM2"], :] - pos[..., idx["B"], :]
-        jcable = J[..., idx["CM2"], :, :] - J[..., idx["B"], :, :]
-        e_s = np.array([0.0, 0.0, 0.0, 1.0])
-        e_rel = np.array([0.0, -1.0, 1.0, 0.0])  # th2 - th1
-        springs = (
-            p.kw * np.einsum("...p,...pa->...a", yh, jh)
-            + p.k1 * np.einsum("...i,...ia->...a", cable, jcable)
-            + p.k2 * (qf[..., 3] - p.l2 - p.l4)[..., None] * e_s
-        )
-        dampers = (
-            p.dw * np.einsum("...p,...pa->...a", ydh, jh)
-            + p.dt * (qdf @ e_rel)[..., None] * e_rel
-            + p.d * qdf[..., 3][..., None] * e_s
-        )
-        return {"inertial": inertial, "gravity": gravity, "springs": springs, "dampers": dampers}
+        M, _, _ = self._evaluate(self._full(q), None, want_terms=False)
+        return self._reduce_mat(M)
 
     def forces(self, q, qd) -> dict[str, np.ndarray]:
         """The terms of H(q, qd) by origin, each (..., n), on the left-hand side.
@@ -412,7 +431,7 @@ class CraneModel(SecondOrderSystem):
             terms ``sum m J^T Jdot qd``, ``dV_grav/dq``, ``dV_springs/dq`` and
             ``-Q_diss``. Their sum is :meth:`H`.
         """
-        terms = self._force_terms(self._full(q), self._full_rate(qd))
+        _, terms, _ = self._evaluate(self._full(q), self._full_rate(qd))
         return {k: self._reduce_vec(v) for k, v in terms.items()}
 
     def input_matrix(self, q) -> np.ndarray:
@@ -425,13 +444,7 @@ class CraneModel(SecondOrderSystem):
         q : array_like, shape (..., n)
             Coordinates.
         """
-        qf = self._full(q)
-        J = self.kin.jacobians(qf, ["H1", "H2"])[..., 1, :]  # (..., 2, 4)
-        S = np.zeros(qf.shape[:-1] + (4, 4), dtype=J.dtype)
-        S[..., :, 0] = J[..., 0, :]
-        S[..., :, 1] = J[..., 1, :]
-        S[..., :, 2] = [0.0, -1.0, 1.0, 0.0]
-        S[..., :, 3] = [0.0, 0.0, 0.0, 1.0]
+        _, _, S = self._evaluate(self._full(q), None, want_terms=False)
         return S[..., self._free, :]
 
     def potential_energy(self, q) -> np.ndarray:
@@ -445,10 +458,9 @@ class CraneModel(SecondOrderSystem):
         p = self.params
         qf = self._full(q)
         pos = self.kin.positions(qf)
-        idx = {n: i for i, n in enumerate(POINTS)}
-        y_mass = pos[..., [idx[n] for n in _MASS_POINTS], 1]
-        yh = pos[..., [idx["H1"], idx["H2"]], 1]
-        cable = pos[..., idx["CM2"], :] - pos[..., idx["B"], :]
+        y_mass = pos[..., _IDX["mass"], 1]
+        yh = pos[..., _IDX["H"], 1]
+        cable = pos[..., _IDX["CM2"], :] - pos[..., _IDX["B"], :]
         return (
             p.g * y_mass @ self._masses
             + 0.5 * p.kw * np.sum(yh**2, axis=-1)

@@ -109,7 +109,13 @@ def problem2_results(params: CraneParams | None = None) -> tuple[dict, dict]:
             "static_gain": float(asym.static_gain[0, 0]),
         },
         "residual_at_printed_point": printed_res,
-        "frequency_sensitivities": sens.as_dict(),
+        "frequency_sensitivities": {
+            "params": list(sens.params),
+            "omega": sens.omega.tolist(),
+            "normalized": sens.normalized.tolist(),
+            "absolute": sens.absolute.tolist(),
+            "equilibrium_resolved": sens.resolved,
+        },
         "free_s": {
             "equilibria": [e.as_dict() for e in free_eqs],
             "eigenvalues": [_c(z) for z in free_first.eigenvalues],
@@ -260,7 +266,16 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
     out += [
         "### 2.2h Sensitivity of the natural frequencies (p / w) dw/dp",
         "",
-        sens.table() if hasattr(sens, "table") else str(sens),
+        _table(
+            ["parameter"] + [f"mode {i + 1} ({d}, {w:.4f} rad/s)" for i, (d, w) in
+                             enumerate(zip(sens.dominant, sens.omega, strict=True))],
+            [[p] + [f"{v:+.4f}" for v in sens.normalized[i]] for i, p in enumerate(sens.params)],
+        ),
+        "",
+        "Total derivatives: the equilibrium is re-solved for each perturbed parameter. "
+        "Stiffer buoyancy (kw) and a wider hull (b) raise the pitch and heave frequencies, "
+        "as section 2.2h says, but they *lower* the arm mode; mass (m1, J1) lowers the "
+        "mode it dominates.",
         "",
     ]
     ff = obj["free_first"]
@@ -295,9 +310,14 @@ def _problem2_figures(obj: dict, out: Path) -> dict[str, str]:
 
     figs = {}
     figs["fig2_1"] = _save(plots.plot_equilibria(obj["model"], obj["equilibria"]), out, "fig2_1")
-    figs["fig2_2"] = _save(plots.plot_modes(obj["modes"]), out, "fig2_2")
+    figs["fig2_2"] = _save(plots.plot_mode_shapes(obj["modes"]), out, "fig2_2")
     figs["fig2_3"] = _save(
-        plots.plot_frf(obj["frf_damped"], obj["frf_undamped"], modes=obj["modes"]), out, "fig2_3"
+        plots.plot_frf(
+            obj["frf_damped"], obj["frf_undamped"], labels=["damped", "undamped"],
+            resonances=obj["modes"].omega, asymptotes=obj["asymptotes"],
+        ),
+        out,
+        "fig2_3",
     )
     return figs
 
