@@ -1,0 +1,61 @@
+"""The command line reproduces the report's results into a folder."""
+
+import json
+
+import numpy as np
+import pytest
+
+from crane_lti.cli import main
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("results")
+    assert main(["reproduce", "--out", str(out)]) == 0
+    return out, json.loads((out / "results.json").read_text())
+
+
+def test_problem2_keys_and_values(reproduced):
+    _, res = reproduced
+    p2 = res["problem2"]
+    assert p2["kw"] == pytest.approx(32e6)
+    eqs = p2["equilibria"]
+    assert len(eqs) == 8
+    assert all(set(e) == {"y1", "th1", "th2", "residual", "stable"} for e in eqs)
+    first = min(eqs, key=lambda e: abs(e["th2"] + 0.028829) + abs(e["th1"] + 0.057657))
+    assert (round(first["y1"], 6), round(first["th1"], 6), round(first["th2"], 6)) == (
+        -0.008309, -0.057657, -0.028829,
+    )
+    lin = p2["linearization"]
+    assert np.array(lin["M"]).shape == (3, 3) and lin["S"] == pytest.approx([0, -1, 1])
+    eig = np.array([complex(*z) for z in p2["eigenvalues"]])
+    assert sorted(np.round(eig.real, 4)) == sorted([-0.7336] * 2 + [-0.5301] * 2 + [-0.0393] * 2)
+    np.testing.assert_allclose(p2["undamped_frequencies"], [0.1047, 1.1324, 1.4464], atol=5e-5)
+    assert p2["undamped_frequencies"] == sorted(p2["undamped_frequencies"])
+    assert len(p2["mode_shapes"]) == 3 and all(max(map(abs, m)) == 1.0 for m in p2["mode_shapes"])
+    frf = p2["frf"]
+    np.testing.assert_allclose(frf["w"], np.logspace(-2, 1, 400))
+    assert len(frf["abs_undamped"]) == len(frf["abs_damped"]) == 400
+    free = p2["free_s"]
+    assert all(set(e) == {"y1", "th1", "th2", "s", "residual", "stable"} for e in free["equilibria"])
+    assert len(free["eigenvalues"]) == 8
+    assert all(z[0] < 0 for z in free["eigenvalues"])
+
+
+def test_markdown_report_and_figures(reproduced):
+    out, _ = reproduced
+    md = (out / "report.md").read_text()
+    assert "| ours | report |" in md and "**missed**" in md
+    for fig in ("fig2_1", "fig2_2", "fig2_3"):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
+        assert f"figures/{fig}.png" in md
+
+
+def test_parameter_override_and_bad_values(tmp_path, capsys):
+    assert main(["equilibria", "--set", "mL=0.6e6"]) == 0
+    eqs = json.loads(capsys.readouterr().out)
+    assert len(eqs) >= 2
+    with pytest.raises(SystemExit, match="m1 must be > 0"):
+        main(["equilibria", "--set", "m1=-3"])
+    with pytest.raises(SystemExit, match="unknown CraneParams field"):
+        main(["equilibria", "--set", "mass=3"])
