@@ -181,16 +181,16 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
     out += ["### 2.1b All equilibria (M = 0, th1 in [-pi/2, pi/2], th2 in [-pi, pi])", ""]
     rows = []
     for e in obj["equilibria"]:
-        listed = any(
-            np.allclose(e.q, r, atol=1e-5) for r in REPORT["equilibria"]
+        listed = [r for r in REPORT["equilibria"] if np.allclose(e.q, r, atol=1e-5)]
+        printed = (
+            "(" + ", ".join(f"{v:.6g}" for v in listed[0]) + ")" if listed else "**missed**"
         )
         rows.append(
-            [_fmt(e.q[0]), _fmt(e.q[1]), _fmt(e.q[2]), f"{e.residual:.2e}", e.verdict,
-             "yes" if listed else "**missed**"]
+            [_fmt(e.q[0]), _fmt(e.q[1]), _fmt(e.q[2]), f"{e.residual:.2e}", e.verdict, printed]
         )
     out += [
         _table(["y1 [m]", "th1 [rad]", "th2 [rad]", "residual [SI]", "stability",
-                "in report"], rows),
+                "report (y1, th1, th2)"], rows),
         "",
         f"The report lists 2 equilibria; the model has {len(obj['equilibria'])} in the box. "
         "Residuals are the norm of the static force at the unrounded solution. "
