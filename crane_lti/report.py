@@ -20,7 +20,7 @@ from .modal import asymptotes, eigen_analysis, frequency_sensitivities, frf, und
 from .nonlinear import CraneModel
 from .params import CraneParams
 
-__all__ = ["REPORT", "problem2_results", "reproduce"]
+__all__ = ["REPORT", "problem1_results", "problem2_results", "reproduce"]
 
 #: Values as printed in the source report (the first reference; see ERRATA.md).
 REPORT: dict[str, Any] = {
@@ -84,6 +84,9 @@ def problem2_results(params: CraneParams | None = None) -> tuple[dict, dict]:
     ref = dict(zip(model.coords, first.q, strict=True))
     free_first = nearest(free_eqs, ref, stable_only=True)
     printed_res, _ = equilibrium_residual(model, REPORT["equilibria"][0])
+    from .inverse import problem2_3_results
+
+    inverse = problem2_3_results(params)
     results = {
         "kw": kw,
         "equilibria": [e.as_dict() for e in eqs],
@@ -116,6 +119,7 @@ def problem2_results(params: CraneParams | None = None) -> tuple[dict, dict]:
             "absolute": sens.absolute.tolist(),
             "equilibrium_resolved": sens.resolved,
         },
+        "wave_forces_2_3": inverse,
         "free_s": {
             "equilibria": [e.as_dict() for e in free_eqs],
             "eigenvalues": [_c(z) for z in free_first.eigenvalues],
@@ -135,7 +139,74 @@ def problem2_results(params: CraneParams | None = None) -> tuple[dict, dict]:
         "sensitivities": sens,
         "free_equilibria": free_eqs,
         "free_first": free_first,
+        "inverse": inverse,
     }
+    return results, objects
+
+
+def problem1_results(params: CraneParams | None = None) -> tuple[dict, dict]:
+    """Problem 1: structure (1.1, 1.8, 1.9) and the seed scenario (1.7).
+
+    Parameters
+    ----------
+    params : CraneParams, optional
+        Parameters (default: PARAMETERS.md).
+
+    Returns
+    -------
+    results : dict
+        JSON-able dictionary (key ``problem1`` of results.json).
+    objects : dict
+        The result objects for figures and the Markdown report.
+    """
+    from .dependent import MULTIPLIER_MEANINGS, MULTIPLIER_UNITS, MULTIPLIERS, DependentModel
+    from .scenarios import seed_inputs
+    from .simulate import compare_stabilizations, seed_initial_state, seed_scenario_results
+    from .simulate import simulate as run
+    from .structure import actuation_analysis, check_minimal_coordinates, degrees_of_freedom
+
+    params = CraneParams() if params is None else params
+    dm = DependentModel(params)
+    x0 = seed_initial_state(params)
+    t_eval = np.arange(0.0, 301.0, 1.0)
+    runs = compare_stabilizations(dm, (0.0, 300.0), x0, seed_inputs(), t_eval=t_eval)
+    seed = runs["baumgarte"]["result"]
+    reduced = run(CraneModel(params), (0.0, 300.0), x0, seed_inputs(), t_eval=t_eval,
+                  method="DOP853", rtol=1e-10, atol=1e-10)
+    agreement = {}
+    for c in ("y1", "th1", "th2", "s"):
+        span = float(np.ptp(reduced[c])) or 1.0
+        agreement[c] = float(np.max(np.abs(seed[c] - reduced[c])) / span)
+    dof = degrees_of_freedom(dm)
+    act = actuation_analysis(dm)
+    checks = {
+        "q_alt": check_minimal_coordinates(["y1", "th1", "y2", "th3"], dm),
+        "q_red": check_minimal_coordinates(["y1", "th1", "th2", "s"], dm),
+    }
+    results = {
+        "seed_scenario": seed_scenario_results(params, result=seed),
+        "initial_state": x0.tolist(),
+        "multipliers": [
+            {"name": n, "unit": u, "meaning": m}
+            for n, u, m in zip(MULTIPLIERS, MULTIPLIER_UNITS, MULTIPLIER_MEANINGS, strict=True)
+        ],
+        "stabilization": {
+            k: {kk: v for kk, v in r.items() if kk != "result"} for k, r in runs.items()
+        },
+        "reduced_vs_dependent_max_rel_error": agreement,
+        "dof": {"dof": dof.dof, "ranks": list(dof.ranks), "gruebler": dof.gruebler},
+        "actuation": {
+            "n": act.n, "p": act.p, "actuators": list(act.actuators),
+            "disturbances": list(act.disturbances), "underactuated": act.underactuated,
+        },
+        "minimal_coordinates": {
+            k: {"coords": list(v.coords), "valid": v.valid,
+                "unrecoverable": list(v.unrecoverable), "message": v.message}
+            for k, v in checks.items()
+        },
+    }
+    objects = {"seed": seed, "reduced": reduced, "runs": runs, "dof": dof, "actuation": act,
+               "checks": checks}
     return results, objects
 
 
@@ -278,6 +349,30 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
         "mode it dominates.",
         "",
     ]
+    table = res["wave_forces_2_3"]["table"]
+    rows = []
+    for sig, items in table.items():
+        for key, v in items.items():
+            rows.append([sig, key, f"{v['ours']:.5g}", f"{v['report']:.5g}"])
+    out += [
+        "### 2.3 Wave forces from the measured boat motion",
+        "",
+        "y1 = 1.55 + 1.16 sin(0.2 t - pi/4), th1 = -0.06 + 0.09 sin(0.2 t + pi/6) "
+        "(offsets reconstructed in PARAMETERS.md), th2(0) = -0.0623, th2'(0) = -0.0011, "
+        "M = 0, s locked. th2 is integrated from its own row of the model (not (2.34), "
+        "which has y1_dot for y1_ddot and drops M: ERRATA 3, 8); the boat rows then give "
+        "(Fw1, Fw2).",
+        "",
+        _table(["signal", "statistic", "ours", "report"], rows),
+        "",
+        "Means are time averages over [0, 300] s, amplitudes half peak-to-peak, periods "
+        "the spacing of upward zero crossings (the report's 31.41 s is 10 pi = 31.416 s "
+        "truncated). The amplitudes and the final th2 reproduce the report; its means do "
+        "not, under any plain average we tried.",
+        "",
+    ]
+    if "fig2_4" in figs:
+        out += [f"![Figure 2.4: wave forces and th2]({figs['fig2_4']})", ""]
     ff = obj["free_first"]
     out += [
         "### The 4-DOF model (s free, all inputs zero)",
@@ -292,6 +387,67 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
         + ", ".join(_fmt_c(z) for z in ff.eigenvalues),
         "",
     ]
+    return "\n".join(out)
+
+
+def _problem1_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
+    seed = res["seed_scenario"]
+    out = ["## Problem 1 (s free, dependent coordinates)", ""]
+    dof, act, checks = obj["dof"], obj["actuation"], obj["checks"]
+    out += [
+        "### 1.1, 1.8, 1.9 Structure",
+        "",
+        _table(
+            ["question", "ours", "report"],
+            [
+                ["DOF (9 - rank W^T)", f"{dof.dof} (rank {max(dof.ranks)} at "
+                 f"{len(dof.ranks)} random configurations)", "4 (Grübler)"],
+                ["actuation", act.summary(), "p = 2 < n = 4, underactuated"],
+                ["q_alt = (y1, th1, y2, th3)", checks["q_alt"].message,
+                 "not valid (reason given: y2 is determined by y1, th1, th3)"],
+                ["q = (y1, th1, th2, s)", checks["q_red"].message, "valid"],
+            ],
+        ),
+        "",
+        "### 1.7 Seed scenario (300 s, Baumgarte alpha = 10, beta = 1)",
+        "",
+        "Start at rest at the stable 4-DOF equilibrium "
+        f"{np.round(res['initial_state'][:4], 6).tolist()} (y1, th1, th2, s); wave forces "
+        "Fw1 = 1e8 sin^2(0.1 t + pi/4), Fw2 = 1e8 sin^2(0.1 t); M and F ramp to 8e7 N m and "
+        "1e7 N over [15, 50] s. The torque exceeds every restoring moment, so the arm keeps "
+        "turning (th2 unwrapped; PARAMETERS.md).",
+        "",
+        _table(
+            ["at t = 300 s", "y1 [m]", "th1 [rad]", "th2 [rad]", "s [m]", "xP [m]", "yP [m]"],
+            [["value"] + [f"{seed[k][-1]:.6g}" for k in ("y1", "th1", "th2", "s", "xP", "yP")]],
+        ),
+        "",
+        _table(
+            ["stabilization", "max abs(h)", "RHS evaluations", "wall time [s]", "report"],
+            [
+                [k, f"{r['max_abs_h']:.2e}", r["nfev"], f"{r['wall_time_s']:.3f}",
+                 "O(1e-5) in the caption of Fig. 1.3, O(1e-6) in the text (ERRATA 4)"
+                 if k == "baumgarte" else ""]
+                for k, r in res["stabilization"].items()
+            ],
+        ),
+        "",
+        "Reduced (y1, th1, th2, s) against dependent (9 coordinates) simulation, max error "
+        "relative to the range of each coordinate: "
+        + ", ".join(f"{k} {v:.1e}" for k, v in res["reduced_vs_dependent_max_rel_error"].items()),
+        "",
+        "Multipliers (sign convention of (1.85), W^T = dh/dq; ERRATA 2 swaps the report's "
+        "lambda4, lambda5):",
+        "",
+        _table(["multiplier", "unit", "meaning", "at t = 300 s"],
+               [[m["name"], m["unit"], m["meaning"], f"{seed['lambda'][i][-1]:.4g}"]
+                for i, m in enumerate(res["multipliers"])]),
+        "",
+    ]
+    for key, caption in (("fig1_1", "coordinates"), ("fig1_2", "Lagrange multipliers"),
+                         ("fig1_3", "constraint violations")):
+        if key in figs:
+            out += [f"![Figure {key[3]}.{key[5]}: {caption}]({figs[key]})", ""]
     return "\n".join(out)
 
 
@@ -322,6 +478,13 @@ def _problem2_figures(obj: dict, out: Path) -> dict[str, str]:
     return figs
 
 
+def _problem1_figures(obj: dict, out: Path) -> dict[str, str]:
+    from .plotting.simulation import plot_seed_figures
+
+    figs = plot_seed_figures(obj["seed"])
+    return {f"fig1_{i + 1}": _save(f, out, f"fig1_{i + 1}") for i, f in enumerate(figs)}
+
+
 def reproduce(
     out_dir: str | Path,
     params: CraneParams | None = None,
@@ -350,14 +513,20 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     params = CraneParams() if params is None else params
     t0 = time.perf_counter()
+    p1, obj1 = problem1_results(params)
     p2, obj2 = problem2_results(params)
-    results: dict[str, Any] = {"params": params.as_dict(), "problem2": p2}
-    figs = _problem2_figures(obj2, out) if figures else {}
+    results: dict[str, Any] = {"params": params.as_dict(), "problem1": p1, "problem2": p2}
+    figs = {}
+    if figures:
+        figs.update(_problem1_figures(obj1, out))
+        figs.update(_problem2_figures(obj2, out))
     md = [
         "# crane_lti: reproduction of the report",
         "",
         "Our values beside the values printed in the report "
         "(`shared/seed/000_5cd69c0b3e84197c.txt`). Parameters: `shared/PARAMETERS.md`.",
+        "",
+        _problem1_markdown(p1, obj1, figs),
         "",
         _problem2_markdown(p2, obj2, figs),
     ]

@@ -1066,9 +1066,9 @@ PROBLEM2_EQUILIBRIUM = (-0.008309, -0.057657, -0.028829)
 def seed_initial_state(params=None) -> np.ndarray:
     """Rest state at the static equilibrium of the 4-DOF model with zero inputs.
 
-    The equilibrium nearest the first Problem 2 equilibrium, found with
-    :func:`scipy.optimize.root` on :meth:`CraneModel.static_force` from
-    ``(q_e, s = 20 - 2 sin th2)``.
+    The equilibrium reached from ``(q_e, s = 20 - 2 sin th2)``, q_e the first Problem 2
+    equilibrium: the stable one nearest to it (checked against
+    :func:`crane_lti.equilibria.find_equilibria` in the tests).
 
     Parameters
     ----------
@@ -1085,20 +1085,14 @@ def seed_initial_state(params=None) -> np.ndarray:
     ConvergenceError
         If the root finder fails.
     """
-    from scipy.optimize import root
+    from .equilibria import solve_equilibrium
 
-    cm = CraneModel(params)
     y1, th1, th2 = PROBLEM2_EQUILIBRIUM
-    q_guess = np.array([y1, th1, th2, 20.0 - 2.0 * np.sin(th2)])
-    sol = root(cm.static_force, q_guess, method="hybr", options={"xtol": 1e-14})
-    res = float(np.max(np.abs(cm.static_force(sol.x))))
-    scale = cm.params.g * cm.params.total_mass * max(cm.params.l1, 1.0)
-    if not sol.success or res > 1e-9 * scale:
-        raise ConvergenceError(f"seed equilibrium not found: {sol.message} (residual {res:.3e})")
-    return np.concatenate([sol.x, np.zeros(4)])
+    q = solve_equilibrium(CraneModel(params), [y1, th1, th2, 20.0 - 2.0 * np.sin(th2)])
+    return np.concatenate([q, np.zeros(4)])
 
 
-def seed_scenario_results(params=None) -> dict:
+def seed_scenario_results(params=None, result: SimulationResult | None = None) -> dict:
     """The seed scenario of section 1.7 as plain JSON-able data (``problem1.seed_scenario``).
 
     300 s from rest at :func:`seed_initial_state`, inputs
@@ -1109,6 +1103,8 @@ def seed_scenario_results(params=None) -> dict:
     ----------
     params : CraneParams, optional
         Parameters (defaults if omitted).
+    result : SimulationResult, optional
+        An existing :func:`seed_scenario_simulation` result to convert (default: run it).
 
     Returns
     -------
@@ -1118,7 +1114,7 @@ def seed_scenario_results(params=None) -> dict:
         ``h_norm_max`` (max over time of the Euclidean norm of h), ``rhs_evals``,
         ``wall_time_s``.
     """
-    res = seed_scenario_simulation(params)
+    res = seed_scenario_simulation(params) if result is None else result
     d = {k: res[k].tolist() for k in ("y1", "th1", "th2", "s", "xP", "yP")}
     return {
         "t": res.t.tolist(),

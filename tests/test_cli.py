@@ -24,7 +24,9 @@ def test_problem2_keys_and_values(reproduced):
     assert all(set(e) == {"y1", "th1", "th2", "residual", "stable"} for e in eqs)
     first = min(eqs, key=lambda e: abs(e["th2"] + 0.028829) + abs(e["th1"] + 0.057657))
     assert (round(first["y1"], 6), round(first["th1"], 6), round(first["th2"], 6)) == (
-        -0.008309, -0.057657, -0.028829,
+        -0.008309,
+        -0.057657,
+        -0.028829,
     )
     lin = p2["linearization"]
     assert np.array(lin["M"]).shape == (3, 3) and lin["S"] == pytest.approx([0, -1, 1])
@@ -37,16 +39,46 @@ def test_problem2_keys_and_values(reproduced):
     np.testing.assert_allclose(frf["w"], np.logspace(-2, 1, 400))
     assert len(frf["abs_undamped"]) == len(frf["abs_damped"]) == 400
     free = p2["free_s"]
-    assert all(set(e) == {"y1", "th1", "th2", "s", "residual", "stable"} for e in free["equilibria"])
+    assert all(
+        set(e) == {"y1", "th1", "th2", "s", "residual", "stable"} for e in free["equilibria"]
+    )
     assert len(free["eigenvalues"]) == 8
     assert all(z[0] < 0 for z in free["eigenvalues"])
+
+
+def test_problem1_keys_and_values(reproduced):
+    _, res = reproduced
+    seed = res["problem1"]["seed_scenario"]
+    assert set(seed) >= {
+        "t",
+        "y1",
+        "th1",
+        "th2",
+        "s",
+        "xP",
+        "yP",
+        "lambda",
+        "h_norm_max",
+        "rhs_evals",
+        "wall_time_s",
+    }
+    np.testing.assert_allclose(seed["t"], np.arange(0.0, 301.0, 1.0))
+    assert all(len(seed[k]) == 301 for k in ("y1", "th1", "th2", "s", "xP", "yP"))
+    assert len(seed["lambda"]) == 5 and all(len(v) == 301 for v in seed["lambda"])
+    assert 0 < seed["h_norm_max"] < 1e-6 and seed["rhs_evals"] > 0
+    assert seed["th2"][-1] > 2 * np.pi  # the arm turns: th2 unwrapped
+    p1 = res["problem1"]
+    assert p1["stabilization"]["projection"]["max_abs_h"] < 1e-10
+    assert max(p1["reduced_vs_dependent_max_rel_error"].values()) < 1e-6
+    assert p1["dof"]["dof"] == 4 and p1["actuation"]["p"] == 2
+    assert p1["minimal_coordinates"]["q_alt"]["unrecoverable"] == ["s"]
 
 
 def test_markdown_report_and_figures(reproduced):
     out, _ = reproduced
     md = (out / "report.md").read_text()
     assert "| ours | report |" in md and "**missed**" in md
-    for fig in ("fig2_1", "fig2_2", "fig2_3"):
+    for fig in ("fig1_1", "fig1_2", "fig1_3", "fig2_1", "fig2_2", "fig2_3"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
         assert f"figures/{fig}.png" in md
 
