@@ -475,6 +475,9 @@ def _problem2_figures(obj: dict, out: Path) -> dict[str, str]:
         out,
         "fig2_3",
     )
+    from .plotting.inverse import plot_wave_forces
+
+    figs["fig2_4"] = _save(plot_wave_forces(obj["inverse"]), out, "fig2_4")
     return figs
 
 
