@@ -53,9 +53,9 @@ def plot_wave_forces(data, fig=None, title: str | None = None):
         fig = plt.figure(figsize=(8, 7))
     axes = fig.subplots(3, 1, sharex=True)
     specs = [
-        ("Fw1", s["Fw1"] / 1e6, r"$F_{w1}$ [MN]", "C0"),
-        ("Fw2", s["Fw2"] / 1e6, r"$F_{w2}$ [MN]", "C1"),
-        ("th2", s["th2"], r"$\theta_2$ [rad]", "C2"),
+        ("Fw1", s["Fw1"] / 1e6, "Fw1 [MN]", "C0"),
+        ("Fw2", s["Fw2"] / 1e6, "Fw2 [MN]", "C1"),
+        ("th2", s["th2"], "th2 [rad]", "C2"),
     ]
     for ax, (name, values, label, color) in zip(axes, specs, strict=True):
         ax.plot(s["t"], values, color=color, label=name)
