@@ -55,6 +55,7 @@ from numba import njit
 
 from .geometry import COORDS, INPUTS, Kinematics, body_offsets
 from .params import CraneParams
+from .validation import as_array
 
 __all__ = [
     "DEPENDENT_COORDS",
@@ -472,19 +473,6 @@ def _to_reduced(y, out):
 # ---------------------------------------------------------------------------------
 # Python face
 # ---------------------------------------------------------------------------------
-def _vec(value, name: str, n: int) -> np.ndarray:
-    """A float array with last axis n, finite, or a clear error naming ``name``."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be numeric, got {value!r}") from None
-    if arr.ndim == 0 or arr.shape[-1] != n:
-        raise ValueError(f"{name} must have shape (..., {n}), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains non-finite values (NaN or inf)")
-    return arr
-
-
 class DependentModel:
     """The crane in the nine dependent coordinates with five constraints.
 
@@ -571,7 +559,7 @@ class DependentModel:
     def _inputs(self, u, lead) -> np.ndarray:
         if u is None:
             return np.zeros(tuple(lead) + (4,))
-        return _vec(u, "u", 4)
+        return as_array(u, "u", 4, real=True)
 
     # ------------------------------------------------------------------ terms
     def constraints(self, q) -> np.ndarray:
@@ -582,7 +570,7 @@ class DependentModel:
         q : array_like, shape (..., 9)
             Dependent coordinates.
         """
-        return self._map(_constraints, (5,), _vec(q, "q", 9))
+        return self._map(_constraints, (5,), as_array(q, "q", 9, real=True))
 
     def constraint_jacobian(self, q) -> np.ndarray:
         """``W^T(q) = dh/dq``, shape (..., 5, 9).
@@ -592,7 +580,7 @@ class DependentModel:
         q : array_like, shape (..., 9)
             Dependent coordinates.
         """
-        return self._map(_jacobian, (5, 9), _vec(q, "q", 9))
+        return self._map(_jacobian, (5, 9), as_array(q, "q", 9, real=True))
 
     def convective(self, q, qd) -> np.ndarray:
         """``w_bar = (dW^T/dt) qd`` (exact), shape (..., 5): ``hdd = W^T qdd + w_bar``.
@@ -602,7 +590,8 @@ class DependentModel:
         q, qd : array_like, shape (..., 9)
             Dependent coordinates and rates.
         """
-        return self._map(_convective, (5,), _vec(q, "q", 9), _vec(qd, "qd", 9))
+        q = as_array(q, "q", 9, real=True)
+        return self._map(_convective, (5,), q, as_array(qd, "qd", 9, real=True))
 
     def mass_matrix(self, q) -> np.ndarray:
         """Mass matrix M(q), shape (..., 9, 9), of (1.22)-(1.27) with the load at P.
@@ -612,7 +601,7 @@ class DependentModel:
         q : array_like, shape (..., 9)
             Dependent coordinates.
         """
-        return self._map(_mass_matrix, (9, 9), _vec(q, "q", 9))
+        return self._map(_mass_matrix, (9, 9), as_array(q, "q", 9, real=True))
 
     def input_matrix(self, q) -> np.ndarray:
         """Input matrix S(q), shape (..., 9, 4), columns (Fw1, Fw2, M, F).
@@ -622,7 +611,7 @@ class DependentModel:
         q : array_like, shape (..., 9)
             Dependent coordinates.
         """
-        return self._map(_input_matrix, (9, 4), _vec(q, "q", 9))
+        return self._map(_input_matrix, (9, 4), as_array(q, "q", 9, real=True))
 
     def forces(self, q, qd) -> dict[str, np.ndarray]:
         """The terms of H(q, qd) by origin, each (..., 9), left-hand side.
@@ -637,8 +626,8 @@ class DependentModel:
         dict
             ``{"inertial", "gravity", "springs", "dampers"}``; their sum is :meth:`H`.
         """
-        q = _vec(q, "q", 9)
-        qd = _vec(qd, "qd", 9)
+        q = as_array(q, "q", 9, real=True)
+        qd = as_array(qd, "qd", 9, real=True)
 
         def both(qk, qdk, P, out):
             H = np.empty(9)
@@ -676,7 +665,7 @@ class DependentModel:
         lam : numpy.ndarray, shape (..., 5)
             Multipliers named by :attr:`multipliers`.
         """
-        x = _vec(x, "x", 18)
+        x = as_array(x, "x", 18, real=True)
         u = self._inputs(u, x.shape[:-1])
         alpha, beta = _check_baumgarte(alpha, beta)
         lead = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
@@ -703,7 +692,7 @@ class DependentModel:
         -------
         numpy.ndarray
         """
-        x = _vec(x, "x", 18)
+        x = as_array(x, "x", 18, real=True)
         qdd, _ = self.solve(x, u, alpha, beta)
         return np.concatenate([np.broadcast_to(x[..., 9:], qdd.shape), qdd], axis=-1)
 
@@ -715,7 +704,7 @@ class DependentModel:
         x : array_like, shape (..., 18)
             States (q, qd).
         """
-        x = _vec(x, "x", 18)
+        x = as_array(x, "x", 18, real=True)
         M = self.mass_matrix(x[..., :9])
         qd = x[..., 9:]
         return 0.5 * np.einsum("...a,...ab,...b->...", qd, M, qd)
@@ -728,7 +717,7 @@ class DependentModel:
         q : array_like, shape (..., 9)
             Dependent coordinates.
         """
-        q = _vec(q, "q", 9)
+        q = as_array(q, "q", 9, real=True)
         P = self._P
         th1, th3 = q[..., 2], q[..., 8]
         c1, s1 = np.cos(th1), np.sin(th1)
@@ -758,7 +747,7 @@ class DependentModel:
         x : array_like, shape (..., 18)
             States (q, qd).
         """
-        x = _vec(x, "x", 18)
+        x = as_array(x, "x", 18, real=True)
         return self.kinetic_energy(x) + self.potential_energy(x[..., :9])
 
     # ------------------------------------------------------------------ maps
@@ -771,7 +760,7 @@ class DependentModel:
         q : array_like, shape (..., 9)
             Dependent coordinates.
         """
-        q = _vec(q, "q", 9)
+        q = as_array(q, "q", 9, real=True)
         th2 = q[..., 5]
         return np.cos(th2) * (q[..., 6] - q[..., 3]) + np.sin(th2) * (q[..., 7] - q[..., 4])
 
@@ -785,7 +774,8 @@ class DependentModel:
         x : array_like, shape (..., 18)
             States (q, qd).
         """
-        return self._map(lambda y, P, out: _to_reduced(y, out), (8,), _vec(x, "x", 18))
+        x = as_array(x, "x", 18, real=True)
+        return self._map(lambda y, P, out: _to_reduced(y, out), (8,), x)
 
     def from_reduced(self, q, qd=None) -> np.ndarray:
         """Consistent dependent state from reduced coordinates and rates.
@@ -803,8 +793,8 @@ class DependentModel:
             ``(q, qd)`` in dependent coordinates, with ``h = 0`` and ``W^T qd = 0``
             to rounding.
         """
-        q = _vec(q, "q", 4)
-        qd = np.zeros_like(q) if qd is None else _vec(qd, "qd", 4)
+        q = as_array(q, "q", 4, real=True)
+        qd = np.zeros_like(q) if qd is None else as_array(qd, "qd", 4, real=True)
         q, qd = np.broadcast_arrays(q, qd)
         poses = self.kin.body_poses(q)
         J = self.kin.jacobians(q, ["CM1", "CM2", "CM3"])  # (..., 3, 2, 4)
@@ -838,7 +828,7 @@ class DependentModel:
         """
         from .errors import ConvergenceError
 
-        x = _vec(x, "x", 18)
+        x = as_array(x, "x", 18, real=True)
         out = np.array(x, dtype=float, copy=True)
         flat = out.reshape(-1, 18)
         for k in range(flat.shape[0]):
@@ -859,7 +849,7 @@ class DependentModel:
         q : array_like, shape (..., 9)
             Dependent coordinates.
         """
-        q = _vec(q, "q", 9)
+        q = as_array(q, "q", 9, real=True)
         th2 = q[..., 5]
         c2, s2 = np.cos(th2), np.sin(th2)
         dx = q[..., 6] - q[..., 3]

@@ -26,6 +26,7 @@ import numpy as np
 
 from .geometry import COORDS, INPUTS, POINTS, Kinematics, check_names
 from .params import CraneParams
+from .validation import as_array
 
 __all__ = ["CraneModel", "SecondOrderSystem", "FORCE_TERMS"]
 
@@ -41,21 +42,6 @@ _IDX = {
 }
 _E_S = np.array([0.0, 0.0, 0.0, 1.0])  # virtual work of a force along s
 _E_REL = np.array([0.0, -1.0, 1.0, 0.0])  # a torque between arm and boat, th2 - th1
-
-
-def _as_array(value, name: str, last: int | None = None) -> np.ndarray:
-    """Convert to a float or complex array, checking finiteness and the last axis."""
-    arr = np.asarray(value)
-    if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.complexfloating)):
-        try:
-            arr = arr.astype(float)
-        except (TypeError, ValueError):
-            raise TypeError(f"{name} must be numeric, got {value!r}") from None
-    if last is not None and (arr.ndim == 0 or arr.shape[-1] != last):
-        raise ValueError(f"{name} must have shape (..., {last}), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains non-finite values (NaN or inf)")
-    return arr
 
 
 class SecondOrderSystem:
@@ -108,7 +94,7 @@ class SecondOrderSystem:
     def _inputs(self, u, shape: tuple[int, ...]) -> np.ndarray:
         if u is None:
             return np.zeros(shape + (len(self.inputs),))
-        return _as_array(u, "u", len(self.inputs))
+        return as_array(u, "u", len(self.inputs))
 
     def split_state(self, x) -> tuple[np.ndarray, np.ndarray]:
         """Split a state (..., 2n) into coordinates and rates, checking it.
@@ -118,7 +104,7 @@ class SecondOrderSystem:
         x : array_like, shape (..., 2n)
             States (q, qd).
         """
-        x = _as_array(x, "x", 2 * self.n)
+        x = as_array(x, "x", 2 * self.n)
         return x[..., : self.n], x[..., self.n :]
 
     def H(self, q, qd) -> np.ndarray:
@@ -153,7 +139,7 @@ class SecondOrderSystem:
         u : array_like, shape (..., 4), optional
             Inputs; zero if omitted.
         """
-        qdd = _as_array(qdd, "qdd", self.n)
+        qdd = as_array(qdd, "qdd", self.n)
         M, H, S = self._mhs(q, qd)
         u = self._inputs(u, np.shape(q)[:-1])
         return (
@@ -207,7 +193,7 @@ class SecondOrderSystem:
         q, qd : array_like, shape (..., n)
             Coordinates and rates.
         """
-        qd = _as_array(qd, "qd", self.n)
+        qd = as_array(qd, "qd", self.n)
         return 0.5 * np.einsum("...a,...ab,...b->...", qd, self.mass_matrix(q), qd)
 
     def output_names(self) -> tuple[str, ...]:
@@ -225,7 +211,7 @@ class SecondOrderSystem:
             Signals from :meth:`output_names` (default: the coordinates).
         """
         names = check_names(self.coords if names is None else names, self.output_names(), "output")
-        x = _as_array(x, "x", 2 * self.n)
+        x = as_array(x, "x", 2 * self.n)
         return np.stack([x[..., self.states.index(n)] for n in names], axis=-1)
 
     def to_iosys(self, outputs: Sequence[str] | None = None, name: str = "crane"):
@@ -343,14 +329,14 @@ class CraneModel(SecondOrderSystem):
     # ------------------------------------------------------------------ helpers
     def _full(self, q, name: str = "q") -> np.ndarray:
         """Coordinates (..., n) -> full (..., 4), inserting the locked s."""
-        q = _as_array(q, name, self.n)
+        q = as_array(q, name, self.n)
         if self.lock_s is None:
             return q
         s = np.full(q.shape[:-1] + (1,), self.lock_s, dtype=q.dtype)
         return np.concatenate([q, s], axis=-1)
 
     def _full_rate(self, qd, name: str = "qd") -> np.ndarray:
-        qd = _as_array(qd, name, self.n)
+        qd = as_array(qd, name, self.n)
         if self.lock_s is None:
             return qd
         return np.concatenate([qd, np.zeros(qd.shape[:-1] + (1,), dtype=qd.dtype)], axis=-1)
@@ -514,7 +500,7 @@ class CraneModel(SecondOrderSystem):
         numpy.ndarray
         """
         names = check_names(self.coords if names is None else names, self.output_names(), "output")
-        x = _as_array(x, "x", 2 * self.n)
+        x = as_array(x, "x", 2 * self.n)
         q = self._full(x[..., : self.n])
         cols = []
         pts = None
