@@ -213,6 +213,16 @@ class LinearPlant(SecondOrderSystem):
     def __repr__(self) -> str:
         return f"LinearPlant(coords={self.coords}, q0={self.linear.q0})"
 
+    def full_coordinates(self, q) -> np.ndarray:
+        """Coordinates completed to (y1, th1, th2, s), as in the model linearized.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates.
+        """
+        return self.linear.model.full_coordinates(q)
+
     def mass_matrix(self, q) -> np.ndarray:
         """Constant mass matrix, broadcast to the batch of ``q``.
 

@@ -53,6 +53,7 @@ from .dependent import (
 )
 from .errors import ConvergenceError
 from .geometry import COORDS, INPUTS, POINTS, Kinematics, check_names
+from .linearize import LinearPlant
 from .nonlinear import CraneModel
 
 __all__ = [
@@ -712,7 +713,7 @@ def _warmup(model: DependentModel) -> None:
 
 
 def simulate(
-    model: DependentModel | CraneModel,
+    model: DependentModel | CraneModel | LinearPlant,
     t_span: tuple[float, float],
     x0,
     inputs=None,
@@ -737,7 +738,7 @@ def simulate(
 
     Parameters
     ----------
-    model : DependentModel or CraneModel
+    model : DependentModel, CraneModel or LinearPlant
         The 9-coordinate model, or the reduced model (any ``lock_s``).
     t_span : (float, float)
         Start and end time [s].
@@ -811,11 +812,12 @@ def simulate(
     """
     if isinstance(model, DependentModel):
         kind = "dependent"
-    elif isinstance(model, CraneModel):
+    elif isinstance(model, CraneModel | LinearPlant):
         kind = "reduced"
     else:
         raise TypeError(
-            f"model must be a DependentModel or a CraneModel, got {type(model).__name__}"
+            "model must be a DependentModel, a CraneModel or a LinearPlant, got "
+            f"{type(model).__name__}"
         )
     check_names(method, METHODS, "method")
     if stabilization is not None:
@@ -974,8 +976,8 @@ def _run_scipy_dependent(model, t_span, x0, inp, method, a, b, rtol, atol, max_s
     return Y, sol.t, U, st, wall
 
 
-def _simulate_reduced(model: CraneModel, t_span, x0, inp, method, rtol, atol, max_step,
-                      first_step, t_eval) -> SimulationResult:
+def _simulate_reduced(model: CraneModel | LinearPlant, t_span, x0, inp, method, rtol, atol,
+                      max_step, first_step, t_eval) -> SimulationResult:
     n = model.n
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (2 * n,):
