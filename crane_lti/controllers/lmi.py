@@ -1,0 +1,450 @@
+"""State-feedback synthesis by linear matrix inequalities (cvxpy, CLARABEL).
+
+Sign convention: ``u = -K x`` as for :func:`~crane_lti.controllers.lqr`, so with the
+LMI variables ``X = X^T > 0`` and ``Y`` the gain is ``K = -Y X^-1`` and
+``(A - B K) X + X (A - B K)^T = A X + X A^T + B Y + Y^T B^T``.
+
+* :func:`lmi_decay`: a guaranteed decay rate ``alpha``,
+  ``A X + X A^T + B Y + Y^T B^T + 2 alpha X < 0``, i.e. every closed-loop
+  eigenvalue has ``Re <= -alpha``. With ``minimize_gain`` (default) also
+  ``X >= I`` and ``[[kappa I, Y], [Y^T, X]] >= 0``, minimizing ``kappa``: then
+  ``||K_s||_2 <= sqrt(kappa)`` for the gain in scaled units.
+* :func:`hinf_state_feedback`: the bounded-real-lemma LMI for the closed loop from
+  the disturbances ``w`` (wave forces) to ``z = (performance outputs, weighted
+  inputs)``, minimizing ``gamma``; the achieved ``||T_zw||_inf`` is evaluated
+  independently on a frequency grid (:func:`peak_gain`) and by a Hamiltonian test.
+
+**Scaling.** The crane's B has entries 1e-10 .. 1e-8 per N or N m: the LMIs are set
+up in scaled variables ``x = T_x x_s``, ``u = T_u u_s`` (``T`` = maximum deviations of
+:data:`MAX_DEVIATION`: e.g. M in units of 2e7 N m, th2 of 0.05 rad), the wave
+forces in units of 1e6 N and the performance outputs in units of their maximum
+deviations, so that CLARABEL sees numbers of order one. The H-infinity ``gamma`` is
+therefore the dimensionless gain from normalized wave forces to normalized
+performance. Gains are returned in SI units. SCS was seen to report "optimal" with
+a destabilizing gain, hence CLARABEL and an eigenvalue check after every solve.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConvergenceError
+from ..geometry import check_names
+from ._plant import active_inputs, as_plant, check_deviations, fmt_eigs, max_deviation, sort_eigs
+from .observers import DISTURBANCES
+from .statefeedback import ACTUATORS, StateFeedback, _check_stabilizable, _scaled
+
+__all__ = ["HinfStateFeedback", "lmi_decay", "hinf_state_feedback", "peak_gain",
+           "hamiltonian_bound"]
+
+#: Default performance outputs of the H-infinity design: load height and pitch.
+PERFORMANCE: tuple[str, ...] = ("yP", "th1")
+
+
+def _solve(problem, solver: str, solver_options: Mapping | None, what: str) -> float:
+    import cvxpy as cp
+
+    t0 = time.perf_counter()
+    try:
+        problem.solve(solver=solver, **dict(solver_options or {}))
+    except cp.error.SolverError as exc:
+        raise ConvergenceError(f"{what}: solver {solver} failed: {exc}") from exc
+    elapsed = time.perf_counter() - t0
+    if problem.status != cp.OPTIMAL:
+        raise ConvergenceError(f"{what}: solver {solver} returned status {problem.status!r} "
+                               "(infeasible or inaccurate)")
+    return elapsed
+
+
+def _sym(M):
+    return 0.5 * (M + M.T)
+
+
+def lmi_decay(
+    lin,
+    alpha: float,
+    inputs: Sequence[str] | str | None = None,
+    *,
+    minimize_gain: bool = True,
+    margin: float = 1e-6,
+    max_states: Mapping[str, float] | None = None,
+    max_inputs: Mapping[str, float] | None = None,
+    solver: str = "CLARABEL",
+    solver_options: Mapping | None = None,
+) -> StateFeedback:
+    """State feedback with a guaranteed decay rate: ``Re(eig(A - B K)) <= -alpha``.
+
+    Parameters
+    ----------
+    lin : LinearModel or control.StateSpace
+        The linear plant.
+    alpha : float
+        Decay rate [1/s], >= 0.
+    inputs : str or sequence of str, optional
+        Actuated inputs (default as in :func:`lqr`).
+    minimize_gain : bool, optional
+        Normalize ``X >= I`` and minimize the bound ``kappa`` on the squared scaled
+        gain (default). If False, only feasibility with ``X >= I`` is asked for and
+        the gain can be large.
+    margin : float, optional
+        The strict inequality is imposed as ``<= -margin I`` (scaled units).
+    max_states, max_inputs : mapping, optional
+        Maximum-deviation overrides for the scaling.
+    solver : str, optional
+        cvxpy solver (default ``"CLARABEL"``).
+    solver_options : mapping, optional
+        Keyword arguments for ``problem.solve``.
+
+    Returns
+    -------
+    StateFeedback
+        ``method="lmi-decay"``; ``P = X^-1`` in SI units is a Lyapunov matrix of the
+        closed loop; ``info`` holds ``alpha``, ``kappa`` (bound on the squared
+        scaled gain), ``scaled_gain_norm``, ``solve_time`` [s] and ``status``.
+
+    Raises
+    ------
+    ValueError
+        Bad ``alpha``, unknown names, a plant that is not stabilizable.
+    ConvergenceError
+        If the solver status is not optimal (e.g. ``alpha`` not achievable) or the
+        closed loop misses the decay rate.
+    """
+    import cvxpy as cp
+
+    alpha = float(alpha)
+    if not (np.isfinite(alpha) and alpha >= 0):
+        raise ValueError(f"alpha must be a finite decay rate >= 0, got {alpha!r}")
+    plant = as_plant(lin)
+    names = active_inputs(plant, inputs, ACTUATORS)
+    max_states = check_deviations(max_states, plant.states, "max_states")
+    max_inputs = check_deviations(max_inputs, names, "max_inputs")
+    Tx, Tu, As, Bs = _scaled(plant, names, max_states, max_inputs)
+    _check_stabilizable(As, Bs, names, full=False)
+    n, m = Bs.shape
+    X = cp.Variable((n, n), symmetric=True)
+    Y = cp.Variable((m, n))
+    lyap = As @ X + Bs @ Y
+    cons = [X >> np.eye(n), _sym(lyap + lyap.T + 2 * alpha * X) << -margin * np.eye(n)]
+    if minimize_gain:
+        kappa = cp.Variable()
+        cons.append(_sym(cp.bmat([[kappa * np.eye(m), Y], [Y.T, X]])) >> 0)
+        problem = cp.Problem(cp.Minimize(kappa), cons)
+    else:
+        kappa = None
+        problem = cp.Problem(cp.Minimize(0), cons)
+    elapsed = _solve(problem, solver, solver_options, f"lmi_decay(alpha={alpha:g})")
+    Xv = 0.5 * (X.value + X.value.T)
+    Ks = -np.linalg.solve(Xv, Y.value.T).T
+    K = Ks * Tu[:, None] / Tx[None, :]
+    Bu = plant.B[:, plant.input_columns(names)]
+    eigs = sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
+    tol = 1e-6 * max(1.0, alpha)
+    if not eigs.real.max() <= -alpha + tol:
+        raise ConvergenceError(
+            f"lmi_decay: solver {solver} reported optimal but the closed loop has max "
+            f"Re(eig) = {eigs.real.max():.6g} > -alpha = {-alpha:g}: {fmt_eigs(eigs)}"
+        )
+    P = np.linalg.inv(Xv) / np.outer(Tx, Tx)
+    info = {
+        "alpha": alpha, "kappa": None if kappa is None else float(kappa.value),
+        "scaled_gain_norm": float(np.linalg.norm(Ks, 2)), "solve_time": elapsed,
+        "status": problem.status, "solver": solver,
+        "state_scale": dict(zip(plant.states, Tx.tolist(), strict=True)),
+        "input_scale": dict(zip(names, Tu.tolist(), strict=True)),
+    }
+    return StateFeedback(K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs,
+                         P=P, Q=None, R=None, method="lmi-decay", plant=plant, info=info)
+
+
+def _frequency_grid(A: np.ndarray, n_points: int) -> np.ndarray:
+    lam = np.abs(np.linalg.eigvals(A))
+    lam = lam[lam > 0]
+    lo = (lam.min() if lam.size else 1.0) / 100.0
+    hi = (lam.max() if lam.size else 1.0) * 100.0
+    return np.concatenate([[0.0], np.logspace(np.log10(lo), np.log10(hi), n_points)])
+
+
+def _sigma_max(A, B, C, D, w: np.ndarray) -> np.ndarray:
+    """Largest singular value of C (jwI - A)^-1 B + D on a grid, vectorized."""
+    n = A.shape[0]
+    Z = 1j * w[:, None, None] * np.eye(n)[None] - A[None]
+    G = C[None] @ np.linalg.solve(Z, np.broadcast_to(B, (w.size,) + B.shape)) + D[None]
+    return np.linalg.svd(G, compute_uv=False)[:, 0]
+
+
+def peak_gain(sys, omega=None, *, n_points: int = 2000) -> tuple[float, float]:
+    """Peak of the largest singular value over frequency: the H-infinity norm estimate.
+
+    Evaluated on a logarithmic grid (vectorized over frequencies, including 0) and
+    refined by a bounded scalar search around the grid maximum. A lower bound of the
+    true norm, accurate to the refinement tolerance; no bisection. Meaningful for
+    stable systems.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or tuple
+        Continuous-time system, or its matrices ``(A, B, C, D)``.
+    omega : array_like, optional
+        Frequencies [rad/s] (default: 2000 log-spaced points from 1/100 of the
+        smallest to 100 times the largest eigenvalue magnitude, and 0).
+    n_points : int, optional
+        Grid size when ``omega`` is not given.
+
+    Returns
+    -------
+    peak : float
+        ``max_w sigma_max(G(jw))``.
+    omega_peak : float
+        Frequency of the peak [rad/s].
+    """
+    from scipy.optimize import minimize_scalar
+
+    if isinstance(sys, tuple):
+        A, B, C, D = (np.atleast_2d(np.asarray(v, dtype=float)) for v in sys)
+    else:
+        A, B, C, D = (np.asarray(v, dtype=float) for v in (sys.A, sys.B, sys.C, sys.D))
+    w = _frequency_grid(A, int(n_points)) if omega is None else np.asarray(omega, float)
+    s = _sigma_max(A, B, C, D, w)
+    k = int(np.argmax(s))
+    peak, wpk = float(s[k]), float(w[k])
+    lo, hi = w[max(k - 1, 0)], w[min(k + 1, w.size - 1)]
+    if hi > lo:
+        res = minimize_scalar(lambda x: -_sigma_max(A, B, C, D, np.array([x]))[0],
+                              bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+        if -res.fun > peak:
+            peak, wpk = float(-res.fun), float(res.x)
+    return peak, wpk
+
+
+def hamiltonian_bound(A, B, C, gamma: float, rtol: float = 1e-8) -> bool:
+    """True if ``||C (sI - A)^-1 B||_inf < gamma`` for stable A (Hamiltonian test).
+
+    The Hamiltonian ``[[A, B B^T / gamma^2], [-C^T C, -A^T]]`` has no eigenvalue on
+    the imaginary axis exactly when the norm is below ``gamma`` (D = 0).
+
+    Parameters
+    ----------
+    A, B, C : array_like
+        Matrices of a stable, strictly proper system.
+    gamma : float
+        Candidate bound, > 0.
+    rtol : float, optional
+        Real parts below ``rtol`` times the largest eigenvalue magnitude count as zero.
+    """
+    A, B, C = (np.asarray(v, dtype=float) for v in (A, B, C))
+    H = np.block([[A, B @ B.T / gamma**2], [-C.T @ C, -A.T]])
+    ev = np.linalg.eigvals(H)
+    return bool(np.all(np.abs(ev.real) > rtol * max(1.0, np.abs(ev).max())))
+
+
+@dataclass(frozen=True, repr=False)
+class HinfStateFeedback(StateFeedback):
+    """An H-infinity state feedback with the achieved gain from w to z.
+
+    It has every attribute of :class:`StateFeedback` (``K``, ``inputs``, ``states``,
+    ``eigenvalues``, ``P`` = ``X^-1`` in SI, ``Q`` and ``R`` (None), ``method`` =
+    ``"hinf"``, ``plant``, ``info``) and those below.
+
+    Attributes
+    ----------
+    gamma : float
+        The LMI's bound on ``||T_zw||_inf`` (scaled, dimensionless).
+    peak : float
+        ``||T_zw||_inf`` evaluated on a frequency grid (:func:`peak_gain`).
+    peak_frequency : float
+        Where the peak is [rad/s].
+    disturbances : tuple of str
+        The inputs ``w``.
+    performance : tuple of str
+        The outputs in ``z`` (followed by the weighted actuated inputs).
+    input_weight : float
+        Weight of the scaled inputs in ``z``.
+    performance_scale : numpy.ndarray
+        Maximum deviations dividing the performance outputs.
+    disturbance_scale : numpy.ndarray
+        Units of the disturbances (their maximum values).
+    """
+
+    gamma: float = float("nan")
+    peak: float = float("nan")
+    peak_frequency: float = float("nan")
+    disturbances: tuple[str, ...] = ()
+    performance: tuple[str, ...] = ()
+    input_weight: float = 1.0
+    performance_scale: np.ndarray | None = None
+    disturbance_scale: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        return (f"HinfStateFeedback(w={self.disturbances} -> z={self.performance}, "
+                f"gamma={self.gamma:.6g}, peak={self.peak:.6g})")
+
+    def performance_loop(self, name: str = "T_zw"):
+        """The scaled closed loop from normalized ``w`` to normalized ``z``.
+
+        Parameters
+        ----------
+        name : str, optional
+            System name.
+
+        Returns
+        -------
+        control.StateSpace
+            Inputs ``w`` (in units of ``disturbance_scale``); outputs the performance
+            outputs (in units of ``performance_scale``) and ``<input>_weighted``
+            (``input_weight * u / u_max``); states in SI. Its H-infinity norm is
+            ``peak`` <= ``gamma``.
+        """
+        import control
+
+        p = self.plant
+        Cz = p.C(list(self.performance)) / self.performance_scale[:, None]
+        Tu = np.array([self.info["input_scale"][i] for i in self.inputs])
+        Cu = -self.input_weight * self.K / Tu[:, None]
+        Bw = p.B[:, p.input_columns(self.disturbances)] * self.disturbance_scale[None, :]
+        C = np.vstack([Cz, Cu])
+        outs = list(self.performance) + [f"{i}_weighted" for i in self.inputs]
+        return control.ss(self.A_cl, Bw, C, np.zeros((C.shape[0], Bw.shape[1])),
+                          states=list(self.states), inputs=list(self.disturbances),
+                          outputs=outs, name=name)
+
+
+def hinf_state_feedback(
+    lin,
+    disturbances: Sequence[str] | str = DISTURBANCES,
+    performance: Sequence[str] | str = PERFORMANCE,
+    inputs: Sequence[str] | str | None = None,
+    *,
+    input_weight: float = 1.0,
+    margin: float = 1e-7,
+    max_states: Mapping[str, float] | None = None,
+    max_inputs: Mapping[str, float] | None = None,
+    max_outputs: Mapping[str, float] | None = None,
+    solver: str = "CLARABEL",
+    solver_options: Mapping | None = None,
+) -> HinfStateFeedback:
+    """H-infinity state feedback from the wave forces to a performance output.
+
+    Minimizes ``gamma`` subject to the bounded-real-lemma LMI (``X > 0``)::
+
+        [[A X + X A^T + B Y + Y^T B^T,  B_w,     (C_z X + D_zu Y)^T],
+         [B_w^T,                        -gamma I, 0                 ],
+         [C_z X + D_zu Y,               0,        -gamma I          ]] < 0
+
+    with ``z = (y_perf / y_max, input_weight * u / u_max)`` and ``w = d / d_max``,
+    and returns ``K = -Y X^-1``. The achieved norm is evaluated independently
+    (:func:`peak_gain` on the closed loop, and :func:`hamiltonian_bound`).
+
+    Parameters
+    ----------
+    lin : LinearModel or control.StateSpace
+        The linear plant.
+    disturbances : str or sequence of str, optional
+        Inputs ``w`` (default ``Fw1, Fw2``), scaled by their maximum values (1e6 N).
+    performance : str or sequence of str, optional
+        Outputs in ``z`` (default ``yP, th1``), scaled by their maximum deviations.
+    inputs : str or sequence of str, optional
+        Actuated inputs (default as in :func:`lqr`).
+    input_weight : float, optional
+        Weight of the scaled inputs in ``z`` (> 0; makes the problem regular).
+    margin : float, optional
+        The strict inequality is imposed as ``<= -margin I``.
+    max_states, max_inputs, max_outputs : mapping, optional
+        Maximum-deviation overrides for states, actuated inputs, and for the
+        disturbances and performance outputs.
+    solver : str, optional
+        cvxpy solver (default ``"CLARABEL"``).
+    solver_options : mapping, optional
+        Keyword arguments for ``problem.solve``.
+
+    Returns
+    -------
+    HinfStateFeedback
+        ``method="hinf"``, ``gamma``, ``peak`` (grid), ``info["solve_time"]``,
+        ``info["hamiltonian_ok"]`` (norm below ``gamma (1 + 1e-4)``),
+        ``info["open_loop_peak"]`` (the same norm with ``K = 0``).
+
+    Raises
+    ------
+    ValueError
+        Unknown or overlapping names, bad weights, unstabilizable plant.
+    ConvergenceError
+        If the solver status is not optimal, the closed loop is not stable, or the
+        evaluated norm exceeds ``gamma`` by more than 1e-4 (relative).
+    """
+    import cvxpy as cp
+
+    plant = as_plant(lin)
+    names = active_inputs(plant, inputs, ACTUATORS)
+    disturbances = check_names(disturbances, plant.inputs, "disturbance input")
+    plant.input_columns(disturbances, "disturbance input")
+    if set(disturbances) & set(names):
+        raise ValueError(f"an input cannot be both actuated and a disturbance: "
+                         f"{sorted(set(disturbances) & set(names))}")
+    performance = check_names(performance, plant.output_names, "performance output")
+    input_weight = float(input_weight)
+    if not (np.isfinite(input_weight) and input_weight > 0):
+        raise ValueError(f"input_weight must be finite and > 0, got {input_weight!r}")
+    max_states = check_deviations(max_states, plant.states, "max_states")
+    max_inputs = check_deviations(max_inputs, names, "max_inputs")
+    max_outputs = check_deviations(max_outputs, list(disturbances) + list(performance),
+                                   "max_outputs")
+    Tx, Tu, As, Bs = _scaled(plant, names, max_states, max_inputs)
+    _check_stabilizable(As, Bs, names, full=False)
+    Tw = np.array([max_deviation(d, max_outputs) for d in disturbances])
+    Tz = np.array([max_deviation(o, max_outputs) for o in performance])
+    Bw = plant.B[:, plant.input_columns(disturbances)] * Tw[None, :] / Tx[:, None]
+    Cp = plant.C(performance) * Tx[None, :] / Tz[:, None]
+    n, m = Bs.shape
+    q, p = Bw.shape[1], Cp.shape[0]
+    Cz = np.vstack([Cp, np.zeros((m, n))])
+    Dzu = np.vstack([np.zeros((p, m)), input_weight * np.eye(m)])
+    X = cp.Variable((n, n), symmetric=True)
+    Y = cp.Variable((m, n))
+    gamma = cp.Variable()
+    L = As @ X + Bs @ Y
+    Z = Cz @ X + Dzu @ Y
+    big = cp.bmat([
+        [L + L.T, Bw, Z.T],
+        [Bw.T, -gamma * np.eye(q), np.zeros((q, p + m))],
+        [Z, np.zeros((p + m, q)), -gamma * np.eye(p + m)],
+    ])
+    N = n + q + p + m
+    cons = [X >> margin * np.eye(n), _sym(big) << -margin * np.eye(N)]
+    problem = cp.Problem(cp.Minimize(gamma), cons)
+    elapsed = _solve(problem, solver, solver_options, "hinf_state_feedback")
+    Xv = 0.5 * (X.value + X.value.T)
+    Ks = -np.linalg.solve(Xv, Y.value.T).T
+    K = Ks * Tu[:, None] / Tx[None, :]
+    Bu = plant.B[:, plant.input_columns(names)]
+    eigs = sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
+    if not eigs.real.max() < 0:
+        raise ConvergenceError(f"hinf_state_feedback: solver {solver} reported optimal but "
+                               f"the closed loop is unstable: {fmt_eigs(eigs)}")
+    g = float(gamma.value)
+    Acl_s = As - Bs @ Ks
+    Ccl_s = Cz - Dzu @ Ks
+    peak, wpk = peak_gain((Acl_s, Bw, Ccl_s, np.zeros((p + m, q))))
+    ham = hamiltonian_bound(Acl_s, Bw, Ccl_s, g * (1 + 1e-4))
+    if peak > g * (1 + 1e-4) or not ham:
+        raise ConvergenceError(f"hinf_state_feedback: achieved norm {peak:.6g} exceeds the "
+                               f"LMI bound gamma = {g:.6g}")
+    P = np.linalg.inv(Xv) / np.outer(Tx, Tx)
+    open_peak, _ = peak_gain((As, Bw, Cz, np.zeros((p + m, q))))
+    info = {
+        "open_loop_peak": open_peak, "solve_time": elapsed, "status": problem.status,
+        "solver": solver,
+        "hamiltonian_ok": ham, "scaled_gain_norm": float(np.linalg.norm(Ks, 2)),
+        "state_scale": dict(zip(plant.states, Tx.tolist(), strict=True)),
+        "input_scale": dict(zip(names, Tu.tolist(), strict=True)),
+    }
+    return HinfStateFeedback(
+        K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs, P=P, Q=None,
+        R=None, method="hinf", plant=plant, info=info, gamma=g, peak=peak,
+        peak_frequency=wpk, disturbances=tuple(disturbances), performance=tuple(performance),
+        input_weight=input_weight, performance_scale=Tz, disturbance_scale=Tw,
+    )
