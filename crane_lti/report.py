@@ -451,6 +451,64 @@ def _problem1_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
     return "\n".join(out)
 
 
+def _differences_markdown(p1: dict, p2: dict, obj2: dict) -> str:
+    """Where our results differ from what the report prints, with our numbers."""
+    missed = sum(
+        1 for e in p2["equilibria"]
+        if not any(np.allclose([e["y1"], e["th1"], e["th2"]], r, atol=1e-5)
+                   for r in REPORT["equilibria"])
+    )
+    w_max = max(p2["undamped_frequencies"])
+    free_lin = obj2["free_first"].linear
+    from .modal import undamped_modes
+
+    w_free = float(np.nanmax(undamped_modes(free_lin).omega))
+    baum = p1["stabilization"]["baumgarte"]["max_abs_h"]
+    proj = p1["stabilization"]["projection"]["max_abs_h"]
+    lam5 = sorted(REPORT["eigenvalues"], key=lambda z: abs(z))[0]
+    ours5 = sorted((complex(*z) for z in p2["eigenvalues"]), key=abs)[0]
+    inv = p2["wave_forces_2_3"]["table"]
+    low_fit = obj2["frf_damped"].fitted_slopes()[0][0, 0]
+    items = [
+        f"2.1b (ERRATA 7): the model has {len(p2['equilibria'])} equilibria in the stated "
+        f"ranges; the report lists 2 and misses {missed}, among them a second stable one "
+        "with the arm pointing aft.",
+        "2.2a (ERRATA 9): the residual at the printed, rounded point is "
+        f"{p2['residual_at_printed_point']:.3g} N m, not 2.49e-8; at the unrounded "
+        f"solution it is {p2['equilibria'][0]['residual']:.2g} (SI: N and N m).",
+        f"(2.23): K22 = {obj2['linear'].K[1, 1]:.6g} is printed truncated as 1.2533e10 "
+        "(rounding gives 1.2534e10).",
+        f"2.2c (ERRATA 6): the slowest pair is {ours5.real:.4f} +/- {abs(ours5.imag):.5f}i; "
+        f"the report prints {abs(lam5.imag):.4f}.",
+        "2.2d: mode 2 is printed with the opposite sign (a mode's sign is arbitrary; we "
+        "make the largest entry +1).",
+        f"2.2g: on the report's grid the damped FRF M -> y1 has a fitted low-frequency slope "
+        f"of {low_fit:.1f} dB/decade, not 0: a lightly damped zero pair near 0.02 rad/s "
+        "(non-minimum phase) sits there; the 0 dB/decade asymptote holds below ~1e-3 rad/s.",
+        "2.2h: with the equilibrium re-solved, more mass *raises* the arm frequency and a "
+        "stiffer buoyancy lowers it (sensitivity table above).",
+        f"1.7 (ERRATA 5): alpha = 10 is not omega0/5: the largest undamped frequency is "
+        f"{w_max:.4f} rad/s (Problem 2) and {w_free:.4f} rad/s (s free).",
+        f"1.7 (ERRATA 4): max |h| with Baumgarte (10, 1) is {baum:.1e} at our default "
+        f"tolerances (1e-8), {proj:.1e} with projection; the report says O(1e-5) and "
+        "O(1e-6) in two places.",
+        "1.7 (ERRATA 2): lambda4 belongs to h4 = th3 - th2 (a torque), lambda5 to h5 (a "
+        "force normal to the sliding axis); the report swaps them. (1.104) prints the "
+        "block [M W; W^T 0], which flips every multiplier's sign against (1.85); we solve "
+        "[M -W; W^T 0].",
+        "1.9 (ERRATA 1): q_alt = (y1, th1, y2, th3) is invalid because s cannot be "
+        f"recovered ({p1['minimal_coordinates']['q_alt']['message']}); the report's "
+        "(1.108)-(1.109) use l2 for l1 and drop a sign.",
+        "2.3 (ERRATA 3, 8): (2.34) multiplies y1_dot where y1_ddot belongs and drops M; we "
+        "integrate th2 from the model's own row. The means are not reproduced: ours "
+        f"{inv['Fw1']['mean']['ours']:.4g}, {inv['Fw2']['mean']['ours']:.4g} N and "
+        f"{inv['th2']['mean']['ours']:.4g} rad against 5.34e7, 4.99e7 N and -0.05768 rad; "
+        "the amplitudes and the final th2 are. The period 31.41 s is 10 pi truncated.",
+    ]
+    return "\n".join(["## Where we differ from the printed report", ""]
+                     + [f"- {it}" for it in items]) + "\n"
+
+
 def _save(fig, out: Path, name: str) -> str:
     path = out / "figures" / f"{name}.png"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -532,6 +590,8 @@ def reproduce(
         _problem1_markdown(p1, obj1, figs),
         "",
         _problem2_markdown(p2, obj2, figs),
+        "",
+        _differences_markdown(p1, p2, obj2),
     ]
     results["wall_time_s"] = time.perf_counter() - t0
     (out / "results.json").write_text(json.dumps(results, indent=1))

@@ -78,6 +78,7 @@ def test_markdown_report_and_figures(reproduced):
     out, _ = reproduced
     md = (out / "report.md").read_text()
     assert "| ours | report |" in md and "**missed**" in md
+    assert "## Where we differ from the printed report" in md and "misses 6" in md
     for fig in ("fig1_1", "fig1_2", "fig1_3", "fig2_1", "fig2_2", "fig2_3", "fig2_4"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
         assert f"figures/{fig}.png" in md
