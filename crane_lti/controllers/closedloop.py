@@ -7,8 +7,13 @@
 :func:`scipy.integrate.solve_ivp`. An :class:`~crane_lti.controllers.LQGController`
 is simulated with its estimator: ``d x_hat = A_c x_hat + L (y(x) - y(x0))``,
 ``u = sat(u0 - K x_hat) + d(t)``, where ``y(x)`` are the nonlinear model's outputs
-(the estimator assumes the unsaturated command). Small on purpose: it is meant to be
-routed through :func:`crane_lti.simulate.simulate` later.
+(the estimator assumes the unsaturated command).
+
+A static feedback runs through :func:`crane_lti.simulate.simulate`, so it can be
+validated on the reduced model (``CraneModel``, ``LinearPlant``) and on the full
+9-coordinate crane (``DependentModel``, with its multipliers and constraint drift in
+:attr:`ClosedLoopResult.simulation`). An LQG controller adds estimator states and is
+integrated here with :func:`scipy.integrate.solve_ivp` on the reduced models.
 """
 
 from __future__ import annotations
@@ -19,9 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..dependent import DependentModel
 from ..errors import ConvergenceError
-from ..geometry import check_names
+from ..geometry import COORDS, INPUTS, check_names
 from ..nonlinear import SecondOrderSystem
+from ..simulate import SimulationResult, simulate
 from .lqg import LQGController
 from .statefeedback import StateFeedback
 
@@ -49,6 +56,9 @@ class ClosedLoopResult:
         Right-hand-side evaluations.
     x_hat : numpy.ndarray or None
         Estimated state deviations ``x_hat`` (N, n) of an LQG controller, else None.
+    simulation : SimulationResult or None
+        The full simulation result of a static feedback (for a ``DependentModel``:
+        multipliers, ``h(q(t))``, solver statistics), else None.
     """
 
     t: np.ndarray
@@ -58,6 +68,7 @@ class ClosedLoopResult:
     inputs: tuple[str, ...]
     nfev: int
     x_hat: np.ndarray | None = None
+    simulation: SimulationResult | None = None
 
     def __iter__(self):
         """Unpack as ``(t, x, u)``."""
@@ -143,7 +154,7 @@ def _saturation(saturation, fb: StateFeedback, m: int):
 
 
 def simulate_closed_loop(
-    model: SecondOrderSystem,
+    model: SecondOrderSystem | DependentModel,
     controller: StateFeedback | LQGController,
     x0,
     t_span,
@@ -160,14 +171,15 @@ def simulate_closed_loop(
 
     Parameters
     ----------
-    model : CraneModel or LinearPlant
-        The plant (the same coordinates as the controller's linearization).
+    model : CraneModel, LinearPlant or DependentModel
+        The plant (the same coordinates as the controller's linearization; a
+        ``DependentModel`` is the full crane, read in ``(y1, th1, th2, s)``).
     controller : StateFeedback or LQGController
         A static feedback (from :func:`lqr`, :func:`place_poles`, the LMI designs),
         or an observer-based controller (:func:`lqg`), whose estimate starts at the
         operating point (``x_hat = 0``) and is driven by the model's outputs.
     x0 : array_like, shape (2n,)
-        Initial state (absolute).
+        Initial state (absolute), in the reduced states of the controller.
     t_span : (float, float)
         Start and end time [s].
     disturbance : mapping or callable, optional
@@ -202,19 +214,27 @@ def simulate_closed_loop(
     if not isinstance(controller, StateFeedback):
         raise TypeError("controller must be a StateFeedback or an LQGController, got "
                         f"{type(controller).__name__}")
-    if not isinstance(model, SecondOrderSystem):
-        raise TypeError(f"model must be a CraneModel or LinearPlant, got {type(model).__name__}")
-    if tuple(model.states) != tuple(controller.states) or tuple(model.inputs) != tuple(
-            controller.plant.inputs):
+    dependent = isinstance(model, DependentModel)
+    if not (dependent or isinstance(model, SecondOrderSystem)):
+        raise TypeError("model must be a CraneModel, LinearPlant or DependentModel, got "
+                        f"{type(model).__name__}")
+    if dependent:
+        states = COORDS + tuple(c + "_dot" for c in COORDS)
+        inputs = INPUTS
+        if lqg is not None:
+            raise ValueError("an LQG controller is simulated on the reduced models "
+                             "(CraneModel, LinearPlant); use its regulator on a DependentModel")
+    else:
+        states, inputs = tuple(model.states), tuple(model.inputs)
+    if states != tuple(controller.states) or inputs != tuple(controller.plant.inputs):
         raise ValueError(f"controller states {controller.states} do not match the model's "
-                         f"{model.states}")
+                         f"{states}")
     x0 = np.asarray(x0, dtype=float)
-    if x0.shape != (len(model.states),) or not np.all(np.isfinite(x0)):
-        raise ValueError(f"x0 must be {len(model.states)} finite states, got shape {x0.shape}")
+    if x0.shape != (len(states),) or not np.all(np.isfinite(x0)):
+        raise ValueError(f"x0 must be {len(states)} finite states, got shape {x0.shape}")
     t0, t1 = (float(v) for v in t_span)
     if not t1 > t0:
         raise ValueError(f"t_span must be (t0, t1) with t1 > t0, got {t_span!r}")
-    inputs = tuple(model.inputs)
     d = _disturbance(disturbance, inputs)
     lo, hi = _saturation(saturation, controller, len(inputs))
 
@@ -223,33 +243,32 @@ def simulate_closed_loop(
         def u_of(t, z):
             return np.clip(controller.control(z), lo, hi) + d(t)
 
-        def rhs(t, z):
-            return model.state_derivative(z, u_of(t, z))
+        res = simulate(model, (t0, t1), x0, u_of, method=method, rtol=rtol, atol=atol,
+                       max_step=max_step, t_eval=t_eval)
+        X = res.reduced if dependent else np.concatenate([res.q, res.qdot], axis=1)
+        return ClosedLoopResult(t=res.t, x=X, u=res.u, states=states, inputs=inputs,
+                                nfev=int(res.stats["nfev"]), simulation=res)
+    ctrl = lqg.controller
+    Ac, Lc = np.asarray(ctrl.A), np.asarray(ctrl.B)
+    meas = list(lqg.observer.outputs)
+    y0 = model.outputs(controller.x0, meas)
+    xref = controller.x0
 
-        z0 = x0
-    else:
-        ctrl = lqg.controller
-        Ac, Lc = np.asarray(ctrl.A), np.asarray(ctrl.B)
-        meas = list(lqg.observer.outputs)
-        y0 = model.outputs(controller.x0, meas)
-        xref = controller.x0
+    def u_of(t, z):
+        # the regulator acts on the estimate: u0 - K x_hat
+        return np.clip(controller.control(xref + z[n:]), lo, hi) + d(t)
 
-        def u_of(t, z):
-            # the regulator acts on the estimate: u0 - K x_hat
-            return np.clip(controller.control(xref + z[n:]), lo, hi) + d(t)
+    def rhs(t, z):
+        x, xh = z[:n], z[n:]
+        dy = model.outputs(x, meas) - y0
+        return np.concatenate([model.state_derivative(x, u_of(t, z)), Ac @ xh + Lc @ dy])
 
-        def rhs(t, z):
-            x, xh = z[:n], z[n:]
-            dy = model.outputs(x, meas) - y0
-            return np.concatenate([model.state_derivative(x, u_of(t, z)), Ac @ xh + Lc @ dy])
-
-        z0 = np.concatenate([x0, np.zeros(n)])
+    z0 = np.concatenate([x0, np.zeros(n)])
     sol = solve_ivp(rhs, (t0, t1), z0, method=method, rtol=rtol, atol=atol,
                     max_step=max_step, t_eval=t_eval)
     if not sol.success:
         raise ConvergenceError(f"simulate_closed_loop: {method} failed: {sol.message}")
     Z = sol.y.T
     U = np.array([u_of(t, z) for t, z in zip(sol.t, Z, strict=True)])
-    return ClosedLoopResult(t=sol.t, x=Z[:, :n], u=U, states=tuple(model.states),
-                            inputs=inputs, nfev=int(sol.nfev),
-                            x_hat=None if lqg is None else Z[:, n:])
+    return ClosedLoopResult(t=sol.t, x=Z[:, :n], u=U, states=states, inputs=inputs,
+                            nfev=int(sol.nfev), x_hat=Z[:, n:])
