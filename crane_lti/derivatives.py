@@ -18,21 +18,23 @@ _H = 1e-30
 
 
 def complex_step_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
-    """Jacobian ``df/dx`` at ``x`` by the complex step, in one batched call of ``f``.
+    """Jacobian ``df/dx`` at ``x`` (or at each of a batch of points), in one call of ``f``.
 
     Parameters
     ----------
     f : callable
         Maps a batch ``(k, n)`` of (complex) points to ``(k, m)`` values; must be
         analytic (no ``abs``, comparisons or ``real`` inside).
-    x : array_like, shape (n,)
-        The point.
+    x : array_like, shape (n,) or (b, n)
+        The point, or a batch of points.
 
     Returns
     -------
-    numpy.ndarray, shape (m, n)
+    numpy.ndarray, shape (m, n), or (b, m, n) for a batch
     """
     x = np.asarray(x, dtype=float)
-    n = x.size
-    X = x[None, :] + 1j * _H * np.eye(n)
-    return (np.asarray(f(X)).imag / _H).T
+    n = x.shape[-1]
+    X = x[..., None, :] + 1j * _H * np.eye(n)  # (..., n perturbations, n)
+    F = np.asarray(f(X.reshape(-1, n))).imag / _H  # (... * n, m)
+    F = F.reshape(x.shape[:-1] + (n, -1))
+    return np.swapaxes(F, -1, -2)

@@ -41,7 +41,7 @@ __all__ = [
 _ANGLES = ("th1", "th2")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Equilibrium:
     """A static equilibrium ``dV/dq(q) = S(q) u`` with its stability.
 
@@ -96,7 +96,8 @@ class Equilibrium:
 def default_bounds(model: CraneModel) -> dict[str, tuple[float, float]]:
     """Default search box: th1 in [-pi/2, pi/2], th2 in [-pi, pi], y1 and s generous.
 
-    y1 in [-L, L] with L = h1 + h2 + l1 (the crane's height), s in [0, 2 (l2 + l4)].
+    y1 in [-L, L] with L = h1 + h2 + l1 + g m_total / (2 kw) (the crane's height plus
+    the static sinkage of the buoyancy springs), s in [0, 2 (l2 + l4)].
 
     Parameters
     ----------
@@ -109,7 +110,7 @@ def default_bounds(model: CraneModel) -> dict[str, tuple[float, float]]:
         ``{coordinate: (lo, hi)}``.
     """
     p = model.params
-    L = p.h1 + p.h2 + p.l1
+    L = p.h1 + p.h2 + p.l1 + p.g * p.total_mass / (2.0 * p.kw)
     b = {"y1": (-L, L), "th1": (-np.pi / 2, np.pi / 2), "th2": (-np.pi, np.pi)}
     if "s" in model.coords:
         b["s"] = (0.0, 2.0 * (p.l2 + p.l4))
@@ -139,27 +140,16 @@ def _check_u(u) -> np.ndarray:
     return u
 
 
-def _static(model: CraneModel, Q: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Static residual dV/dq - S u for a batch Q (k, n)."""
-    zero = np.zeros_like(Q)
-    S = model.input_matrix(Q)
-    return model.H(Q, zero) - np.einsum("...aj,j->...a", S, u)
-
-
-def _batched_jacobian(model: CraneModel, Q: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Static stiffness d(static)/dq for a batch Q (k, n) -> (k, n, n), complex step."""
-    k, n = Q.shape
-    h = 1e-30
-    Z = Q[:, None, :] + 1j * h * np.eye(n)[None, :, :]
-    G = _static(model, Z.reshape(k * n, n), u).reshape(k, n, n)  # [start, perturbed j, eq i]
-    return np.swapaxes(G.imag / h, 1, 2)
+def _static_jacobian(model: CraneModel, Q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Static stiffness d(static residual)/dq for a batch Q (k, n) -> (k, n, n)."""
+    return complex_step_jacobian(lambda Z: model.static_residual(Z, u), Q)
 
 
 def _newton_batch(model, Q, u, iters: int = 40, max_step: float = 0.5):
     """Damped Newton on all starts at once; returns final points."""
     for _ in range(iters):
-        g = _static(model, Q, u)
-        J = _batched_jacobian(model, Q, u)
+        g = model.static_residual(Q, u)
+        J = _static_jacobian(model, Q, u)
         dq = -np.einsum("kij,kj->ki", np.linalg.pinv(J, rcond=1e-13), g)
         scale = np.maximum(1.0, np.max(np.abs(dq), axis=1) / max_step)
         Q = Q + dq / scale[:, None]
@@ -228,10 +218,10 @@ def solve_equilibrium(model: CraneModel, guess, u=None, *, rtol: float = 1e-9) -
         )
 
     def fun(q):
-        return _static(model, q[None, :], u)[0]
+        return model.static_residual(q, u)
 
     def jac(q):
-        return _batched_jacobian(model, q[None, :], u)[0]
+        return complex_step_jacobian(lambda Z: model.static_residual(Z, u), q)
 
     sol = root(fun, guess, jac=jac, method="hybr", options={"xtol": 1e-14})
     res, scale = equilibrium_residual(model, sol.x, u)
@@ -334,7 +324,7 @@ def find_equilibria(
     m = int(np.ceil(np.log2(max(n_starts, 2))))
     starts = qmc.scale(qmc.Sobol(model.n, scramble=True, seed=seed).random_base2(m), lo, hi)
     Q = _newton_batch(model, starts, u)
-    g = _static(model, Q, u)
+    g = model.static_residual(Q, u)
     ok = np.all(np.isfinite(Q), axis=1) & (
         np.linalg.norm(g, axis=1) < 1e-3 * model.params.g * model.params.total_mass
     )
@@ -373,7 +363,8 @@ def nearest(equilibria: Sequence[Equilibrium], q, stable_only: bool = False) -> 
     equilibria : sequence of Equilibrium
         Candidates (e.g. from :func:`find_equilibria`).
     q : array_like or dict
-        Reference coordinates; a dict ``{name: value}`` compares only those names.
+        Reference coordinates (all of them), or a dict ``{name: value}`` comparing only
+        those names.
     stable_only : bool, optional
         Consider only asymptotically stable equilibria.
 
@@ -387,7 +378,13 @@ def nearest(equilibria: Sequence[Equilibrium], q, stable_only: bool = False) -> 
     if isinstance(q, Mapping):
         ref = dict(q)
     else:
-        ref = dict(zip(pool[0].coords, np.asarray(q, dtype=float), strict=False))
+        q = np.asarray(q, dtype=float)
+        if q.shape != (len(pool[0].coords),):
+            raise ValueError(
+                f"q must have shape ({len(pool[0].coords)},) for coordinates "
+                f"{pool[0].coords}, or be a dict of some of them; got shape {q.shape}"
+            )
+        ref = dict(zip(pool[0].coords, q, strict=True))
 
     def dist(e: Equilibrium) -> float:
         return float(sum((e[c] - v) ** 2 for c, v in ref.items()))
@@ -395,7 +392,7 @@ def nearest(equilibria: Sequence[Equilibrium], q, stable_only: bool = False) -> 
     return min(pool, key=dist)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TrimResult:
     """Result of :func:`trim`.
 
@@ -538,9 +535,7 @@ def trim(
 
     def resid(Z):
         Q, U = assemble(Z)
-        S = model.input_matrix(Q)
-        r = model.H(Q, np.zeros_like(Q)) - np.einsum("kaj,kj->ka", S, U)
-        return r / force_scale
+        return model.static_residual(Q, U) / force_scale
 
     def fun(zs):
         return resid(zs * zscale)[0]

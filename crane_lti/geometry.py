@@ -39,6 +39,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .params import CraneParams
+from .validation import as_array
 
 __all__ = [
     "COORDS",
@@ -164,6 +165,10 @@ class Kinematics:
         self._c = np.array(c)
         self._k = np.array(k)
 
+    @staticmethod
+    def _q(q, name: str = "q") -> np.ndarray:
+        return as_array(q, name, 4)
+
     def _select(self, names: Sequence[str] | str | None) -> tuple[list[str], np.ndarray]:
         if names is None:
             names = list(POINTS)
@@ -219,12 +224,12 @@ class Kinematics:
         jacobians : numpy.ndarray, shape (..., n_points, 2, 4)
         biases : numpy.ndarray, shape (..., n_points, 2), or None without ``qd``
         """
-        q = np.asarray(q)
+        q = self._q(q)
         _, idx = self._select(names)
         ra, rc = self._arm_vectors(q, idx)
         pos = self._pos(q, ra, rc)
         jac = self._jac(q, idx, ra, rc)
-        bias = None if qd is None else self._bias(q, np.asarray(qd), idx, ra, rc)
+        bias = None if qd is None else self._bias(q, self._q(qd, "qd"), idx, ra, rc)
         return pos, jac, bias
 
     def positions(self, q: np.ndarray, names: Sequence[str] | str | None = None) -> np.ndarray:
@@ -242,7 +247,7 @@ class Kinematics:
         numpy.ndarray, shape (..., n_points, 2)
             (x, y) of each point.
         """
-        q = np.asarray(q)
+        q = self._q(q)
         _, idx = self._select(names)
         return self._pos(q, *self._arm_vectors(q, idx))
 
@@ -273,7 +278,7 @@ class Kinematics:
         numpy.ndarray, shape (..., n_points, 2, 4)
             ``J[..., i, :, j] = d p_i / d q_j``.
         """
-        q = np.asarray(q)
+        q = self._q(q)
         _, idx = self._select(names)
         ra, rc = self._arm_vectors(q, idx)
         return self._jac(q, idx, ra, rc)
@@ -291,7 +296,7 @@ class Kinematics:
             Points (default: all).
         """
         J = self.jacobians(q, names)
-        return np.einsum("...pij,...j->...pi", J, np.asarray(qd))
+        return np.einsum("...pij,...j->...pi", J, self._q(qd, "qd"))
 
     def biases(
         self, q: np.ndarray, qd: np.ndarray, names: Sequence[str] | str | None = None
@@ -311,10 +316,10 @@ class Kinematics:
         -------
         numpy.ndarray, shape (..., n_points, 2)
         """
-        q = np.asarray(q)
+        q = self._q(q)
         _, idx = self._select(names)
         ra, rc = self._arm_vectors(q, idx)
-        return self._bias(q, np.asarray(qd), idx, ra, rc)
+        return self._bias(q, self._q(qd, "qd"), idx, ra, rc)
 
     def body_poses(self, q: np.ndarray) -> np.ndarray:
         """Poses (x, y, theta) of the three bodies' centres of mass.
@@ -329,7 +334,7 @@ class Kinematics:
         numpy.ndarray, shape (..., 9)
             ``(x1, y1, th1, x2, y2, th2, x3, y3, th3)``, the dependent coordinates.
         """
-        q = np.asarray(q)
+        q = self._q(q)
         cm = self.positions(q, ["CM1", "CM2", "CM3"])
         th = np.stack([q[..., 1], q[..., 2], q[..., 2]], axis=-1)
         return np.concatenate([cm, th[..., None]], axis=-1).reshape(*q.shape[:-1], 9)

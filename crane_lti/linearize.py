@@ -26,6 +26,7 @@ from .derivatives import complex_step_jacobian
 from .errors import NotAnEquilibriumError
 from .geometry import check_names
 from .nonlinear import SecondOrderSystem
+from .validation import as_array
 
 __all__ = ["LinearModel", "LinearPlant", "linearize", "equilibrium_residual"]
 
@@ -50,8 +51,8 @@ def equilibrium_residual(model: SecondOrderSystem, q, u=None) -> tuple[float, fl
         Norm of the largest single contribution (gravity, springs, inputs), so that
         ``residual / scale`` is a relative residual.
     """
-    q = np.asarray(q, dtype=float)
-    u = np.zeros(4) if u is None else np.asarray(u, dtype=float)
+    q = as_array(q, "q", model.n, real=True)
+    u = as_array(np.zeros(4) if u is None else u, "u", len(model.inputs), real=True)
     zero = np.zeros_like(q)
     terms = model.forces(q, zero)
     Su = model.input_matrix(q) @ u
@@ -62,7 +63,7 @@ def equilibrium_residual(model: SecondOrderSystem, q, u=None) -> tuple[float, fl
     return float(np.linalg.norm(r)), float(scale)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LinearModel:
     """A linearization ``M dqdd + D dqd + K dq = S du`` with names.
 
@@ -154,6 +155,10 @@ class LinearModel:
     ):
         """A :class:`control.StateSpace` in deviation variables, with signal names.
 
+        Off equilibrium (``affine=True``) the state space holds ``A`` and ``B`` only:
+        the drift :attr:`drift` is not part of a ``StateSpace`` (as in
+        ``control.linearize``); :meth:`plant` keeps it.
+
         Parameters
         ----------
         inputs : str or sequence of str, optional
@@ -190,7 +195,8 @@ class LinearModel:
 class LinearPlant(SecondOrderSystem):
     """A linear model as a plant in absolute coordinates and inputs.
 
-    ``M qdd + D qd + K (q - q0) = S (u - u0)``: the same interface as
+    ``M (qdd - qdd0) + D (qd - qd0) + K (q - q0) = S (u - u0)``, with ``qdd0`` the
+    drift's accelerations (zero at an equilibrium): the same interface as
     :class:`~crane_lti.nonlinear.CraneModel` (mass matrix, forces, input matrix,
     accelerations, state derivative, ``to_iosys``), so one simulation or analysis call
     serves the linear model and the nonlinear plant, and linearizing it returns the
@@ -235,7 +241,9 @@ class LinearPlant(SecondOrderSystem):
         return np.broadcast_to(self.linear.M, q.shape[:-1] + (self.n, self.n))
 
     def forces(self, q, qd) -> dict[str, np.ndarray]:
-        """``springs = K (q - q0) + S u0``, ``dampers = D qd``; no inertial, gravity terms.
+        """``springs = K (q - q0) + S u0 - M qdd0``, ``dampers = D (qd - qd0)``.
+
+        No inertial and gravity terms (zero arrays).
 
         Parameters
         ----------
@@ -245,13 +253,14 @@ class LinearPlant(SecondOrderSystem):
         lin = self.linear
         q = np.asarray(q)
         qd = np.asarray(qd)
-        springs = (q - lin.q0) @ lin.K.T + lin.S @ lin.u0
+        qdd0 = lin.drift[self.n :]
+        springs = (q - lin.q0) @ lin.K.T + lin.S @ lin.u0 - lin.M @ qdd0
         zero = np.zeros(np.broadcast_shapes(q.shape, qd.shape), dtype=np.result_type(q, qd))
         return {
             "inertial": zero,
             "gravity": zero,
             "springs": springs + zero,
-            "dampers": qd @ lin.D.T + zero,
+            "dampers": (qd - lin.qd0) @ lin.D.T + zero,
         }
 
     def input_matrix(self, q) -> np.ndarray:

@@ -877,13 +877,6 @@ class FrequencySensitivity:
         return f"FrequencySensitivity\n{self.table()}"
 
 
-def _static_residual(model: CraneModel, u0: np.ndarray):
-    def r(Q: np.ndarray) -> np.ndarray:
-        return model.static_force(Q) - np.einsum("...aj,j->...a", model.input_matrix(Q), u0)
-
-    return r
-
-
 def _stiffness_mass(
     model: CraneModel, q: np.ndarray, u0: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -893,7 +886,8 @@ def _stiffness_mass(
     off it (fixed ``q`` with a perturbed parameter) ``K`` is the partial stiffness, without
     the ``dM/dq qdd`` terms of an affine linearization.
     """
-    return complex_step_jacobian(_static_residual(model, u0), q), model.mass_matrix(q)
+    K = complex_step_jacobian(lambda Q: model.static_residual(Q, u0), q)
+    return K, model.mass_matrix(q)
 
 
 def _operating(model: CraneModel, q0_or_equilibrium) -> tuple[np.ndarray, np.ndarray]:

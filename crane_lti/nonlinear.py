@@ -117,6 +117,20 @@ class SecondOrderSystem:
         """
         return sum(self.forces(q, qd).values())
 
+    def static_residual(self, q, u=None) -> np.ndarray:
+        """Static residual ``dV/dq - S(q) u`` (zero at an equilibrium under inputs u).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Coordinates.
+        u : array_like, shape (..., 4), optional
+            Constant inputs; zero if omitted.
+        """
+        _, H, S = self._mhs(q, np.zeros(np.shape(q)))
+        u = self._inputs(u, np.shape(q)[:-1])
+        return H - np.einsum("...aj,...j->...a", S, u)
+
     def static_force(self, q) -> np.ndarray:
         """Gravity plus spring terms ``dV/dq`` (the equilibrium residual at u = 0).
 

@@ -20,7 +20,7 @@ _POSITIVE = (
     "kw", "k1", "k2", "g",
 )
 #: Fields that must be non-negative (dampers, a point load, offsets that may vanish).
-_NONNEGATIVE = ("mL", "l2", "l4", "dw", "dt", "d")
+_NONNEGATIVE = ("mL", "l2", "l4", "s0", "dw", "dt", "d")
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,6 @@ __all__ = ["REPORT", "problem1_results", "problem2_results", "reproduce"]
 REPORT: dict[str, Any] = {
     "kw": 32e6,
     "equilibria": [(-0.008309, -0.057657, -0.028829), (0.0, 0.0, np.pi / 2)],
-    "residual_printed_point": 2.49e-8,
     "M": 1e9 * np.array(
         [[0.0320, 0.0012, 0.0725], [0.0012, 9.7625, 0.0209], [0.0725, 0.0209, 3.8090]]
     ),
@@ -39,12 +38,11 @@ REPORT: dict[str, Any] = {
     "frequencies": [0.1047, 1.1324, 1.4464],
     "frequencies_hz": [0.0167, 0.1802, 0.2302],
     "mode_shapes": [[0.013, 0.002, 1.000], [-0.768, -1.000, 0.025], [1.000, -0.002, -0.019]],
-    "slopes": (0.0, -40.0),
 }
 
 #: Frequency grid of the FRF in results.json [rad/s].
 FRF_GRID = np.logspace(-2, 1, 400)
-SENSITIVITY_PARAMS = ("kw", "k1", "m1", "J1", "m2", "J2", "mL", "dw", "dt")
+SENSITIVITY_PARAMS = ("kw", "k1", "b", "m1", "J1", "m2", "J2", "mL")
 
 
 def _c(z) -> list[float]:
@@ -343,10 +341,11 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
             [[p] + [f"{v:+.4f}" for v in sens.normalized[i]] for i, p in enumerate(sens.params)],
         ),
         "",
-        "Total derivatives: the equilibrium is re-solved for each perturbed parameter. "
-        "Stiffer buoyancy (kw) and a wider hull (b) raise the pitch and heave frequencies, "
-        "as section 2.2h says, but they *lower* the arm mode; mass (m1, J1) lowers the "
-        "mode it dominates.",
+        "Total derivatives: the equilibrium is re-solved for each perturbed parameter "
+        "(dampers do not enter undamped frequencies). With the default parameters a "
+        "stiffer buoyancy (kw) raises the pitch and heave frequencies, as section 2.2h "
+        "says, but *lowers* the arm mode; a wider hull (b) raises pitch and lowers the "
+        "arm mode; m1 and J1 lower the mode they dominate.",
         "",
     ]
     table = res["wave_forces_2_3"]["table"]

@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from crane_lti import CraneModel, CraneParams, find_equilibria
 from crane_lti.cli import main
 
 
@@ -87,7 +88,10 @@ def test_markdown_report_and_figures(reproduced):
 def test_parameter_override_and_bad_values(tmp_path, capsys):
     assert main(["equilibria", "--set", "mL=0.6e6"]) == 0
     eqs = json.loads(capsys.readouterr().out)
-    assert len(eqs) >= 2
+    p = CraneParams(mL=0.6e6)
+    expected = find_equilibria(CraneModel(p, lock_s=p.s0))
+    assert len(eqs) == len(expected) >= 2
+    assert {round(e["th2"], 6) for e in eqs} == {round(e["th2"], 6) for e in expected}
     with pytest.raises(SystemExit, match="m1 must be > 0"):
         main(["equilibria", "--set", "m1=-3"])
     with pytest.raises(SystemExit, match="unknown CraneParams field"):

@@ -84,8 +84,31 @@ def test_all_equilibria_equal_closed_form(p2_equilibria):
         assert np.min(np.max(d, axis=1)) < 1e-9, q
     for e in p2_equilibria:
         r = report_equations(e.q)
-        assert np.linalg.norm(r) < 1e-6 * 320 * BETA
-        assert e.residual < 1e-6 * 320 * BETA
+        assert np.linalg.norm(r) < 1e-5  # N, N m (measured 4e-8 .. 1e-6)
+        assert e.residual < 1e-5
+
+
+def test_marginal_verdict_without_dampers():
+    """No dampers: the stable equilibrium becomes a centre (eigenvalues on the axis)."""
+    model = CraneModel(CraneParams(dw=0.0, dt=0.0, d=0.0), lock_s=20.0)
+    eq = nearest(find_equilibria(model), [-0.008309, -0.057657, -0.028829])
+    assert eq.verdict == "marginal" and not eq.stable
+    assert np.max(np.abs(eq.eigenvalues.real)) < 1e-9
+
+
+def test_default_box_follows_the_buoyancy_sinkage():
+    """A soft buoyancy sinks the boat deep: the default box still holds the equilibria."""
+    p = CraneParams(kw=3e6)
+    eqs = find_equilibria(CraneModel(p, lock_s=20.0))
+    level = nearest(eqs, [-p.g * p.total_mass / (2 * p.kw) + p.h1, 0.0, 0.0])
+    # heave balance (2.5) with kw: 2 kw (y1 - h1 cos th1) + g m = 0
+    assert level["y1"] == pytest.approx(p.h1 * np.cos(level["th1"]) - p.g * p.total_mass /
+                                        (2 * p.kw), rel=1e-9)
+
+
+def test_nearest_checks_the_reference_shape(p2_equilibria):
+    with pytest.raises(ValueError, match="q must have shape"):
+        nearest(p2_equilibria, [0.0])
 
 
 def test_stability_verdicts_from_eigenvalues(p2_equilibria):

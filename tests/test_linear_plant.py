@@ -37,6 +37,22 @@ def test_linear_and_nonlinear_overlay_and_error_is_second_order(setup):
     assert 1.7 < errors[0] / errors[1] < 2.3
 
 
+def test_affine_plant_keeps_the_drift():
+    """Off equilibrium the plant reproduces the model's derivative at x0, and to first
+    order around it."""
+    model = cl.CraneModel(lock_s=20.0)
+    x0 = np.array([0.2, 0.1, 0.4, 0.01, -0.02, 0.03])
+    u0 = np.array([1e7, 2e7, 3e7, 0.0])
+    lin = cl.linearize(model, x0, u0, affine=True)
+    plant = lin.plant()
+    np.testing.assert_allclose(plant.state_derivative(x0, u0), model.state_derivative(x0, u0),
+                               rtol=1e-12, atol=1e-15)
+    dx = 1e-5 * np.array([1.0, -2.0, 1.5, 3.0, 1.0, -1.0])
+    du = np.array([1e3, 0.0, -2e3, 0.0])
+    err = plant.state_derivative(x0 + dx, u0 + du) - model.state_derivative(x0 + dx, u0 + du)
+    assert np.max(np.abs(err)) < 1e-8  # second order in the step
+
+
 def test_linear_plant_at_rest_stays_at_the_operating_point(setup):
     _, lin, x0 = setup
     res = cl.simulate(lin.plant(), (0.0, 10.0), x0, None, t_eval=[0.0, 10.0], method="DOP853")

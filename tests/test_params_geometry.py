@@ -120,3 +120,9 @@ def test_batches_and_names():
     assert kin.body_poses(Q).shape == (2, 3, 9)
     with pytest.raises(ValueError, match="unknown point name"):
         kin.positions(Q, ["Q"])
+    with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 4\)"):
+        kin.positions(np.zeros(5))
+    with pytest.raises(ValueError, match="q contains non-finite"):
+        kin.jacobians([np.nan, 0, 0, 20])
+    with pytest.raises(ValueError, match="qd contains non-finite"):
+        kin.biases(np.zeros(4), [0, np.inf, 0, 0])

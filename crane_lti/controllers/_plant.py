@@ -87,7 +87,7 @@ def check_deviations(overrides: Mapping[str, float] | None, accepted: Sequence[s
     return dict(overrides)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Plant:
     """A linear plant ``dx = A x + B u``, ``y = C x + D u`` seen by name.
 
@@ -178,6 +178,7 @@ class Plant:
         """
         import control
 
+        inputs = check_names(inputs, self.inputs, "input")
         cols = self.input_columns(inputs)
         outputs = check_names(outputs, self.output_names, "output")
         return control.ss(

@@ -35,7 +35,7 @@ from .statefeedback import StateFeedback
 __all__ = ["ClosedLoopResult", "simulate_closed_loop"]
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, eq=False)
 class ClosedLoopResult:
     """Time histories of a closed-loop simulation, with names.
 

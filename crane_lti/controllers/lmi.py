@@ -242,7 +242,7 @@ def hamiltonian_bound(A, B, C, gamma: float, rtol: float = 1e-8) -> bool:
     return bool(np.all(np.abs(ev.real) > rtol * max(1.0, np.abs(ev).max())))
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, eq=False)
 class HinfStateFeedback(StateFeedback):
     """An H-infinity state feedback with the achieved gain from w to z.
 

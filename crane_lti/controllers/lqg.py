@@ -26,7 +26,7 @@ from .statefeedback import StateFeedback, lqr
 __all__ = ["LQGController", "lqg", "output_feedback"]
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, eq=False)
 class LQGController:
     """An observer-based output-feedback controller.
 

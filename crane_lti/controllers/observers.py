@@ -70,7 +70,7 @@ def measurement_noise(name: str) -> float:
     return 1.0
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, eq=False)
 class Observer:
     """An observer gain ``L`` with names; unpacks like :func:`control.lqe`.
 

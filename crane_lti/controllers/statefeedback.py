@@ -40,7 +40,7 @@ __all__ = ["StateFeedback", "lqr", "place_poles", "riccati_residual", "ACTUATORS
 ACTUATORS: tuple[str, ...] = ("M", "F")
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, eq=False)
 class StateFeedback:
     """A static state feedback ``u = u0 - K (x - x0)`` on a linear plant.
 
