@@ -367,6 +367,8 @@ def _solve_state(q, qd, u, P, alpha, beta, qdd, lam):
     A = np.empty((14, 14))
     b = np.empty(14)
     _kkt(q, qd, u, P, alpha, beta, A, b)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+        return False
     x = np.linalg.solve(A, b)
     for i in range(9):
         qdd[i] = x[i]

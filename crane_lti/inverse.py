@@ -531,6 +531,9 @@ def reconstruct_wave_forces(
     for label, arr in (("free0", free0), ("free_rate0", free_rate0)):
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"{label} contains non-finite values (NaN or inf)")
+    for label, tol in (("rtol", rtol), ("atol", atol)):
+        if not (np.isfinite(tol) and tol > 0):
+            raise ValueError(f"{label} must be a finite number > 0, got {tol!r}")
 
     def rhs(time, z):
         qb, qdb, qddb = _eval_motion(motion, np.asarray(time))

@@ -16,8 +16,13 @@ Integrators
 the same tableau, error norm, step-size control and 4th-order dense output as
 :class:`scipy.integrate.RK45`, running the whole time loop without Python. It needs
 open-loop inputs, which it samples once on a uniform grid (``input_dt``, default
-2 ms) and interpolates linearly (exact for ramps whose corners lie on the grid;
-``O(input_dt^2)`` otherwise). The inputs recorded in the result are those applied.
+2 ms) and interpolates linearly (exact for ramps whose corners lie on the grid,
+``O(input_dt^2 u'')`` for smooth inputs). The inputs are also evaluated at the grid
+midpoints: if the interpolation errs there by more than ``INPUT_TOL`` (1e-3) of the
+inputs' magnitude (a step, a kink off the grid, an under-resolved oscillation),
+``"auto"`` runs scipy's RK45 with the exact inputs instead and ``"dopri5"`` raises.
+The interpolation error is in ``stats["input_interp_error"]`` and the inputs recorded
+in the result are those applied.
 ``"RK45"``, ``"DOP853"``, ``"Radau"``, ``"BDF"`` and ``"LSODA"`` use
 :func:`scipy.integrate.solve_ivp` with the compiled right-hand side and the Python
 input callable evaluated exactly, which is also the path for closed-loop inputs
@@ -334,6 +339,20 @@ def _dopri5(y0, t0, t1, t_eval, tu0, dtu, U, P, alpha, beta, project, proj_tol,
     return T_out[:n_out], Y_out[:n_out], status, t, nfev, nsteps, nrej, nproj
 
 
+#: Largest relative midpoint error of the linear input interpolation of ``"dopri5"``.
+INPUT_TOL = 1e-3
+
+
+def _interpolation_error(inp, TU: np.ndarray, U: np.ndarray) -> float:
+    """Relative error of linear interpolation at the midpoints of the input grid."""
+    if U.shape[0] < 2:
+        return 0.0
+    mid = 0.5 * (TU[:-1] + TU[1:])
+    err = np.max(np.abs(inp.sample(mid) - (0.5 * U[:-1] + 0.5 * U[1:])), axis=0)
+    scale = np.maximum(np.max(np.abs(U), axis=0), 1e-300)
+    return float(np.max(np.where(err > 0, err / scale, 0.0)))
+
+
 @njit(cache=True)
 def _sample_inputs(T, tu0, dtu, U):
     out = np.empty((T.shape[0], U.shape[1]))
@@ -428,7 +447,24 @@ class SimulationResult:
             extra += self.multipliers + CONSTRAINTS + tuple(c + "_dot" for c in CONSTRAINTS)
         return own + red + extra
 
+    def __iter__(self):
+        """Unpack like python-control's time responses: ``t, q = result``."""
+        return iter((self.t, self.q))
+
+    def __contains__(self, name: object) -> bool:
+        return name == "t" or name in self.names()
+
     def __getitem__(self, name: str) -> np.ndarray:
+        """Time history of a named signal (``"t"``, coordinates, rates, inputs, points,
+        multipliers, constraints), shape (n_t,); arrays are time-major.
+
+        Parameters
+        ----------
+        name : str
+            A name of :meth:`names` or ``"t"``.
+        """
+        if name == "t":
+            return self.t
         check_names(name, self.names(), "signal")
         if name in self.coords:
             return self.q[:, self.coords.index(name)]
@@ -515,7 +551,8 @@ class SimulationResult:
         kind : str, optional
             Which figure.
         **kwargs
-            Passed to the plotting function (e.g. ``ax``).
+            Passed to the plotting function (``plot_coordinates(overlay=, labels=)``,
+            ``plot_constraints(log=)``).
 
         Returns
         -------
@@ -759,7 +796,7 @@ def simulate(
     rtol : float, optional
         Relative tolerance (> 0).
     atol : float or array_like, optional
-        Absolute tolerance (>= 0), scalar or one per state.
+        Absolute tolerance (> 0), scalar or one per state.
     max_step : float, optional
         Largest step [s] (> 0, inf allowed).
     first_step : float, optional
@@ -780,8 +817,8 @@ def simulate(
         Position tolerance ``max |h|`` of the projection.
     input_dt : float, optional
         Sampling interval of open-loop inputs for ``method="dopri5"`` [s] (linear
-        interpolation in between; error ``O(input_dt^2 u'')``, exact for ramps with
-        corners on the grid).
+        interpolation in between, checked at the midpoints against ``INPUT_TOL``;
+        see the module notes).
     feedback : bool, optional
         Force the callable ``inputs`` to be treated as ``u(t, x)`` (True) or ``u(t)``
         (False); default: from its number of required arguments.
@@ -824,12 +861,14 @@ def simulate(
         check_names(stabilization, STABILIZATIONS, "stabilization")
     t0, t1 = _check_span(t_span)
     rtol = _check_positive("rtol", rtol)
+    if rtol < 100 * np.finfo(float).eps:
+        raise ValueError(f"rtol must be >= {100 * np.finfo(float).eps:.2e} (100 eps), got {rtol!r}")
     atol_arr = np.asarray(atol, dtype=float)
     n_state = 18 if kind == "dependent" else 2 * model.n
     if atol_arr.ndim == 0:
         atol_arr = np.full(n_state, float(atol_arr))
-    if atol_arr.shape != (n_state,) or not np.all(np.isfinite(atol_arr)) or np.any(atol_arr < 0):
-        raise ValueError(f"atol must be a number >= 0 or {n_state} of them, got {atol!r}")
+    if atol_arr.shape != (n_state,) or not np.all(np.isfinite(atol_arr)) or np.any(atol_arr <= 0):
+        raise ValueError(f"atol must be a number > 0 or {n_state} of them, got {atol!r}")
     max_step = _check_positive("max_step", max_step, allow_inf=True)
     if first_step is not None:
         first_step = _check_positive("first_step", first_step)
@@ -868,7 +907,8 @@ def simulate(
         stabilization = "baumgarte"
     project = stabilization in ("projection", "both")
     a, b = (alpha, beta) if stabilization in ("baumgarte", "both") else (0.0, 0.0)
-    if method == "auto":
+    auto = method == "auto"
+    if auto:
         method = "RK45" if inp.feedback else "dopri5"
     if inp.feedback and method == "dopri5":
         raise ValueError(
@@ -891,6 +931,17 @@ def simulate(
         TU = np.linspace(t0, t1, n_u)
         U = np.ascontiguousarray(inp.sample(TU))
         dtu = (t1 - t0) / (n_u - 1)
+        interp_err = _interpolation_error(inp, TU, U)
+        if interp_err > INPUT_TOL:
+            msg = (f"the inputs are not resolved by linear interpolation on a {dtu:.3g} s "
+                   f"grid: relative error {interp_err:.2e} > {INPUT_TOL:g} at the midpoints "
+                   "(a step or kink off the grid?)")
+            if not auto or project:
+                raise ValueError(msg + "; pass a smaller input_dt or a scipy method, e.g. "
+                                 "method='RK45' with max_step below the input's time scale")
+            method = "RK45"
+            stats.update(method=method, input_check=msg + "; ran scipy RK45 with exact inputs")
+    if method == "dopri5":
         te = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval)
         T, Y, status, t_r, nfev, nsteps, nrej, nproj = _dopri5(
             np.ascontiguousarray(x0d), t0, t1, te, t0, dtu, U, P, a, b, project,
@@ -903,7 +954,8 @@ def simulate(
                 t_r, _STATUS[status])
         Uo = _sample_inputs(T, t0, dtu, U)
         stats.update(nfev=int(nfev), nsteps=int(nsteps), nrejected=int(nrej), wall_time_s=wall,
-                     message=_STATUS[0], input_dt=dtu, projection_iterations=int(nproj))
+                     message=_STATUS[0], input_dt=dtu, projection_iterations=int(nproj),
+                     input_interp_error=interp_err)
     else:
         Y, T, Uo, stats_ivp, wall = _run_scipy_dependent(model, (t0, t1), x0d, inp, method, a, b,
                                                         rtol, atol_arr, max_step, first_step,
@@ -933,7 +985,13 @@ def _ivp(fun, t_span, y0, method, rtol, atol, max_step, first_step, t_eval):
     if first_step is not None:
         kw["first_step"] = first_step
     tic = time.perf_counter()
-    sol = solve_ivp(fun, t_span, y0, **kw)
+    try:
+        sol = solve_ivp(fun, t_span, y0, **kw)
+    except (ValueError, FloatingPointError, np.linalg.LinAlgError) as err:
+        if "inputs returned" in str(err):
+            raise
+        raise SimulationError(f"simulation failed in ({t_span[0]}, {t_span[1]}): {err}",
+                              float("nan"), str(err)) from err
     if sol.status == 0 and t_eval is not None:
         out = _Solution(t_eval, sol.sol(t_eval))
     else:

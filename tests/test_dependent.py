@@ -103,7 +103,7 @@ def test_convective_term_exact(models):
 
     hdd_fd = (h(tau) - 2 * h(0.0) + h(-tau)) / tau**2
     hdd = dm.constraint_jacobian(q) @ qdd + dm.convective(q, qd)
-    assert np.max(np.abs(hdd - hdd_fd)) < 1e-5 * max(1.0, np.max(np.abs(hdd)))
+    assert np.max(np.abs(hdd - hdd_fd)) < 2e-6 * max(1.0, np.max(np.abs(hdd)))  # 1.8e-7
 
 
 def test_conservative_forces_are_gradient_of_potential(models):

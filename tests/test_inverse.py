@@ -170,7 +170,7 @@ def test_problem2_3_table_reproduces_printed_amplitudes():
     th1 = np.array(s["th1"])
     static_sum = np.mean(2 * p.kw * (np.array(s["y1"]) - p.h1 * np.cos(th1))) + p.g * p.total_mass
     mean_sum = tab["Fw1"]["mean"]["ours"] + tab["Fw2"]["mean"]["ours"]
-    assert mean_sum == pytest.approx(static_sum, rel=2e-2)
+    assert mean_sum == pytest.approx(static_sum, rel=5e-3)  # measured 2.1e-3
 
 
 def test_problem2_3_th2_equals_corrected_report_equation():
@@ -195,9 +195,11 @@ def test_problem2_3_th2_equals_corrected_report_equation():
     res = reconstruct_wave_forces(CraneModel(lock_s=20.0), motion, t, [-0.0623], [-0.0011])
     np.testing.assert_allclose(res.coordinate("th2"), ref.y[0], rtol=0, atol=1e-9)
     np.testing.assert_allclose(res.rate("th2"), ref.y[1], rtol=0, atol=1e-9)
-    # boat rows (2.35)-(2.36) at qdd: Fw1 + Fw2 balance row (7a) of the model
-    S = CraneModel(lock_s=20.0).input_matrix(res.q)
-    np.testing.assert_allclose(S[:, 0, 0] * res.Fw1 + S[:, 0, 1] * res.Fw2, res.Fw1 + res.Fw2)
+    # every row of the model's equations holds with the reconstructed forces, M = F = 0
+    model = CraneModel(lock_s=20.0)
+    u = np.column_stack([res.Fw1, res.Fw2, np.zeros((t.size, 2))])
+    r = model.residual(res.q, res.qd, res.qdd, u)
+    assert np.max(np.abs(r)) < 1e-9 * np.max(np.abs(u))
 
 
 def test_summary_statistics_on_a_known_signal():

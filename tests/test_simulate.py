@@ -74,7 +74,7 @@ def test_seed_initial_state_is_nearest_stable_equilibrium(x0):
 
 def test_reduced_and_dependent_agree(dep_tight, red_tight):
     for name in ("y1", "th1", "th2", "s"):
-        assert _rel_err(dep_tight[name], red_tight[name]) < 1e-6, name
+        assert _rel_err(dep_tight[name], red_tight[name]) < 2e-8, name  # measured 2.2e-9
     # the arm turns several times: th2 is unwrapped
     assert red_tight["th2"][-1] - red_tight["th2"][0] > 4 * np.pi
     assert np.all(np.abs(np.diff(dep_tight["th2"])) < np.pi)
@@ -94,20 +94,20 @@ def test_multipliers_are_joint_forces(dep_tight, red_tight):
                          + p.k1 * cable)
     lam_A = -force_on_arm_at_A  # lambda_A acts on the boat
     err = np.max(np.abs(dep_tight.lam[:, 1:3] - lam_A)) / np.max(np.abs(lam_A))
-    assert err < 1e-6
+    assert err < 3e-8  # measured 3.2e-9
     # the boat does not move horizontally: lambda_x1 + lambda_Ax + cable force on boat = 0
     lam_x1 = -(lam_A[:, 0] + p.k1 * cable[:, 0])
-    assert np.max(np.abs(dep_tight["lambda_x1"] - lam_x1)) < 1e-6 * np.max(np.abs(lam_A))
+    assert np.max(np.abs(dep_tight["lambda_x1"] - lam_x1)) < 3e-8 * np.max(np.abs(lam_A))
     # rod + load, normal to the sliding axis and moment about CM3
     th2 = q[:, 2]
     n2 = np.stack([-np.sin(th2), np.cos(th2)], axis=1)
     lam_n = np.einsum("ti,ti->t", p.m3 * acc[:, 1] + p.mL * acc[:, 2], n2) + (
         (p.m3 + p.mL) * p.g * np.cos(th2))
-    assert np.max(np.abs(dep_tight["lambda_n"] - lam_n)) < 1e-6 * np.max(np.abs(lam_n))
+    assert np.max(np.abs(dep_tight["lambda_n"] - lam_n)) < 3e-8 * np.max(np.abs(lam_n))
     r = pos[:, 3] - pos[:, 2]
     f = p.mL * (acc[:, 2] + np.array([0.0, p.g]))
     lam_th = (p.J3 * qdd[:, 2] + r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0])
-    assert np.max(np.abs(dep_tight["lambda_th"] - lam_th)) < 1e-6 * np.max(np.abs(lam_th))
+    assert np.max(np.abs(dep_tight["lambda_th"] - lam_th)) < 3e-8 * np.max(np.abs(lam_th))
 
 
 def test_constraint_drift_baumgarte_and_projection(dep_default, dep_projection, red_tight):
@@ -115,12 +115,12 @@ def test_constraint_drift_baumgarte_and_projection(dep_default, dep_projection, 
     proj = dep_projection.max_abs_h
     print(f"max |h|: Baumgarte {base:.3e}, projection {proj:.3e}")
     assert proj < 1e-10
-    assert base < 1e-6
+    assert base < 4e-8  # measured 4.0e-9 at rtol = atol = 1e-8
     assert dep_projection.stats["stabilization"] == "projection"
     # both options solve the same problem
     for name in ("y1", "th1", "th2", "s"):
-        assert _rel_err(dep_default[name], red_tight[name]) < 1e-5
-        assert _rel_err(dep_projection[name], red_tight[name]) < 1e-5
+        assert _rel_err(dep_default[name], red_tight[name]) < 1e-6  # measured 4.5e-8
+        assert _rel_err(dep_projection[name], red_tight[name]) < 1e-6
 
 
 def test_compare_stabilizations(x0):
@@ -150,7 +150,7 @@ def test_energy_conserved_without_dampers_and_inputs(x0):
     print(f"energy drift: {drift / abs(E[0]):.2e} of |E0|, {drift / T.max():.2e} of max T")
     assert T.max() > 1e6  # it moves
     assert drift / abs(E[0]) < 1e-8
-    assert drift / T.max() < 1e-8
+    assert drift / T.max() < 4e-9  # measured 3.5e-10
 
 
 def test_locked_reduced_model_and_names(x0):
@@ -256,7 +256,7 @@ def test_seed_scenario_results_dict():
                        "rhs_evals", "wall_time_s"]
     assert d["t"] == list(np.arange(0.0, 301.0, 1.0))
     assert len(d["lambda"]) == 5 and all(len(v) == 301 for v in d["lambda"])
-    assert d["h_norm_max"] < 1e-6 and d["rhs_evals"] > 0
+    assert d["h_norm_max"] < 5e-8 and d["rhs_evals"] > 0  # measured 4.8e-9
     json.dumps(d)
 
 
