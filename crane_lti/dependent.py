@@ -500,7 +500,8 @@ class DependentModel:
     -----
     Array arguments may carry leading batch axes: ``q`` (..., 9), ``qd`` (..., 9),
     ``x`` (..., 18), ``u`` (..., 4). The compiled kernels evaluate one state at a
-    time in a loop, so batches cost no Python per state.
+    time; these wrappers loop over a batch in Python (about 1 us per state). The
+    simulator's integrator calls the kernels from compiled code, without Python.
 
     Examples
     --------
