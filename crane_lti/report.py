@@ -230,8 +230,8 @@ def _matrix_rows(ours: np.ndarray, printed: np.ndarray, scale: float) -> list[li
     for i in range(ours.shape[0]):
         rows.append(
             [
-                " ".join(f"{v / scale:8.4f}" for v in ours[i]),
-                " ".join(f"{v / scale:8.4f}" for v in printed[i]),
+                " ".join(f"{np.round(v / scale, 4) + 0.0:8.4f}" for v in ours[i]),
+                " ".join(f"{np.round(v / scale, 4) + 0.0:8.4f}" for v in printed[i]),
             ]
         )
     return rows
@@ -277,7 +277,8 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
             _table(["ours", "report"], _matrix_rows(getattr(lin, name), REPORT[name], scale)),
             "",
         ]
-    out += [f"S_l for input M: {np.round(lin.S[:, 2], 12).tolist()} (report [0, -1, 1])", ""]
+    out += [f"S_l for input M: {(np.round(lin.S[:, 2], 12) + 0.0).tolist()} (report [0, -1, 1])",
+            ""]
     eig = obj["eig"]
     ours = sorted(eig.eigenvalues, key=lambda z: (z.real, -z.imag))
     printed = sorted(REPORT["eigenvalues"], key=lambda z: (z.real, -z.imag))
