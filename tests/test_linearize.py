@@ -174,3 +174,19 @@ def test_rejects_non_equilibrium_and_bad_shapes():
         linearize(model, [0, 0, np.pi / 2], u0=[0, 0])
     with pytest.raises(TypeError, match="model must be"):
         linearize("crane", [0, 0, 0])
+
+
+def test_to_iosys_names_and_point_outputs():
+    model = CraneModel()
+    sys = model.to_iosys(outputs=["th2", "xP", "yP", "yH1"])
+    assert list(sys.input_labels) == ["Fw1", "Fw2", "M", "F"]
+    assert list(sys.state_labels)[:4] == ["y1", "th1", "th2", "s"]
+    x = np.array([0.1, 0.05, 0.3, 21.0, 0, 0, 0, 0])
+    y = sys.output(0.0, x, np.zeros(4))
+    pos = model.kin.positions(x[:4], ["P", "H1"])
+    np.testing.assert_allclose(y, [0.3, pos[0, 0], pos[0, 1], pos[1, 1]], rtol=1e-14)
+    np.testing.assert_allclose(
+        sys.dynamics(0.0, x, np.ones(4)), model.state_derivative(x, np.ones(4)), rtol=1e-14
+    )
+    with pytest.raises(ValueError, match="unknown output name"):
+        model.to_iosys(outputs=["zP"])
