@@ -21,10 +21,10 @@ from scipy.stats import qmc
 
 from .derivatives import complex_step_jacobian
 from .errors import ConvergenceError
-from .geometry import check_names
 from .linearize import LinearModel, equilibrium_residual, linearize
 from .nonlinear import CraneModel
 from .params import CraneParams
+from .validation import check_names
 
 __all__ = [
     "Equilibrium",

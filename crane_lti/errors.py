@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ConvergenceError", "NotAnEquilibriumError"]
+__all__ = ["ConvergenceError", "NotAnEquilibriumError", "SimulationError"]
 
 
 class ConvergenceError(RuntimeError):
@@ -15,3 +15,20 @@ class ConvergenceError(RuntimeError):
 
 class NotAnEquilibriumError(ValueError):
     """An operating point asked to be an equilibrium is not one."""
+
+
+class SimulationError(ConvergenceError):
+    """The integrator failed; no (truncated) result is returned.
+
+    Attributes
+    ----------
+    t_reached : float
+        Time reached [s] when the solver stopped.
+    solver_message : str
+        The solver's own message.
+    """
+
+    def __init__(self, message: str, t_reached: float, solver_message: str) -> None:
+        super().__init__(message)
+        self.t_reached = t_reached
+        self.solver_message = solver_message

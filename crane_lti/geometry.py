@@ -39,7 +39,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .params import CraneParams
-from .validation import as_array
+from .validation import as_array, check_names
 
 __all__ = [
     "COORDS",
@@ -47,7 +47,6 @@ __all__ = [
     "POINTS",
     "Kinematics",
     "body_offsets",
-    "check_names",
 ]
 
 #: Reduced coordinates, in order.
@@ -83,39 +82,6 @@ def body_offsets(params: CraneParams) -> dict[str, tuple[int, tuple[float, float
         "CM3": (3, (0.0, 0.0)),
         "P": (3, (p.l4, 0.0)),
     }
-
-
-def check_names(names: Sequence[str] | str, accepted: Sequence[str], what: str) -> list[str]:
-    """Return ``names`` as a list, raising if one is not in ``accepted``.
-
-    Parameters
-    ----------
-    names : str or sequence of str
-        Names asked for.
-    accepted : sequence of str
-        The names that exist.
-    what : str
-        What the names are (used in the error message, e.g. ``"input"``).
-
-    Returns
-    -------
-    list of str
-        The names, in the order given.
-
-    Raises
-    ------
-    ValueError
-        If a name is unknown; the message lists the accepted names.
-    """
-    if isinstance(names, str):
-        names = [names]
-    names = list(names)
-    bad = [n for n in names if n not in accepted]
-    if bad:
-        raise ValueError(
-            f"unknown {what} name(s) {bad}; accepted: {', '.join(accepted)}"
-        )
-    return names
 
 
 def _rot(th: np.ndarray, v: np.ndarray) -> np.ndarray:

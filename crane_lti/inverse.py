@@ -34,10 +34,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import make_interp_spline
 
-from .geometry import check_names
 from .nonlinear import CraneModel
 from .params import CraneParams
 from .scenarios import measured_motion_2_3
+from .validation import check_names
 
 __all__ = [
     "BOAT_COORDS",

@@ -24,9 +24,8 @@ import numpy as np
 
 from .derivatives import complex_step_jacobian
 from .errors import NotAnEquilibriumError
-from .geometry import check_names
 from .nonlinear import SecondOrderSystem
-from .validation import as_array
+from .validation import as_array, check_names
 
 __all__ = ["LinearModel", "LinearPlant", "linearize", "equilibrium_residual"]
 

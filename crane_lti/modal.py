@@ -36,10 +36,10 @@ import scipy.linalg
 
 from .derivatives import complex_step_jacobian
 from .equilibria import solve_equilibrium
-from .geometry import check_names
 from .linearize import LinearModel
 from .nonlinear import CraneModel
 from .params import CraneParams
+from .validation import check_names
 
 __all__ = [
     "EigenAnalysis",

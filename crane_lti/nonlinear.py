@@ -24,9 +24,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .geometry import COORDS, INPUTS, POINTS, Kinematics, check_names
+from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .params import CraneParams
-from .validation import as_array
+from .validation import as_array, check_names
 
 __all__ = ["CraneModel", "SecondOrderSystem", "FORCE_TERMS"]
 

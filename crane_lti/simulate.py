@@ -56,10 +56,11 @@ from .dependent import (
     _rhs,
     _to_reduced,
 )
-from .errors import ConvergenceError
-from .geometry import COORDS, INPUTS, POINTS, Kinematics, check_names
+from .errors import SimulationError
+from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .linearize import LinearPlant
 from .nonlinear import CraneModel
+from .validation import check_names
 
 __all__ = [
     "METHODS",
@@ -79,23 +80,6 @@ METHODS: tuple[str, ...] = ("auto", "dopri5", "RK45", "DOP853", "Radau", "BDF", 
 #: Accepted values of ``stabilization`` (dependent model only).
 STABILIZATIONS: tuple[str, ...] = ("baumgarte", "projection", "both", "none")
 _SCIPY_METHODS = METHODS[2:]
-
-
-class SimulationError(ConvergenceError):
-    """The integrator failed; no (truncated) result is returned.
-
-    Attributes
-    ----------
-    t_reached : float
-        Time reached [s] when the solver stopped.
-    solver_message : str
-        The solver's own message.
-    """
-
-    def __init__(self, message: str, t_reached: float, solver_message: str) -> None:
-        super().__init__(message)
-        self.t_reached = t_reached
-        self.solver_message = solver_message
 
 
 # =================================================================================

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dependent import DEPENDENT_COORDS, DependentModel
-from .geometry import COORDS, INPUTS, check_names
+from .geometry import COORDS, INPUTS
+from .validation import check_names
 
 __all__ = [
     "DofResult",

@@ -17,9 +17,14 @@ from .closedloop import ClosedLoopResult, simulate_closed_loop
 from .lmi import HinfStateFeedback, hinf_state_feedback, lmi_decay, peak_gain
 from .lqg import LQGController, lqg, output_feedback
 from .observers import Observer, kalman, luenberger, measurement_noise
+from .protocol import DiscreteController, LinearController, LoopContext, as_controller
 from .statefeedback import ACTUATORS, StateFeedback, lqr, place_poles, riccati_residual
 
 __all__ = [
+    "DiscreteController",
+    "LinearController",
+    "LoopContext",
+    "as_controller",
     "ACTUATORS",
     "MAX_DEVIATION",
     "ClosedLoopResult",

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import check_names
 from ..linearize import LinearModel
+from ..validation import check_names
 
 __all__ = ["MAX_DEVIATION", "Plant", "as_plant"]
 

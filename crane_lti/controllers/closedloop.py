@@ -26,9 +26,10 @@ from scipy.integrate import solve_ivp
 
 from ..dependent import DependentModel
 from ..errors import ConvergenceError
-from ..geometry import COORDS, INPUTS, check_names
+from ..geometry import COORDS, INPUTS
 from ..nonlinear import SecondOrderSystem
 from ..simulate import SimulationResult, simulate
+from ..validation import check_names
 from .lqg import LQGController
 from .statefeedback import StateFeedback
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConvergenceError
-from ..geometry import check_names
+from ..validation import check_names
 from ._plant import active_inputs, as_plant, check_deviations, fmt_eigs, max_deviation, sort_eigs
 from .observers import DISTURBANCES
 from .statefeedback import ACTUATORS, StateFeedback, _check_stabilizable, _scaled

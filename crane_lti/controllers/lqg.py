@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import check_names
+from ..validation import check_names
 from ._plant import sort_eigs
 from .observers import DEFAULT_MEASUREMENTS, DISTURBANCES, Observer, kalman
 from .statefeedback import StateFeedback, lqr

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConvergenceError
-from ..geometry import check_names
+from ..validation import check_names
 from ._plant import (
     _POINT_DEVIATION,
     Plant,

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConvergenceError
-from ..geometry import check_names
+from ..validation import check_names
 from ._plant import (
     Plant,
     active_inputs,
