@@ -89,10 +89,31 @@ class DiscreteController(Protocol):
     state_names: tuple[str, ...]
 
     def reset(self, context: LoopContext) -> None:
-        """Set the initial state for a run described by ``context``."""
+        """Set the initial state for a run.
+
+        Parameters
+        ----------
+        context : LoopContext
+            The run: sample period, signal names, initial command.
+        """
 
     def update(self, k: int, y: np.ndarray, u_applied: np.ndarray) -> np.ndarray:
-        """Return the total command for sample ``k`` from the measurement ``y``."""
+        """Return the total command for sample ``k``.
+
+        Parameters
+        ----------
+        k : int
+            Sample index (time ``t0 + k Ts``).
+        y : numpy.ndarray
+            Measured signals (totals), in the order of ``measured``.
+        u_applied : numpy.ndarray
+            Command applied over the previous sample (totals), order of ``commands``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Total command, in the order of ``commands``.
+        """
 
     @property
     def state(self) -> np.ndarray:
