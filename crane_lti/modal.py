@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import control
 import numpy as np
 import scipy.linalg
 
@@ -43,6 +44,7 @@ from .validation import check_names
 
 __all__ = [
     "EigenAnalysis",
+    "DiscreteEigenAnalysis",
     "UndampedModes",
     "FrequencyResponse",
     "Asymptotes",
@@ -66,13 +68,28 @@ LENGTH_PARAMS: tuple[str, ...] = ("b", "h1", "h2", "l1", "l2", "l4")
 
 
 # ---------------------------------------------------------------------------- helpers
-def _check_linear_model(lin) -> LinearModel:
+def _check_linear_model(lin, state_space: bool = False):
+    if state_space and isinstance(lin, control.StateSpace):
+        _state_space_dt(lin)
+        return lin
     if not isinstance(lin, LinearModel):
+        also = " or a named control.StateSpace (e.g. a closed loop)" if state_space else ""
         raise TypeError(
-            f"expected a LinearModel (from crane_lti.linearize.linearize), got "
+            f"expected a LinearModel (from crane_lti.linearize.linearize){also}, got "
             f"{type(lin).__name__}"
         )
     return lin
+
+
+def _state_space_dt(sys) -> float:
+    """Sample period of a StateSpace: 0 for continuous time, ``dt > 0`` for discrete."""
+    if control.isctime(sys, strict=True):
+        return 0.0
+    dt = sys.dt
+    if isinstance(dt, bool) or not (isinstance(dt, int | float) and dt > 0):
+        raise ValueError(f"a discrete-time StateSpace needs a numeric sample period dt > 0, "
+                         f"got dt = {dt!r}")
+    return float(dt)
 
 
 def _normalize_columns(V: np.ndarray) -> np.ndarray:
@@ -211,16 +228,104 @@ class EigenAnalysis:
         return f"EigenAnalysis(coords={self.coords})\n{self.table()}"
 
 
-def eigen_analysis(lin: LinearModel, *, tol: float | None = None) -> EigenAnalysis:
+@dataclass(frozen=True, eq=False)
+class DiscreteEigenAnalysis(EigenAnalysis):
+    """Eigenvalues ``z`` of a discrete-time state matrix, with their s-plane equivalents.
+
+    ``wn`` and ``zeta`` are those of ``s = ln(z) / dt`` (principal branch; a pole at
+    ``z = 0``, e.g. of a delay state, has ``wn = inf`` and ``zeta = 1``); stability is
+    ``|z| < 1 - tol``. Unpacks like :class:`EigenAnalysis`.
+
+    Attributes
+    ----------
+    eigenvalues : numpy.ndarray, complex
+        Eigenvalues ``z`` of ``A`` (dimensionless), sorted by increasing ``wn``.
+    wn, zeta : numpy.ndarray
+        Natural frequency [rad/s] and damping ratio of ``s = ln(z) / dt``.
+    shapes : numpy.ndarray, complex
+        Eigenvectors (rows: ``coords``), largest entry ``1``.
+    coords : tuple of str
+        State names.
+    stable, stability, tol
+        Verdict on ``|z|`` (see :class:`EigenAnalysis`), tolerance on ``|z| - 1``.
+    dt : float
+        Sample period [s].
+    """
+
+    dt: float = 1.0
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """``|z|`` of each eigenvalue."""
+        return np.abs(self.eigenvalues)
+
+    @property
+    def s(self) -> np.ndarray:
+        """Equivalent continuous eigenvalues ``ln(z) / dt`` [1/s] (``-inf`` for z = 0)."""
+        return _log_z(self.eigenvalues) / self.dt
+
+    @property
+    def damped_frequency(self) -> np.ndarray:
+        """Damped frequencies ``|Im(ln(z) / dt)|`` [rad/s]."""
+        return np.abs(self.s.imag)
+
+    def table(self, digits: int = 4) -> str:
+        """The eigenvalues as a text table (z, |z|, s, wn, f, zeta, dominant).
+
+        Parameters
+        ----------
+        digits : int, optional
+            Decimals shown.
+
+        Returns
+        -------
+        str
+        """
+        rows = [
+            [
+                str(i + 1),
+                _fmt_complex(z, digits),
+                f"{abs(z):.{digits}f}",
+                _fmt_complex(s, digits) if np.isfinite(s) else "-inf",
+                f"{wn:.{digits}f}",
+                f"{wn / (2 * np.pi):.{digits}f}",
+                f"{zt:.{digits}f}",
+                dom,
+            ]
+            for i, (z, s, wn, zt, dom) in enumerate(
+                zip(self.eigenvalues, self.s, self.wn, self.zeta, self.dominant, strict=True)
+            )
+        ]
+        head = ["#", "z", "|z|", "ln(z)/dt [1/s]", "wn [rad/s]", "f [Hz]", "zeta",
+                "dominant"]
+        return (_fmt_table(head, rows)
+                + f"\n{self.stability} (dt = {self.dt:g} s, max |z| = "
+                  f"{self.magnitude.max(initial=0.0):.{digits + 2}f})")
+
+    def __repr__(self) -> str:
+        return f"DiscreteEigenAnalysis(dt={self.dt:g}, states={self.coords})\n{self.table()}"
+
+
+def _log_z(z: np.ndarray) -> np.ndarray:
+    z = np.asarray(z, dtype=complex)
+    with np.errstate(divide="ignore"):
+        return np.where(z == 0, -np.inf + 0j, np.log(np.where(z == 0, 1.0, z)))
+
+
+def eigen_analysis(lin, *, tol: float | None = None) -> EigenAnalysis:
     """Eigenvalues, natural frequencies, damping ratios and damped modes of ``lin.A``.
 
     Parameters
     ----------
-    lin : LinearModel
-        A linearization (see :func:`crane_lti.linearize.linearize`).
+    lin : LinearModel or control.StateSpace
+        A linearization (see :func:`crane_lti.linearize.linearize`), or a named
+        state space such as a closed loop (continuous or discrete). For a StateSpace
+        the shapes are over all its states; a discrete one gives a
+        :class:`DiscreteEigenAnalysis` (``z``, ``|z|`` and ``s = ln(z) / dt``).
     tol : float, optional
-        An eigenvalue counts as having negative real part if ``Re(lambda) < -tol``;
-        default ``1e-9 * max(1, max |lambda|)``.
+        An eigenvalue counts as having negative real part if ``Re(lambda) < -tol``
+        (discrete: ``|z| < 1 - tol``); default ``1e-9 * max(1, max |lambda|)``
+        (discrete: ``1e-9``).
 
     Returns
     -------
@@ -237,33 +342,38 @@ def eigen_analysis(lin: LinearModel, *, tol: float | None = None) -> EigenAnalys
     >>> ea.stable, np.round(ea.eigenvalues[0], 4)
     (True, np.complex128(-0.0393+0.0971j))
     """
-    lin = _check_linear_model(lin)
-    A = lin.A
+    lin = _check_linear_model(lin, state_space=True)
+    if isinstance(lin, control.StateSpace):
+        A = np.asarray(lin.A, dtype=float)
+        coords, n_rows, dt = tuple(lin.state_labels), A.shape[0], _state_space_dt(lin)
+    else:
+        A, coords, n_rows, dt = lin.A, tuple(lin.coords), lin.n, 0.0
     lam, V = np.linalg.eig(A)
-    wn = np.abs(lam)
-    order = np.lexsort((-lam.imag, wn))
-    lam, V, wn = lam[order], V[:, order], wn[order]
+    s = _log_z(lam) / dt if dt else lam
+    wn = np.abs(s)
+    order = np.lexsort((-s.imag, wn))
+    lam, s, V, wn = lam[order], s[order], V[:, order], wn[order]
     with np.errstate(invalid="ignore", divide="ignore"):
-        zeta = np.where(wn > 0, -lam.real / np.where(wn > 0, wn, 1.0), np.nan)
-    shapes = _normalize_columns(V[: lin.n, :])
-    if tol is None:
-        tol = 1e-9 * max(1.0, float(wn.max(initial=0.0)))
-    if np.all(lam.real < -tol):
+        zeta = np.where(wn > 0, -s.real / np.where(wn > 0, wn, 1.0), np.nan)
+    zeta = np.where(np.isinf(wn), 1.0, zeta)
+    shapes = _normalize_columns(V[:n_rows, :])
+    if dt:
+        tol = 1e-9 if tol is None else tol
+        margin = np.abs(lam) - 1.0
+    else:
+        tol = 1e-9 * max(1.0, float(wn.max(initial=0.0))) if tol is None else tol
+        margin = lam.real
+    if np.all(margin < -tol):
         verdict, stable = "asymptotically stable", True
-    elif np.any(lam.real > tol):
+    elif np.any(margin > tol):
         verdict, stable = "unstable", False
     else:
         verdict, stable = "marginal (linearization inconclusive)", False
-    return EigenAnalysis(
-        eigenvalues=lam,
-        wn=wn,
-        zeta=zeta,
-        shapes=shapes,
-        coords=tuple(lin.coords),
-        stable=stable,
-        stability=verdict,
-        tol=float(tol),
-    )
+    fields = dict(eigenvalues=lam, wn=wn, zeta=zeta, shapes=shapes, coords=coords,
+                  stable=stable, stability=verdict, tol=float(tol))
+    if dt:
+        return DiscreteEigenAnalysis(**fields, dt=dt)
+    return EigenAnalysis(**fields)
 
 
 # ------------------------------------------------------------------- undamped modes
@@ -410,6 +520,8 @@ class FrequencyResponse:
         Names of the rows and columns of ``H``.
     damped : bool
         False for the undamped response (``D = 0``).
+    system : str or None
+        Name of the StateSpace it was computed from (None for a LinearModel).
     """
 
     w: np.ndarray
@@ -417,6 +529,7 @@ class FrequencyResponse:
     outputs: tuple[str, ...]
     inputs: tuple[str, ...]
     damped: bool = True
+    system: str | None = None
 
     def __iter__(self):
         return iter((self.magnitude, self.phase, self.w))
@@ -549,8 +662,41 @@ def _names(lin: LinearModel, inputs, outputs) -> tuple[list[str], list[str], lis
     return inputs, outputs, [lin.inputs.index(i) for i in inputs]
 
 
+def _frf_state_space(sys, inputs, outputs, w, damped: bool) -> FrequencyResponse:
+    """``H = C (s I - A)^-1 B + D`` at ``s = jw`` (discrete: ``z = exp(jw dt)``), batched."""
+    if not damped:
+        raise ValueError("damped=False (D = 0) applies to a LinearModel, not a StateSpace")
+    dt = _state_space_dt(sys)
+    ins, outs = tuple(sys.input_labels), tuple(sys.output_labels)
+    inputs = check_names(ins if inputs is None else inputs, ins, "input")
+    outputs = check_names(outs if outputs is None else outputs, outs, "output")
+    if not inputs or not outputs:
+        raise ValueError("at least one input and one output are needed")
+    nyquist = np.pi / dt if dt else np.inf
+    if w is None:
+        w = np.logspace(-2, min(1.0, np.log10(nyquist)), 2000)
+    w = _check_frequencies(w)
+    if w.max() > nyquist * (1 + 1e-12):
+        raise ValueError(f"frequencies must be <= the Nyquist frequency pi/dt = {nyquist:.6g} "
+                         f"rad/s of the discrete system, got max {w.max()!r}")
+    cols = [ins.index(i) for i in inputs]
+    rows = [outs.index(o) for o in outputs]
+    A = np.asarray(sys.A, dtype=float)
+    B = np.asarray(sys.B, dtype=float)[:, cols]
+    C = np.asarray(sys.C, dtype=float)[rows, :]
+    D = np.asarray(sys.D, dtype=float)[np.ix_(rows, cols)]
+    lam = np.exp(1j * w * dt) if dt else 1j * w
+    Hw = np.broadcast_to(D.astype(complex), (w.size, *D.shape)).copy()
+    if A.shape[0]:
+        Z = lam[:, None, None] * np.eye(A.shape[0])[None] - A[None]
+        rhs = np.broadcast_to(B.astype(complex), (w.size, *B.shape))
+        Hw += C @ np.linalg.solve(Z, rhs)
+    return FrequencyResponse(w=w, H=np.moveaxis(Hw, 0, -1), outputs=tuple(outputs),
+                             inputs=tuple(inputs), damped=True, system=sys.name)
+
+
 def frf(
-    lin: LinearModel,
+    lin: LinearModel | control.StateSpace,
     inputs: Sequence[str] | str | None = "M",
     outputs: Sequence[str] | str | None = "y1",
     w=None,
@@ -564,15 +710,23 @@ def frf(
     ``y = C_q dq + C_v dqd`` (:meth:`LinearModel.output_matrix`), solved for all
     frequencies in one batched :func:`numpy.linalg.solve`.
 
+    A named :class:`control.StateSpace` (e.g. a closed loop from
+    :func:`crane_lti.controllers.closed_loop`, continuous or discrete) gives
+    ``H = C (s I - A)^-1 B + D`` at ``s = jw``, or at ``z = exp(jw dt)`` for a discrete
+    one (frequencies up to the Nyquist frequency ``pi / dt``); its signal names are
+    used (pass ``None`` for all of its inputs or outputs).
+
     Parameters
     ----------
-    lin : LinearModel
-        The linearization.
+    lin : LinearModel or control.StateSpace
+        The linearization, or a named state space.
     inputs : str or sequence of str, optional
-        Inputs among ``Fw1, Fw2, M, F`` (default ``"M"``; None: all four).
+        Inputs among ``Fw1, Fw2, M, F`` (default ``"M"``; None: all four), or among the
+        StateSpace's inputs.
     outputs : str or sequence of str, optional
         Outputs among ``lin.model.output_names()`` (coordinates, rates ``<q>_dot``,
-        point coordinates such as ``yP``); default ``"y1"``, None: the coordinates.
+        point coordinates such as ``yP``); default ``"y1"``, None: the coordinates
+        (a StateSpace: all its outputs).
     w : array_like, optional
         Frequencies [rad/s], positive and finite (default: 2000 points log-spaced in
         [0.01, 10], the report's sweep).
@@ -589,7 +743,9 @@ def frf(
     ValueError
         For unknown names or bad frequencies.
     """
-    lin = _check_linear_model(lin)
+    lin = _check_linear_model(lin, state_space=True)
+    if isinstance(lin, control.StateSpace):
+        return _frf_state_space(lin, inputs, outputs, w, damped)
     inputs, outputs, cols = _names(lin, inputs, outputs)
     w = np.logspace(-2, 1, 2000) if w is None else _check_frequencies(w)
     n = lin.n

@@ -144,7 +144,12 @@ def _as_list(responses) -> list:
         responses = responses[0]
     if not responses:
         raise ValueError("no frequency responses to plot")
-    return list(responses)
+    # a named StateSpace (e.g. a closed loop) is drawn from all its inputs to all outputs
+    from control import StateSpace
+
+    from ..modal import frf
+
+    return [frf(r, None, None) if isinstance(r, StateSpace) else r for r in responses]
 
 
 def _label(r, label: str | None) -> str:
@@ -171,8 +176,10 @@ def plot_bode(
 
     Parameters
     ----------
-    *responses : FrequencyResponse
-        One or more responses (or a single list of them), overlaid.
+    *responses : FrequencyResponse or control.StateSpace
+        One or more responses (or a single list of them), overlaid; a named
+        StateSpace (e.g. a closed loop) is evaluated from all its inputs to all its
+        outputs with :func:`crane_lti.modal.frf`.
     labels : sequence of str, optional
         Legend entries (default ``"damped"`` / ``"undamped"``).
     resonances : array_like, optional
