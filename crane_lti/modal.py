@@ -262,7 +262,7 @@ class DiscreteEigenAnalysis(EigenAnalysis):
     @property
     def s(self) -> np.ndarray:
         """Equivalent continuous eigenvalues ``ln(z) / dt`` [1/s] (``-inf`` for z = 0)."""
-        return _log_z(self.eigenvalues) / self.dt
+        return _s_of_z(self.eigenvalues, self.dt)
 
     @property
     def damped_frequency(self) -> np.ndarray:
@@ -306,10 +306,11 @@ class DiscreteEigenAnalysis(EigenAnalysis):
         return f"DiscreteEigenAnalysis(dt={self.dt:g}, states={self.coords})\n{self.table()}"
 
 
-def _log_z(z: np.ndarray) -> np.ndarray:
+def _s_of_z(z: np.ndarray, dt: float) -> np.ndarray:
+    """``ln(z) / dt`` (principal branch), ``-inf`` for ``z = 0``, without NaN warnings."""
     z = np.asarray(z, dtype=complex)
     with np.errstate(divide="ignore"):
-        return np.where(z == 0, -np.inf + 0j, np.log(np.where(z == 0, 1.0, z)))
+        return np.log(np.abs(z)) / dt + 1j * (np.angle(z) / dt)
 
 
 def eigen_analysis(lin, *, tol: float | None = None) -> EigenAnalysis:
@@ -349,7 +350,7 @@ def eigen_analysis(lin, *, tol: float | None = None) -> EigenAnalysis:
     else:
         A, coords, n_rows, dt = lin.A, tuple(lin.coords), lin.n, 0.0
     lam, V = np.linalg.eig(A)
-    s = _log_z(lam) / dt if dt else lam
+    s = _s_of_z(lam, dt) if dt else lam
     wn = np.abs(s)
     order = np.lexsort((-s.imag, wn))
     lam, s, V, wn = lam[order], s[order], V[:, order], wn[order]

@@ -116,9 +116,8 @@ def _controller_side(controller, delay: int):
         continuous = True
     elif isinstance(controller, LQGController):
         ctrl, continuous = controller.controller, True
-    elif isinstance(controller, control.StateSpace) and control.isctime(controller,
-                                                                        strict=True):
-        ctrl, continuous = controller, True
+    elif isinstance(controller, control.StateSpace) and controller.dt in (None, 0):
+        ctrl, continuous = controller, True  # dt None: a static gain, taken as continuous
     elif isinstance(controller, LinearController | control.StateSpace):
         ctrl, continuous = None, False
     else:
@@ -164,6 +163,13 @@ def _controller_side(controller, delay: int):
     return ctrl, lc.Ts
 
 
+def _check_feedthrough(D: np.ndarray, measured, commands) -> None:
+    """Commands (the last columns) must not reach the measured signals (the first rows)."""
+    if np.any(D[: len(measured), D.shape[1] - len(commands):] != 0):
+        raise ValueError(f"the measured signals {list(measured)} have a direct feedthrough "
+                         f"from the commands {list(commands)}: the loop would be algebraic")
+
+
 def _plant_side(plant, commands, measured, disturbances, performance, lag, dt_ctrl):
     """The plant (with actuator lag, sampled at ``dt_ctrl`` if that is > 0) as a StateSpace.
 
@@ -187,6 +193,8 @@ def _plant_side(plant, commands, measured, disturbances, performance, lag, dt_ct
         check_names(outputs, plant.output_labels, "plant output")
         A, B, C, D = _select(plant, inputs, outputs)
         states = list(plant.state_labels)
+        _check_feedthrough(D, measured, commands)
+        return _named(A, B, C, D, dtp, states, inputs, outputs, "plant")
     else:
         p = as_plant(plant)
         check_names(inputs, p.inputs, "plant input")
@@ -203,10 +211,7 @@ def _plant_side(plant, commands, measured, disturbances, performance, lag, dt_ct
         C = np.hstack([C, D[:, nd:]])
         D = np.hstack([D[:, :nd], np.zeros((len(outputs), nu))])
         states += [f"{c}_actuator" for c in commands]
-    Dyu = D[: len(measured), nd:]
-    if np.any(Dyu != 0):
-        raise ValueError(f"the measured signals {list(measured)} have a direct feedthrough "
-                         f"from the commands {list(commands)}: the loop would be algebraic")
+    _check_feedthrough(D, measured, commands)
     side = _named(A, B, C, D, 0.0, states, inputs, outputs, "plant")
     if dt_ctrl and control.isctime(side, strict=True):
         side = control.sample_system(side, dt_ctrl, "zoh")
