@@ -3,10 +3,15 @@
 from .controllers import (
     MAX_DEVIATION,
     ClosedLoopResult,
+    FeedbackLoop,
     HinfStateFeedback,
+    LoopMargins,
     LQGController,
     Observer,
     StateFeedback,
+    WaveResponse,
+    closed_loop,
+    feedback_loop,
     hinf_state_feedback,
     kalman,
     lmi_decay,
@@ -43,6 +48,7 @@ from .inverse import (
 from .linearize import LinearModel, LinearPlant, equilibrium_residual, linearize
 from .modal import (
     Asymptotes,
+    DiscreteEigenAnalysis,
     EigenAnalysis,
     FrequencyResponse,
     FrequencySensitivity,
@@ -68,6 +74,12 @@ from .structure import actuation_analysis, check_minimal_coordinates, degrees_of
 
 __all__ = [
     "Asymptotes",
+    "DiscreteEigenAnalysis",
+    "FeedbackLoop",
+    "LoopMargins",
+    "WaveResponse",
+    "closed_loop",
+    "feedback_loop",
     "COORDS",
     "ClosedLoopResult",
     "ConvergenceError",

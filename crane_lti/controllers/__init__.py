@@ -7,12 +7,15 @@
 * :mod:`.lmi`: :func:`lmi_decay` (guaranteed decay rate, bounded gain),
   :func:`hinf_state_feedback` (wave forces to a performance output), :func:`peak_gain`.
 * :mod:`.closedloop`: :func:`simulate_closed_loop` on the nonlinear model.
+* :mod:`.analysis`: :func:`feedback_loop` / :func:`closed_loop` (continuous or sampled
+  loops, delay, actuator lag), sensitivities, loop-at-a-time and disk margins.
 
 Every function accepts a :class:`~crane_lti.linearize.LinearModel` or a named
 :class:`control.StateSpace`; gains carry the signal names.
 """
 
 from ._plant import MAX_DEVIATION, Plant, as_plant
+from .analysis import FeedbackLoop, LoopMargins, WaveResponse, closed_loop, feedback_loop
 from .closedloop import ClosedLoopResult, simulate_closed_loop
 from .lmi import HinfStateFeedback, hinf_state_feedback, lmi_decay, peak_gain
 from .lqg import LQGController, lqg, output_feedback
@@ -21,6 +24,11 @@ from .protocol import DiscreteController, LinearController, LoopContext, as_cont
 from .statefeedback import ACTUATORS, StateFeedback, lqr, place_poles, riccati_residual
 
 __all__ = [
+    "FeedbackLoop",
+    "LoopMargins",
+    "WaveResponse",
+    "closed_loop",
+    "feedback_loop",
     "DiscreteController",
     "LinearController",
     "LoopContext",

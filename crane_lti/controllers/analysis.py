@@ -44,6 +44,7 @@ from ..modal import EigenAnalysis, FrequencyResponse, eigen_analysis, frf
 from ..validation import as_bool, as_float, as_int, check_names
 from ._plant import as_plant
 from .lqg import LQGController
+from .observers import DISTURBANCES
 from .protocol import LinearController, as_controller
 from .statefeedback import StateFeedback
 
@@ -717,8 +718,9 @@ def feedback_loop(
         Time constant [s] (> 0) of a first-order lag on every command (unmodelled
         actuator dynamics); default none.
     disturbances : str or sequence of str, optional
-        Plant inputs kept as closed-loop inputs (default: every plant input that is not
-        a command, e.g. ``Fw1, Fw2``).
+        Plant inputs kept as closed-loop inputs (default: the wave forces ``Fw1, Fw2``
+        if the plant has them, else every plant input that is not a command; other
+        inputs are held at the operating point).
     performance : str or sequence of str, optional
         Plant outputs exposed by the closed loop (default: those of ``xP, yP`` the
         plant has).
@@ -757,7 +759,8 @@ def feedback_loop(
     check_names(commands, p_inputs, "command (controller output)")
     check_names(measured, p_outputs, "measured signal (controller input)")
     if disturbances is None:
-        disturbances = [i for i in p_inputs if i not in commands]
+        disturbances = [i for i in DISTURBANCES if i in p_inputs and i not in commands] or [
+            i for i in p_inputs if i not in commands]
     disturbances = tuple(check_names(disturbances, p_inputs, "disturbance"))
     if set(disturbances) & set(commands):
         raise ValueError(f"disturbances {sorted(set(disturbances) & set(commands))} are "
@@ -797,7 +800,7 @@ def closed_loop(
     lag : float, optional
         First-order actuator time constant [s].
     disturbances : str or sequence of str, optional
-        Disturbance inputs (default: the plant inputs that are not commands).
+        Disturbance inputs (default ``Fw1, Fw2``, see :func:`feedback_loop`).
     performance : str or sequence of str, optional
         Performance outputs (default ``xP, yP`` if available).
     noise : bool, optional

@@ -153,7 +153,10 @@ def _as_list(responses) -> list:
 
 
 def _label(r, label: str | None) -> str:
-    return label if label is not None else ("damped" if r.damped else "undamped")
+    if label is not None:
+        return label
+    system = getattr(r, "system", None)  # the StateSpace's name, e.g. a closed loop
+    return system if system else ("damped" if r.damped else "undamped")
 
 
 def _mark(ax, resonances) -> None:
