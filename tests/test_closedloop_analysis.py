@@ -401,3 +401,22 @@ def test_a_sampled_plant_gives_the_same_loop(lin, dlqr_controller):
     a = closed_loop(Pd, dlqr_controller)
     b = closed_loop(lin, dlqr_controller)
     np.testing.assert_allclose(a.A, b.A, rtol=1e-12, atol=1e-12)
+
+
+def test_continuous_lqr_loop_satisfies_the_kalman_inequality(lin):
+    # (I + L)^H R (I + L) >= R at every frequency for an LQR loop broken at its inputs:
+    # this fails for a wrong sign or a wrong break point of loop_transfer
+    fb = lqr(lin)
+    loop = feedback_loop(lin, fb)
+    w = np.logspace(-3, 2, 500)
+    L = frf(loop.loop_transfer(), None, None, w).H
+    R = fb.R
+    for k in range(w.size):
+        RD = np.eye(2) + L[:, :, k]
+        gap = np.linalg.eigvalsh(RD.conj().T @ R @ RD - R)
+        assert gap.min() >= -1e-9 * np.abs(R).max()
+    m = loop.margins()
+    # Safonov-Athans (diagonal R): each channel tolerates gains with Re > 1/2, so the
+    # Nyquist curve of every loop stays out of the unit disk around -1, PM >= 60 deg
+    assert np.all(m.stability_margin >= 1 - 1e-6)
+    assert np.all(m.phase_margin >= 60.0)

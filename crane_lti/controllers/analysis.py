@@ -275,7 +275,7 @@ class FeedbackLoop:
         if self.controller.nstates == 0:
             cs = []
         if set(ps) & set(cs):
-            cs = [f"controller.{s}" for s in cs]
+            cs = [f"controller_{s}" for s in cs]
         return ps, cs
 
     def _blocks(self):
@@ -745,8 +745,9 @@ def feedback_loop(
     if lag is not None:
         lag = as_float(lag, "lag", low=0.0, low_open=True)
     noise = as_bool(noise, "noise")
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    if not isinstance(name, str) or not name or "." in name:
+        raise ValueError(f"name must be a non-empty string without '.' (python-control's "
+                         f"rule for system names), got {name!r}")
     if not isinstance(plant, LinearModel | control.StateSpace):
         raise TypeError("plant must be a LinearModel or a named control.StateSpace, got "
                         f"{type(plant).__name__}")
