@@ -420,3 +420,17 @@ def test_continuous_lqr_loop_satisfies_the_kalman_inequality(lin):
     # Nyquist curve of every loop stays out of the unit disk around -1, PM >= 60 deg
     assert np.all(m.stability_margin >= 1 - 1e-6)
     assert np.all(m.phase_margin >= 60.0)
+
+
+def test_the_documentation_example_runs_and_prints_its_numbers(capsys):
+    import pathlib
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    text = (pathlib.Path(__file__).parents[1] / "docs" / "closed_loop_analysis.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(code, "closed_loop_analysis.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert "max |z| = 0.977498" in out  # the damping table, as in the documentation
+    assert "69.30" in out and "137.40" in out and "alpha = 1.3082" in out
