@@ -91,10 +91,10 @@ def _select(sys, inputs: Sequence[str], outputs: Sequence[str]):
 
 
 def _fmt(v: float, spec: str) -> str:
-    if v is None or not np.isfinite(v):
-        return "inf" if v is not None and v > 0 else ("-inf" if v is not None and v < 0
-                                                       else "-")
-    return format(v, spec)
+    """A number for a table: ``inf``/``-inf`` as such, NaN (none found) as ``-``."""
+    if np.isnan(v):
+        return "-"
+    return format(v, spec) if np.isfinite(v) else ("inf" if v > 0 else "-inf")
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
