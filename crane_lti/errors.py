@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ConvergenceError", "NotAnEquilibriumError", "SimulationError"]
+__all__ = ["ConvergenceError", "NotAnEquilibriumError", "ScenarioError", "SimulationError"]
 
 
 class ConvergenceError(RuntimeError):
@@ -32,3 +32,21 @@ class SimulationError(ConvergenceError):
         super().__init__(message)
         self.t_reached = t_reached
         self.solver_message = solver_message
+
+
+class ScenarioError(ValueError):
+    """A scenario file is invalid; the message names the key and the accepted values.
+
+    Attributes
+    ----------
+    key : str
+        Dotted key of the offending entry (e.g. ``"waves.kind"``), or ``""`` for the file.
+    """
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(f"scenario key {key!r}: {message}" if key else f"scenario: {message}")
+        self.key = key
+        self._message = message
+
+    def __reduce__(self):
+        return (type(self), (self.key, self._message))

@@ -1,0 +1,160 @@
+"""Scenario files: the examples parse, defaults are the compensation scenario, bad files fail."""
+
+import copy
+import json
+import pickle
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crane_lti.closedloop.scenario_file import Scenario, load_scenario, parse_scenario
+from crane_lti.errors import ScenarioError
+from crane_lti.params import CraneParams
+from crane_lti.waves import WaveForces, jonswap_sea, report_wave_forces
+
+SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml"))
+MINIMAL = {"controller": {"recipe": "lqr"}}
+
+
+def test_there_are_example_scenarios():
+    assert len(SCENARIOS) >= 4
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_example_scenarios_parse_and_build(path):
+    sc = load_scenario(path)
+    assert isinstance(sc, Scenario) and sc.name == path.stem and sc.source == path.resolve()
+    waves = sc.waves.build(sc.params, seed=123)
+    assert isinstance(waves, WaveForces)
+    F = waves.forces(np.linspace(0.0, 10.0, 11))
+    assert F.shape == (11, 2) and np.all(np.isfinite(F))
+    json.dumps(sc.to_dict())
+    assert pickle.loads(pickle.dumps(sc)).to_dict() == sc.to_dict()
+
+
+def test_compensation_example_values():
+    sc = load_scenario(next(p for p in SCENARIOS if p.stem == "compensation_jonswap"))
+    assert sc.model == "dependent" and sc.runs == 8 and sc.seed == 2024
+    assert sc.window == (300.0, 600.0) and sc.duration == 600.0
+    np.testing.assert_array_equal(sc.sensors.sigma, [0.01, 3e-4, 1e-4, 1e-3])
+    assert sc.executor.kind == "process" and sc.executor.workers == 2
+    assert sc.controller.recipe == "lqg" and sc.controller.Ts == 0.1
+    wf = sc.waves.build(sc.params, seed=5)
+    ref = jonswap_sea(2.0, 10.0, 3.3, seed=5)
+    np.testing.assert_array_equal(wf.sea.phases, ref.phases)
+
+
+def test_defaults_are_the_compensation_scenario():
+    sc = parse_scenario(MINIMAL)
+    assert sc.model == "dependent" and sc.params == CraneParams()
+    assert sc.operating_point == {"th2": 0.3, "s": 22.0}
+    assert sc.waves.kind == "jonswap"
+    assert sc.waves.parameters["Hs"] == 2.0 and sc.waves.parameters["Tp"] == 10.0
+    assert sc.waves.parameters["gamma"] == 3.3
+    np.testing.assert_array_equal(sc.sensors.sigma, [0.01, 3e-4, 1e-4, 1e-3])
+    np.testing.assert_array_equal(sc.actuators.actuators.limits, [2e8, 3e7])
+    assert sc.duration == 600.0 and sc.window == (300.0, 600.0)
+    assert sc.runs == 1 and sc.executor.kind == "process" and sc.controller.delay == 0
+    with pytest.raises(ValueError, match="seed"):
+        sc.waves.build(sc.params)
+
+
+def test_report_and_overrides():
+    data = {**MINIMAL, "waves": {"kind": "report"}, "plant": {"params": {"mL": 6e5}}}
+    sc = parse_scenario(data)
+    assert sc.params.mL == 6e5
+    t = np.linspace(0, 50, 51)
+    forces = sc.waves.build(sc.params).forces(t)
+    np.testing.assert_array_equal(forces, report_wave_forces().forces(t))
+
+
+def test_controller_file_resolved_against_the_scenario(tmp_path):
+    (tmp_path / "ctrl.npz").write_bytes(b"x")
+    text = '[controller]\nfile = "ctrl.npz"\nTs = 0.05\n'
+    (tmp_path / "s.toml").write_text(text)
+    sc = load_scenario(tmp_path / "s.toml")
+    assert sc.controller.file == tmp_path / "ctrl.npz" and sc.controller.recipe is None
+    (tmp_path / "t.toml").write_text('[controller]\nfile = "missing.npz"\n')
+    with pytest.raises(ScenarioError, match="controller.file"):
+        load_scenario(tmp_path / "t.toml")
+    unchecked = load_scenario(tmp_path / "t.toml", check_files=False)
+    assert unchecked.controller.file.name == "missing.npz"
+    (tmp_path / "bad.toml").write_text("duration = = 3\n")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(tmp_path / "bad.toml")
+
+
+def _with(path: str, value):
+    data = copy.deepcopy(MINIMAL)
+    *parents, last = path.split(".")
+    d = data
+    for p in parents:
+        d = d.setdefault(p, {})
+    d[last] = value
+    return data
+
+
+BAD = [
+    ("waves.kind", "calm", "waves.kind", "report, regular, jonswap"),
+    ("plant.model", "full", "plant.model", "dependent, reduced, reduced_locked"),
+    ("bogus", 1, "bogus", "accepted keys"),
+    ("waves.Hs", -1.0, "waves.Hs", "> 0"),
+    ("waves.gamma", 20.0, "waves.gamma", "<= 10"),
+    ("waves.sampling", "strip", "waves.sampling", "point, half_hull"),
+    ("waves.half_length", 10.0, "waves.half_length", "half_hull"),
+    ("waves.n_components", 2.5, "waves.n_components", "integer"),
+    ("waves.jitter", 1, "waves.jitter", "True or False"),
+    ("waves.omega_range", [2.0, 1.0], "waves.omega_range", "high > low"),
+    ("plant.params.mL", -1.0, "plant.params.mL", ">= 0"),
+    ("plant.params.bogus", 1.0, "plant.params.bogus", "accepted keys"),
+    ("plant.params", 3, "plant.params", "table"),
+    ("operating_point.s", 0.0, "operating_point.s", "> 0"),
+    ("operating_point.th3", 0.0, "operating_point.th3", "th2, s"),
+    ("sensors.sigma", [1.0, 2.0], "sensors.sigma", "list of 4"),
+    ("sensors.sigma", [0.1, -0.1, 0.0, 0.0], "sensors", "sigma"),
+    ("sensors.names", "y1", "sensors.names", "list"),
+    ("actuators.limits", [0.0, 1.0], "actuators.limits[0]", "> 0"),
+    ("actuators.time_constants", [0.1, 0.1, 0.1], "actuators.time_constants", "[M, F]"),
+    ("actuators.s_range", [30.0, 20.0], "actuators.s_range", "high > low"),
+    ("window", [100.0, 700.0], "window", "duration"),
+    ("runs", 0, "runs", ">= 1"),
+    ("seed", -1, "seed", ">= 0"),
+    ("executor.kind", "slurm", "executor.kind", "process, dask"),
+    ("executor.address", "tcp://x:8786", "executor.address", "dask"),
+    ("executor.workers", 0, "executor.workers", ">= 1"),
+    ("controller.delay", 2, "controller.delay", "<= 1"),
+    ("controller.Ts", 0.0, "controller.Ts", "> 0"),
+    ("controller.file", "c.npz", "controller", "exactly one"),
+    ("controller.recipe", "", "controller.recipe", "non-empty"),
+    ("duration", "long", "duration", "real number"),
+]
+
+
+@pytest.mark.parametrize("path,value,key,accepted", BAD, ids=[f"{b[0]}={b[1]!r}" for b in BAD])
+def test_bad_scenarios_name_the_key_and_the_accepted_values(path, value, key, accepted):
+    with pytest.raises(ScenarioError, match=accepted.replace("[", r"\[").replace("]", r"\]")) as e:
+        parse_scenario(_with(path, value), check_files=False)
+    assert e.value.key == key
+    assert repr(key) in str(e.value)
+
+
+def test_regular_wave_needs_amplitude_and_controller_is_required():
+    with pytest.raises(ScenarioError, match="waves.amplitude") as e:
+        parse_scenario({**MINIMAL, "waves": {"kind": "regular", "omega": 0.5}})
+    assert "required" in str(e.value)
+    with pytest.raises(ScenarioError, match="controller"):
+        parse_scenario({})
+    with pytest.raises(ScenarioError, match="waves.Hs"):
+        parse_scenario({**MINIMAL, "waves": {"kind": "regular", "amplitude": 1.0, "omega": 0.5,
+                                             "Hs": 2.0}})
+    err = pickle.loads(pickle.dumps(ScenarioError("waves.kind", "bad")))
+    assert err.key == "waves.kind" and str(err) == "scenario key 'waves.kind': bad"
+
+
+def test_examples_are_valid_toml_with_known_sections():
+    for path in SCENARIOS:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+        assert "controller" in data
