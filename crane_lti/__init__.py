@@ -1,5 +1,15 @@
 """crane_lti: control design and linear analysis of a floating telescopic crane."""
 
+from .closedloop import (
+    Actuators,
+    Metrics,
+    MonteCarloResult,
+    Scenario,
+    Sensors,
+    compute_metrics,
+    load_scenario,
+    run_monte_carlo,
+)
 from .controllers import (
     MAX_DEVIATION,
     ClosedLoopResult,
@@ -30,7 +40,7 @@ from .equilibria import (
     solve_equilibrium,
     trim,
 )
-from .errors import ConvergenceError, NotAnEquilibriumError
+from .errors import ConvergenceError, NotAnEquilibriumError, ScenarioError
 from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .inverse import (
     SampledMotion,
@@ -65,8 +75,33 @@ from .simulate import (
     simulate,
 )
 from .structure import actuation_analysis, check_minimal_coordinates, degrees_of_freedom
+from .waves import (
+    Sea,
+    WaveForces,
+    hull_wave_forces,
+    jonswap_sea,
+    jonswap_spectrum,
+    regular_sea,
+    report_wave_forces,
+)
 
 __all__ = [
+    "Actuators",
+    "Metrics",
+    "MonteCarloResult",
+    "Scenario",
+    "ScenarioError",
+    "Sea",
+    "Sensors",
+    "WaveForces",
+    "compute_metrics",
+    "hull_wave_forces",
+    "jonswap_sea",
+    "jonswap_spectrum",
+    "load_scenario",
+    "regular_sea",
+    "report_wave_forces",
+    "run_monte_carlo",
     "Asymptotes",
     "COORDS",
     "ClosedLoopResult",

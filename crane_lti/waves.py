@@ -47,6 +47,8 @@ GRAVITY = CraneParams().g
 SAMPLINGS = ("point", "half_hull")
 #: Evaluate sums of cosines in chunks of this many samples (bounded memory).
 _CHUNK = 4096
+#: Block length of the equally spaced fast path of the sums of cosines.
+_BLOCK = 512
 
 
 def _frozen(arr: np.ndarray) -> np.ndarray:
@@ -55,10 +57,38 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
+def _uniform_step(t: np.ndarray) -> float | None:
+    """The step of an equally spaced grid (to 4 ulp of its largest time), else None."""
+    if t.size < 2 * _BLOCK:
+        return None
+    dt = t[1] - t[0]
+    if not dt > 0:
+        return None
+    dev = np.abs(t - (t[0] + dt * np.arange(t.size))).max()
+    return dt if dev <= 4.0 * np.finfo(float).eps * np.abs(t).max() else None
+
+
 def _cos_sum(t: np.ndarray, amp: np.ndarray, omega: np.ndarray, phase: np.ndarray) -> np.ndarray:
-    """``sum_i amp[j, i] cos(omega[i] t + phase[j, i])`` for every t -> ``(n_t, m)``."""
+    """``sum_i amp[j, i] cos(omega[i] t + phase[j, i])`` for every t -> ``(n_t, m)``.
+
+    On an equally spaced grid, ``exp(i w (t_b + j dt)) = exp(i w t_b) exp(i w j dt)`` in
+    blocks of :data:`_BLOCK` samples: one complex product per sample and component
+    instead of a cosine and a sine (about 10 times faster, same accuracy to a few ulp).
+    """
     t = np.asarray(t, dtype=float).reshape(-1)
     out = np.empty((t.size, amp.shape[0]))
+    dt = _uniform_step(t)
+    if dt is not None:
+        # Re(z c) = Re z Re c - Im z Im c, as one real product on z viewed as floats
+        coef = (amp * np.exp(1j * phase)).T  # (n, m)
+        weights = np.empty((2 * omega.size, amp.shape[0]))
+        weights[0::2], weights[1::2] = coef.real, -coef.imag
+        inner = np.exp(1j * np.outer(dt * np.arange(_BLOCK), omega))  # (B, n)
+        for start in range(0, t.size, _BLOCK):
+            stop = min(start + _BLOCK, t.size)
+            z = inner[: stop - start] * np.exp(1j * omega * (t[0] + dt * start))
+            out[start:stop] = z.view(float) @ weights
+        return out
     # cos(w t + p) = cos(w t) cos p - sin(w t) sin p: one cos and one sin per (t, i)
     ac = (amp * np.cos(phase)).T  # (n, m)
     as_ = (amp * np.sin(phase)).T

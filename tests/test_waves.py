@@ -268,3 +268,19 @@ def test_bad_input_errors():
         WaveForces([0.0], [[1.0]], [1.0], [[0.0]])
     with pytest.raises(ValueError, match="length"):
         regular_sea(1.0, 0.5).mean_elevation(0.0, 0.0, -1.0)
+
+
+@pytest.mark.parametrize("t0", [0.0, 1234.5])
+def test_equally_spaced_fast_path_equals_the_direct_sum(t0):
+    from crane_lti import waves
+
+    wf = hull_wave_forces(jonswap_sea(2.0, 10.0, seed=8, n_components=300))
+    t = t0 + np.arange(0.0, 300.0, 0.05)  # 6000 samples: the block path
+    assert waves._uniform_step(t) is not None
+    sub = t[::53]
+    assert waves._uniform_step(sub) is None  # short grid: the direct path
+    fast = wf.forces(t)[::53]
+    direct = wf.forces(sub)
+    np.testing.assert_allclose(fast, direct, rtol=0, atol=1e-12 * np.abs(direct).max())
+    jittered = t + np.r_[0.0, 1e-7, np.zeros(t.size - 2)]
+    assert waves._uniform_step(jittered) is None
