@@ -61,7 +61,7 @@ def _uniform_step(t: np.ndarray) -> float | None:
     """The step of an equally spaced grid (to 4 ulp of its largest time), else None."""
     if t.size < 2 * _BLOCK:
         return None
-    dt = t[1] - t[0]
+    dt = (t[-1] - t[0]) / (t.size - 1)
     if not dt > 0:
         return None
     dev = np.abs(t - (t[0] + dt * np.arange(t.size))).max()
