@@ -170,3 +170,14 @@ def test_actuator_bad_input():
     with pytest.raises(ValueError, match="s_range"):
         stroke_report([0, 1], [20, 21], s_range=(22.0, 21.0))
     assert Actuators(limits=[np.inf, 1.0]).as_dict()["limits"] == [None, 1.0]
+
+
+def test_docs_validation_engine_examples_run():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "validation_engine.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks
+    for code in blocks:
+        exec(compile(code, "docs/validation_engine.md", "exec"), {})

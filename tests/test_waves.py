@@ -284,3 +284,18 @@ def test_equally_spaced_fast_path_equals_the_direct_sum(t0):
     np.testing.assert_allclose(fast, direct, rtol=0, atol=1e-12 * np.abs(direct).max())
     jittered = t + np.r_[0.0, 1e-7, np.zeros(t.size - 2)]
     assert waves._uniform_step(jittered) is None
+
+
+def _python_blocks(name):
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / name).read_text()
+    return re.findall(r"```python\n(.*?)```", text, flags=re.S)
+
+
+def test_docs_waves_examples_run():
+    blocks = _python_blocks("waves.md")
+    assert blocks
+    for code in blocks:
+        exec(compile(code, "docs/waves.md", "exec"), {})

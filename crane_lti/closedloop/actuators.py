@@ -137,7 +137,7 @@ class Actuators:
         u = np.clip(uc, -self.limits, self.limits)
         step = self.rate_limits * Ts
         rate_limited = np.abs(u - up) > step
-        u = np.where(rate_limited, up + np.sign(u - up) * step, u)
+        u = np.clip(u, up - step, up + step)
         return u, saturated, rate_limited
 
     def lag_output(self, u_lag, u_applied, dt) -> np.ndarray:
