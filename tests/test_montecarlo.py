@@ -7,6 +7,7 @@ import pytest
 
 from crane_lti.closedloop.montecarlo import (
     MonteCarloResult,
+    open_executor,
     run_monte_carlo,
     sea_statistics,
     spawn_seeds,
@@ -63,12 +64,25 @@ def test_passed_executor_thread_pool_identical(serial_reference):
 
 def test_dask_local_cluster_identical(serial_reference):
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster, distributed.Client(cluster) as client:
+    with open_executor("dask", workers=2) as client:
+        assert isinstance(client, distributed.Client)
+        assert len(client.scheduler_info()["workers"]) == 2
         res = run_monte_carlo(sea_statistics, SPEC, 8, 2024, executor=client, progress=False)
     for row, ref in zip(res.runs, serial_reference, strict=True):
         assert {k: row[k] for k in ref} == ref
+
+
+def test_open_executor_process_pool(serial_reference):
+    with open_executor("process", workers=2) as pool:
+        assert isinstance(pool, concurrent.futures.ProcessPoolExecutor)
+        res = run_monte_carlo(sea_statistics, SPEC, 8, 2024, executor=pool, progress=False)
+    assert [{k: r[k] for k in serial_reference[0]} for r in res.runs] == serial_reference
+    with pytest.raises(ValueError, match="kind"):
+        with open_executor("slurm"):
+            pass
+    with pytest.raises(ValueError, match="address"):
+        with open_executor("process", address="tcp://x:1"):
+            pass
 
 
 def test_monte_carlo_bad_input():

@@ -181,3 +181,32 @@ def test_docs_validation_engine_examples_run():
     assert blocks
     for code in blocks:
         exec(compile(code, "docs/validation_engine.md", "exec"), {})
+
+
+def _documented_callables():
+    import inspect
+
+    import crane_lti.closedloop as cl
+    import crane_lti.waves as wv
+
+    for mod in (cl, wv):
+        for name in mod.__all__:
+            obj = getattr(mod, name)
+            if inspect.isfunction(obj):
+                yield f"{mod.__name__}.{name}", obj, obj
+            elif inspect.isclass(obj):
+                yield f"{name}.__init__", obj, obj.__init__
+                for mname, meth in vars(obj).items():
+                    if not mname.startswith("_") and inspect.isfunction(meth):
+                        yield f"{name}.{mname}", meth, meth
+
+
+@pytest.mark.parametrize("name,owner,func", list(_documented_callables()))
+def test_closedloop_and_waves_parameters_documented(name, owner, func):
+    import inspect
+
+    doc = inspect.getdoc(owner) or ""
+    assert doc, name
+    params = [p for p in inspect.signature(func).parameters if p not in ("self", "cls")]
+    missing = [p for p in params if p not in doc]
+    assert not missing, f"{name}: {missing}"

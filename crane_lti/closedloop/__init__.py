@@ -4,7 +4,13 @@ metrics, Monte Carlo and scenario files (the loop itself lives with the simulati
 
 from .actuators import DEFAULT_LIMITS, Actuators, StrokeReport, stroke_report
 from .metrics import STABLE_RATIO, Metrics, attenuation_db, compute_metrics, growth_ratio
-from .montecarlo import MonteCarloResult, run_monte_carlo, sea_statistics, spawn_seeds
+from .montecarlo import (
+    MonteCarloResult,
+    open_executor,
+    run_monte_carlo,
+    sea_statistics,
+    spawn_seeds,
+)
 from .scenario_file import (
     EXECUTORS,
     MODELS,
@@ -41,6 +47,7 @@ __all__ = [
     "compute_metrics",
     "growth_ratio",
     "load_scenario",
+    "open_executor",
     "parse_scenario",
     "run_monte_carlo",
     "sea_statistics",

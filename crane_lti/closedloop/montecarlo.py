@@ -22,7 +22,8 @@ import concurrent.futures
 import math
 import numbers
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,13 @@ from tqdm.auto import tqdm
 
 from ..validation import as_bool, as_float, as_int
 
-__all__ = ["MonteCarloResult", "run_monte_carlo", "sea_statistics", "spawn_seeds"]
+__all__ = [
+    "MonteCarloResult",
+    "open_executor",
+    "run_monte_carlo",
+    "sea_statistics",
+    "spawn_seeds",
+]
 
 
 def spawn_seeds(seed: int, n_runs: int) -> tuple[int, ...]:
@@ -216,6 +223,53 @@ def run_monte_carlo(
             raise TypeError(f"run_one must return a dict with string keys, run {i} gave {r!r}")
         runs.append({"run": i, "seed": s, **r})
     return MonteCarloResult(seed=int(seed), seeds=seeds, runs=tuple(runs))
+
+
+@contextmanager
+def open_executor(kind: str = "process", workers: int = 1, address: str | None = None) -> Iterator:
+    """An executor for :func:`run_monte_carlo`, closed on exit (e.g. from a scenario file).
+
+    Parameters
+    ----------
+    kind : {"process", "dask"}, optional
+        A :class:`concurrent.futures.ProcessPoolExecutor`, or a
+        :class:`dask.distributed.Client`.
+    workers : int, optional
+        Processes of the pool, or workers of the LocalCluster started when ``address`` is
+        None (one thread each).
+    address : str, optional
+        Scheduler address of a running dask cluster (``kind="dask"`` only).
+
+    Yields
+    ------
+    concurrent.futures.ProcessPoolExecutor or dask.distributed.Client
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind, or an address without ``kind="dask"``.
+    ImportError
+        For ``kind="dask"`` without dask.distributed (the ``cluster`` extra).
+    """
+    workers = as_int(workers, "workers", low=1)
+    if kind == "process":
+        if address is not None:
+            raise ValueError("address is only used with kind='dask'")
+        with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
+            yield pool
+    elif kind == "dask":
+        from distributed import Client, LocalCluster
+
+        if address is not None:
+            with Client(address) as client:
+                yield client
+        else:
+            with LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            ) as cluster, Client(cluster) as client:
+                yield client
+    else:
+        raise ValueError(f"kind must be one of process, dask; got {kind!r}")
 
 
 def sea_statistics(spec: Mapping, seed: int) -> dict:
