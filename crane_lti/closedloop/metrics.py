@@ -27,6 +27,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 from ..validation import as_array, as_float
 
@@ -46,7 +47,7 @@ def _time_mean(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Trapezoidal time average of v (n, ...) over t (n,); the value itself if n == 1."""
     if t.size == 1:
         return v[0]
-    return np.trapezoid(v, t, axis=0) / (t[-1] - t[0])
+    return trapezoid(v, t, axis=0) / (t[-1] - t[0])
 
 
 def _rms_distance(t: np.ndarray, P: np.ndarray, ref: np.ndarray) -> tuple[float, float]:
