@@ -18,6 +18,7 @@ integrator needs (:meth:`WaveForces.as_arrays`): the forces depend on time only.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -552,6 +553,9 @@ class WaveForces:
             object.__setattr__(self, name, _frozen(value))
         if self.hull_x is not None:
             object.__setattr__(self, "hull_x", _frozen(self.hull_x))
+        # cos(w t + p) = cos(w t) cos p - sin(w t) sin p: the scalar path's matrices
+        object.__setattr__(self, "_ac", self.amplitudes * np.cos(self.phases))
+        object.__setattr__(self, "_as", self.amplitudes * np.sin(self.phases))
 
     @property
     def seed(self) -> int | None:
@@ -571,6 +575,9 @@ class WaveForces:
         numpy.ndarray
             Shape ``(n_t, 2)``, or ``(2,)`` for a scalar t.
         """
+        if isinstance(t, float | int) and not isinstance(t, bool) and math.isfinite(t):
+            wt = self.omegas * t  # scalar fast path (about 10 us): a solver's right-hand side
+            return self.mean + self._ac @ np.cos(wt) - self._as @ np.sin(wt)
         tf, scalar = _times(t)
         out = self.mean + _cos_sum(tf, self.amplitudes, self.omegas, self.phases)
         return out[0] if scalar else out

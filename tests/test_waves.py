@@ -222,6 +222,12 @@ def test_arrays_for_a_compiled_integrator():
         ]
     )
     np.testing.assert_allclose(wf.forces(t), manual, rtol=1e-12, atol=1e-3)
+    # the scalar fast path (a solver's right-hand side) equals the array path
+    for tk, row in zip(t, manual, strict=True):
+        np.testing.assert_allclose(wf.forces(float(tk)), row, rtol=1e-12, atol=1e-3)
+        np.testing.assert_allclose(wf.forces(np.float64(tk)), row, rtol=1e-12, atol=1e-3)
+    with pytest.raises(ValueError, match="non-finite"):
+        wf.forces(float("nan"))
     assert all(a.flags.c_contiguous and a.dtype == float for a in arr.values())
     d = wf.as_dict()
     assert d["sea"]["seed"] == 8 and d["sampling"] == "point" and d["hull_x"] == [-15.0, 15.0]
