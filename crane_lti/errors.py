@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ConvergenceError", "NotAnEquilibriumError", "SimulationError"]
+__all__ = ["ConvergenceError", "InfeasibleError", "NotAnEquilibriumError", "SimulationError"]
 
 
 class ConvergenceError(RuntimeError):
@@ -11,6 +11,23 @@ class ConvergenceError(RuntimeError):
     No result is returned from a failed solve: this is raised instead, with the
     solver's own message.
     """
+
+
+class InfeasibleError(ConvergenceError):
+    """An optimization problem (SDP, QP) has no solution: the specification cannot be met.
+
+    Attributes
+    ----------
+    status : str
+        The solver's status (e.g. ``"infeasible"``, ``"primal infeasible"``).
+    solver : str
+        The solver's name.
+    """
+
+    def __init__(self, message: str, status: str, solver: str) -> None:
+        super().__init__(message)
+        self.status = status
+        self.solver = solver
 
 
 class NotAnEquilibriumError(ValueError):

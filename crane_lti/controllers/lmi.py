@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConvergenceError
+from ..errors import ConvergenceError, InfeasibleError
 from ..validation import check_names
 from ._plant import active_inputs, as_plant, check_deviations, fmt_eigs, max_deviation, sort_eigs
 from .observers import DISTURBANCES
@@ -54,6 +54,9 @@ def _solve(problem, solver: str, solver_options: Mapping | None, what: str) -> f
     except cp.error.SolverError as exc:
         raise ConvergenceError(f"{what}: solver {solver} failed: {exc}") from exc
     elapsed = time.perf_counter() - t0
+    if problem.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        raise InfeasibleError(f"{what}: solver {solver} returned status {problem.status!r}: "
+                              "the specification cannot be met", problem.status, solver)
     if problem.status != cp.OPTIMAL:
         raise ConvergenceError(f"{what}: solver {solver} returned status {problem.status!r} "
                                "(infeasible or inaccurate)")
