@@ -206,7 +206,7 @@ def test_protocol_loop_equals_lqg_by_hand(design):
     K = mpc.lqr_gain
     x = np.zeros(n)
     x[0] = 0.01
-    xh_pred = np.zeros(n)
+    xh = xh_pred = np.zeros(n)
     u_prev = d["u_op"].copy()
     for k in range(40):
         y = d["y_op"] + d["C"] @ x
