@@ -28,10 +28,14 @@ active constraints the first move equals the discrete LQR ``du = -K x``
 (:attr:`MPC.lqr_gain`) exactly.
 
 **The QP** is condensed (the states are eliminated: ``X = Phi x_0 + Gamma U``), built
-once in scaled inputs (each command divided by its half-range) as scipy.sparse CSC
-matrices and set up once in OSQP; each sample only updates ``q`` and the bounds
-``l, u`` and solves warm-started (the previous solution). The wall time of every
-solve is recorded (:meth:`MPC.solve_stats`: median, p99).
+once in scaled inputs (each command divided by its half-range) and whitened (OSQP is
+given ``w = Lc^T U`` with ``H = Lc Lc^T``: an identity Hessian; the condensed Hessian
+of the crane has a condition number near 1e7, on which ADMM ends far from the
+optimum) as scipy.sparse CSC matrices, and set up once in OSQP; each sample only
+updates ``q`` and the bounds ``l, u`` and solves warm-started (the previous solution).
+OSQP's answer is then polished on its active set by an exact KKT solve, kept only if
+it satisfies the KKT conditions (so an inactive-constraint solve is exact). The wall
+time of every solve is recorded (:meth:`MPC.solve_stats`: median, p99).
 
 **Estimator.** :meth:`MPC.update` runs the filter-form observer given by its gain
 ``L`` (e.g. a discrete Kalman filter's current-estimate gain)::
@@ -259,7 +263,7 @@ class MPC:
     on_failure : str, optional
         ``"raise"`` (default) or ``"fallback"`` (see the module docstring).
     eps : float, optional
-        OSQP absolute and relative tolerance (default 1e-7); the solution is then
+        OSQP absolute and relative tolerance (default 1e-6); the solution is then
         polished on its active set (an exact KKT solve, see ``_polish``).
     max_iter : int, optional
         OSQP iteration limit (default 20000).
@@ -294,7 +298,7 @@ class MPC:
         state_names: Sequence[str] | None = None,
         x_init=None,
         on_failure: str = "raise",
-        eps: float = 1e-7,
+        eps: float = 1e-6,
         max_iter: int = 20000,
     ) -> None:
         import osqp
@@ -379,7 +383,7 @@ class MPC:
                              f"got {self.measured}")
         self._build()
         self._osqp = osqp.OSQP()
-        self._osqp.setup(self._Pq, np.zeros(self._nv), self._Aq, self._l0.copy(),
+        self._osqp.setup(self._Pw, np.zeros(self._nv), self._Aw, self._l0.copy(),
                          self._u0.copy(), eps_abs=self.eps, eps_rel=self.eps,
                          eps_prim_inf=1e-7, eps_dual_inf=1e-7, polishing=False,
                          warm_starting=True, max_iter=self.max_iter, verbose=False)
@@ -468,6 +472,21 @@ class MPC:
         self._Aq = sp.vstack(rows, format="csc")
         self._Aqd = self._Aq.toarray()
         self._Hq = 2.0 * Hfull / self._cost_scale
+        # OSQP (ADMM) converges slowly on the ill-conditioned condensed Hessian (cond
+        # ~1e7 for the crane): solve in whitened variables v = W w, W = Lc^-T with
+        # Hq = Lc Lc^T, so that OSQP sees the identity Hessian (same constraint rows and
+        # duals, A v = (A W) w). Not possible if Hq is singular (pure L1 slack penalty).
+        try:
+            Lc = np.linalg.cholesky(self._Hq)
+        except np.linalg.LinAlgError:
+            self._W = None
+            self._Pw, self._Aw = self._Pq, self._Aq
+        else:
+            self._W = np.linalg.inv(Lc.T)
+            self._Pw = sp.identity(nv, format="csc")
+            Aw = self._Aqd @ self._W
+            Aw[np.abs(Aw) < 1e-14 * np.abs(Aw).max()] = 0.0
+            self._Aw = sp.csc_matrix(Aw)
         self._l0 = np.concatenate(lo)
         self._u0 = np.concatenate(hi)
         self._nv, self._ns = nv, ns
@@ -569,7 +588,8 @@ class MPC:
         lo, hi = self._bounds(x, u_prev)
         q = self._Fq @ x + self._q_lin
         t0 = time.perf_counter()
-        self._osqp.update(q=q, l=lo, u=hi)
+        qw = q if self._W is None else self._W.T @ q
+        self._osqp.update(q=qw, l=lo, u=hi)
         res = self._osqp.solve(raise_error=False)
         elapsed = time.perf_counter() - t0
         self.solve_times.append(elapsed)
@@ -577,13 +597,15 @@ class MPC:
         status = str(res.info.status)
         if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
             return self._failure(x, status, res.info.status_val, int(res.info.iter), elapsed)
-        v = self._polish(np.asarray(res.x, dtype=float), np.asarray(res.y, dtype=float),
-                         lo, hi, q)
+        v = np.asarray(res.x, dtype=float)
+        if self._W is not None:
+            v = self._W @ v
+        v = self._polish(v, np.asarray(res.y, dtype=float), lo, hi, q)
         du = v[:N * m].reshape(N, m) * self._Tu[None, :]
         plan = self.u_op[None, :] + du
         # the solver's tolerance: project the first move onto the bounds (<= eps)
         viol = np.maximum(plan[0] - self.u_max, self.u_min - plan[0])
-        if np.any(viol > 1e-6 * self._Tu):
+        if np.any(viol > 100 * self.eps * self._Tu):
             raise ConvergenceError(f"MPC: OSQP solution violates the input bounds by {viol}")
         plan = np.clip(plan, self.u_min, self.u_max)
         slack = (v[N * m:].reshape(N, -1) * self._Tz[None, :] if self._ns
