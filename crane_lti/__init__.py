@@ -2,6 +2,7 @@
 
 from .controllers import (
     MAX_DEVIATION,
+    MPC,
     ClosedLoopResult,
     HinfStateFeedback,
     LQGController,
@@ -16,6 +17,8 @@ from .controllers import (
     output_feedback,
     peak_gain,
     place_poles,
+    region_state_feedback,
+    robust_region_feedback,
     simulate_closed_loop,
 )
 from .dependent import DEPENDENT_COORDS, MULTIPLIER_UNITS, MULTIPLIERS, DependentModel
@@ -30,7 +33,7 @@ from .equilibria import (
     solve_equilibrium,
     trim,
 )
-from .errors import ConvergenceError, NotAnEquilibriumError
+from .errors import ConvergenceError, InfeasibleError, NotAnEquilibriumError
 from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .inverse import (
     SampledMotion,
@@ -80,12 +83,14 @@ __all__ = [
     "FrequencyResponse",
     "FrequencySensitivity",
     "HinfStateFeedback",
+    "InfeasibleError",
     "INPUTS",
     "Kinematics",
     "LQGController",
     "LinearModel",
     "LinearPlant",
     "MAX_DEVIATION",
+    "MPC",
     "MULTIPLIERS",
     "MULTIPLIER_UNITS",
     "NotAnEquilibriumError",
@@ -125,6 +130,8 @@ __all__ = [
     "place_poles",
     "problem2_3_results",
     "reconstruct_wave_forces",
+    "region_state_feedback",
+    "robust_region_feedback",
     "seed_initial_state",
     "seed_scenario_results",
     "seed_scenario_simulation",

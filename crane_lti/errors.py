@@ -16,6 +16,15 @@ class ConvergenceError(RuntimeError):
 class InfeasibleError(ConvergenceError):
     """An optimization problem (SDP, QP) has no solution: the specification cannot be met.
 
+    Parameters
+    ----------
+    message : str
+        What was asked and the solver's status.
+    status : str
+        The solver's status.
+    solver : str
+        The solver's name.
+
     Attributes
     ----------
     status : str

@@ -6,6 +6,10 @@
 * :mod:`.lqg`: :func:`lqg`, :func:`output_feedback` (dynamic controller, closed loop).
 * :mod:`.lmi`: :func:`lmi_decay` (guaranteed decay rate, bounded gain),
   :func:`hinf_state_feedback` (wave forces to a performance output), :func:`peak_gain`.
+* :mod:`.regions`: :func:`region_state_feedback` (poles in LMI regions: decay rate,
+  damping cone, disk and intersections; continuous or discrete).
+* :mod:`.robust`: :func:`robust_region_feedback` (one gain for a polytope of plants).
+* :mod:`.mpc`: :class:`MPC` (constrained MPC, OSQP, with a filter-form estimator).
 * :mod:`.closedloop`: :func:`simulate_closed_loop` on the nonlinear model.
 
 Every function accepts a :class:`~crane_lti.linearize.LinearModel` or a named
@@ -16,11 +20,44 @@ from ._plant import MAX_DEVIATION, Plant, as_plant
 from .closedloop import ClosedLoopResult, simulate_closed_loop
 from .lmi import HinfStateFeedback, hinf_state_feedback, lmi_decay, peak_gain
 from .lqg import LQGController, lqg, output_feedback
+from .mpc import MPC, ClippedLinearController, FilterEstimator, MPCSolution
 from .observers import Observer, kalman, luenberger, measurement_noise
 from .protocol import DiscreteController, LinearController, LoopContext, as_controller
+from .regions import (
+    LMIRegion,
+    RegionStateFeedback,
+    cone_region,
+    decay_rate_region,
+    decay_region,
+    disk_region,
+    region_state_feedback,
+)
+from .robust import (
+    RobustStateFeedback,
+    check_robust_gain,
+    parameter_vertices,
+    robust_region_feedback,
+    trimmed_linearization,
+)
 from .statefeedback import ACTUATORS, StateFeedback, lqr, place_poles, riccati_residual
 
 __all__ = [
+    "MPC",
+    "ClippedLinearController",
+    "FilterEstimator",
+    "LMIRegion",
+    "MPCSolution",
+    "RegionStateFeedback",
+    "RobustStateFeedback",
+    "check_robust_gain",
+    "cone_region",
+    "decay_rate_region",
+    "decay_region",
+    "disk_region",
+    "parameter_vertices",
+    "region_state_feedback",
+    "robust_region_feedback",
+    "trimmed_linearization",
     "DiscreteController",
     "LinearController",
     "LoopContext",
