@@ -225,6 +225,9 @@ def test_protocol_loop_equals_lqg_by_hand(design):
     with pytest.raises(ValueError, match="Ts"):
         mpc.reset(LoopContext(Ts=0.2, t0=0.0, measured=tuple(MEASURED), commands=("M", "F"),
                               u_initial=d["u_op"]))
+    with pytest.raises(ValueError, match="delay"):
+        mpc.reset(LoopContext(Ts=TS, t0=0.0, measured=tuple(MEASURED), commands=("M", "F"),
+                              u_initial=d["u_op"], delay=1))
 
 
 def test_filter_estimator_first_sample():

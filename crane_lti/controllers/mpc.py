@@ -646,7 +646,8 @@ class MPC:
         ----------
         context : LoopContext, optional
             The run: its sample period must be ``Ts``; its ``measured`` / ``commands``
-            must contain this controller's; ``u_initial`` seeds the rate limit.
+            must contain this controller's; ``delay`` must be 0; ``u_initial`` seeds
+            the rate limit.
         """
         self.estimator.reset()
         self.failures = 0
@@ -660,6 +661,10 @@ class MPC:
                              f"designed for Ts = {self.Ts:g} s")
         check_names(self.measured, context.measured, "measured signal")
         check_names(self.commands, context.commands, "command")
+        if context.delay != 0:
+            raise ValueError(f"the loop has a computation delay of {context.delay} sample(s); "
+                             "this MPC's prediction model has none (augment the model with "
+                             "the delayed command to use one)")
         ui = np.asarray(context.u_initial, dtype=float).reshape(-1)
         self._u_prev = np.array([ui[list(context.commands).index(c)] for c in self.commands])
 
