@@ -836,6 +836,9 @@ class ClippedLinearController:
                              f"designed for Ts = {self.Ts:g} s")
         check_names(self.measured, context.measured, "measured signal")
         check_names(self.commands, context.commands, "command")
+        if context.delay != 0:
+            raise ValueError(f"the loop has a computation delay of {context.delay} sample(s); "
+                             "this controller's estimator assumes none")
 
     def update(self, k: int, y, u_applied) -> np.ndarray:
         """One sample: estimate and return the clipped command (totals).
