@@ -12,6 +12,7 @@ from .closedloop import (
 )
 from .controllers import (
     MAX_DEVIATION,
+    MPC,
     ClosedLoopResult,
     FeedbackLoop,
     HinfStateFeedback,
@@ -31,6 +32,8 @@ from .controllers import (
     output_feedback,
     peak_gain,
     place_poles,
+    region_state_feedback,
+    robust_region_feedback,
     simulate_closed_loop,
 )
 from .dependent import DEPENDENT_COORDS, MULTIPLIER_UNITS, MULTIPLIERS, DependentModel
@@ -45,7 +48,12 @@ from .equilibria import (
     solve_equilibrium,
     trim,
 )
-from .errors import ConvergenceError, NotAnEquilibriumError, ScenarioError
+from .errors import (
+    ConvergenceError,
+    InfeasibleError,
+    NotAnEquilibriumError,
+    ScenarioError,
+)
 from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .inverse import (
     SampledMotion,
@@ -127,12 +135,14 @@ __all__ = [
     "FrequencyResponse",
     "FrequencySensitivity",
     "HinfStateFeedback",
+    "InfeasibleError",
     "INPUTS",
     "Kinematics",
     "LQGController",
     "LinearModel",
     "LinearPlant",
     "MAX_DEVIATION",
+    "MPC",
     "MULTIPLIERS",
     "MULTIPLIER_UNITS",
     "NotAnEquilibriumError",
@@ -172,6 +182,8 @@ __all__ = [
     "place_poles",
     "problem2_3_results",
     "reconstruct_wave_forces",
+    "region_state_feedback",
+    "robust_region_feedback",
     "seed_initial_state",
     "seed_scenario_results",
     "seed_scenario_simulation",

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-__all__ = ["ConvergenceError", "NotAnEquilibriumError", "ScenarioError", "SimulationError"]
+__all__ = [
+    "ConvergenceError",
+    "InfeasibleError",
+    "NotAnEquilibriumError",
+    "ScenarioError",
+    "SimulationError",
+]
 
 
 class ConvergenceError(RuntimeError):
@@ -11,6 +17,32 @@ class ConvergenceError(RuntimeError):
     No result is returned from a failed solve: this is raised instead, with the
     solver's own message.
     """
+
+
+class InfeasibleError(ConvergenceError):
+    """An optimization problem (SDP, QP) has no solution: the specification cannot be met.
+
+    Parameters
+    ----------
+    message : str
+        What was asked and the solver's status.
+    status : str
+        The solver's status.
+    solver : str
+        The solver's name.
+
+    Attributes
+    ----------
+    status : str
+        The solver's status (e.g. ``"infeasible"``, ``"primal infeasible"``).
+    solver : str
+        The solver's name.
+    """
+
+    def __init__(self, message: str, status: str, solver: str) -> None:
+        super().__init__(message)
+        self.status = status
+        self.solver = solver
 
 
 class NotAnEquilibriumError(ValueError):
