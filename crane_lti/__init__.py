@@ -21,16 +21,27 @@ from .controllers import (
 from .dependent import DEPENDENT_COORDS, MULTIPLIER_UNITS, MULTIPLIERS, DependentModel
 from .equilibria import (
     Equilibrium,
+    EquilibriumList,
+    EquilibriumMatch,
     TrimResult,
     calibrate_kw,
+    choose_operating_point,
+    coordinate_scales,
     default_bounds,
     find_equilibria,
     make_equilibrium,
+    match_equilibrium,
     nearest,
     solve_equilibrium,
     trim,
 )
-from .errors import ConvergenceError, NotAnEquilibriumError
+from .errors import (
+    ConvergenceError,
+    IncompleteSearchWarning,
+    NotAnEquilibriumError,
+    OperatingPointError,
+    OperatingPointWarning,
+)
 from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .inverse import (
     SampledMotion,
@@ -93,6 +104,11 @@ __all__ = [
     "POINTS",
     "SampledMotion",
     "SimulationError",
+    "EquilibriumList",
+    "EquilibriumMatch",
+    "IncompleteSearchWarning",
+    "OperatingPointError",
+    "OperatingPointWarning",
     "SimulationResult",
     "StateFeedback",
     "TrimResult",
@@ -103,11 +119,14 @@ __all__ = [
     "calibrate_kw",
     "check_minimal_coordinates",
     "compare_stabilizations",
+    "choose_operating_point",
+    "coordinate_scales",
     "default_bounds",
     "degrees_of_freedom",
     "eigen_analysis",
     "equilibrium_residual",
     "find_equilibria",
+    "match_equilibrium",
     "frequency_sensitivities",
     "frf",
     "hinf_state_feedback",

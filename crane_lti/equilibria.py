@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -20,18 +21,28 @@ from scipy.optimize import least_squares, root
 from scipy.stats import qmc
 
 from .derivatives import complex_step_jacobian
-from .errors import ConvergenceError
-from .linearize import LinearModel, equilibrium_residual, linearize
+from .errors import (
+    ConvergenceError,
+    IncompleteSearchWarning,
+    OperatingPointError,
+    OperatingPointWarning,
+)
+from .linearize import RTOL_MAX, LinearModel, equilibrium_residual, linearize
 from .nonlinear import CraneModel
 from .params import CraneParams
-from .validation import check_names
+from .validation import as_bool, as_float, as_int, check_names
 
 __all__ = [
     "Equilibrium",
+    "EquilibriumList",
+    "EquilibriumMatch",
     "TrimResult",
+    "choose_operating_point",
+    "coordinate_scales",
     "default_bounds",
     "find_equilibria",
     "make_equilibrium",
+    "match_equilibrium",
     "nearest",
     "solve_equilibrium",
     "trim",
@@ -39,6 +50,12 @@ __all__ = [
 ]
 
 _ANGLES = ("th1", "th2")
+#: Largest number of multistart points (memory: batched Jacobians of this many starts).
+MAX_STARTS = 2**16
+#: Accepted range of the merge tolerance of :func:`find_equilibria` (scaled units).
+TOL_RANGE = (1e-10, 1e-3)
+#: Default tolerance of :func:`nearest`, as a fraction of each coordinate's scale.
+NEAREST_TOL = 0.05
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,13 +134,42 @@ def default_bounds(model: CraneModel) -> dict[str, tuple[float, float]]:
     return b
 
 
+def coordinate_scales(model: CraneModel) -> dict[str, float]:
+    """Scale of each coordinate: the width of its :func:`default_bounds` interval.
+
+    The unit of the scaled distances of :func:`find_equilibria` (merge tolerance) and
+    :func:`nearest`: y1 by 2 L (twice the crane's height plus the static sinkage),
+    th1 by pi, th2 by 2 pi, s by 2 (l2 + l4).
+
+    Parameters
+    ----------
+    model : CraneModel
+        The model (its parameters and coordinates).
+
+    Returns
+    -------
+    dict
+        ``{coordinate: scale}`` [m or rad].
+    """
+    return {c: float(hi - lo) for c, (lo, hi) in default_bounds(model).items()}
+
+
 def _check_bounds(model: CraneModel, bounds: Mapping[str, Sequence[float]] | None):
     box = default_bounds(model)
     if bounds is not None:
+        if not isinstance(bounds, Mapping):
+            raise TypeError(f"bounds must be a dict {{coordinate: (lo, hi)}}, got {bounds!r}")
         check_names(list(bounds), model.coords, "coordinate")
         for name, lim in bounds.items():
-            lo, hi = (float(v) for v in lim)
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+            try:
+                a, b = lim
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"bounds[{name!r}] must be finite (lo, hi) with lo < hi, got {lim!r}"
+                ) from None
+            lo = as_float(a, f"bounds[{name!r}] lo", low=0.0 if name == "s" else None)
+            hi = as_float(b, f"bounds[{name!r}] hi")
+            if not lo < hi:
                 raise ValueError(
                     f"bounds[{name!r}] must be finite (lo, hi) with lo < hi, got {lim!r}"
                 )
@@ -168,12 +214,18 @@ def _wrap_angles(model: CraneModel, q: np.ndarray, lo: np.ndarray, hi: np.ndarra
     return q
 
 
-def _same(model: CraneModel, a: np.ndarray, b: np.ndarray, tol: float) -> bool:
-    d = a - b
-    for i, c in enumerate(model.coords):
+def _wrapped_difference(coords: Sequence[str], a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a - b`` with angle differences wrapped into [-pi, pi)."""
+    d = np.array(a, dtype=float) - np.array(b, dtype=float)
+    for i, c in enumerate(coords):
         if c in _ANGLES:
-            d[i] = (d[i] + np.pi) % (2 * np.pi) - np.pi
-    return bool(np.max(np.abs(d)) < tol)
+            d[..., i] = (d[..., i] + np.pi) % (2 * np.pi) - np.pi
+    return d
+
+
+def _same(model: CraneModel, a: np.ndarray, b: np.ndarray, tol: np.ndarray) -> bool:
+    """Same point: every wrapped difference below ``tol`` (per coordinate)."""
+    return bool(np.all(np.abs(_wrapped_difference(model.coords, a, b)) < tol))
 
 
 def _classify(eigs: np.ndarray, tol: float = 1e-9) -> str:
@@ -198,7 +250,7 @@ def solve_equilibrium(model: CraneModel, guess, u=None, *, rtol: float = 1e-9) -
     u : array_like, shape (4,), optional
         Constant inputs (zero if omitted).
     rtol : float, optional
-        Relative static residual accepted.
+        Relative static residual accepted, in (0, 1e-2].
 
     Returns
     -------
@@ -223,6 +275,7 @@ def solve_equilibrium(model: CraneModel, guess, u=None, *, rtol: float = 1e-9) -
     def jac(q):
         return complex_step_jacobian(lambda Z: model.static_residual(Z, u), q)
 
+    rtol = as_float(rtol, "rtol", low=0.0, low_open=True, high=RTOL_MAX)
     sol = root(fun, guess, jac=jac, method="hybr", options={"xtol": 1e-14})
     res, scale = equilibrium_residual(model, sol.x, u)
     if not np.all(np.isfinite(sol.x)) or res > rtol * max(scale, 1.0):
@@ -269,15 +322,72 @@ def make_equilibrium(model: CraneModel, q, u=None) -> Equilibrium:
     )
 
 
+class EquilibriumList(list):
+    """The list returned by :func:`find_equilibria`, with how complete it is.
+
+    A plain list of :class:`Equilibrium` (stable ones first) with attributes.
+
+    Parameters
+    ----------
+    items : iterable of Equilibrium
+        The equilibria.
+    starts, distinct, new : sequence of int
+        Per batch: starting points, distinct roots found, roots first found.
+    complete : bool
+        Whether the last doubling found nothing new.
+
+    Attributes
+    ----------
+    starts : tuple of int
+        Number of starting points of each batch (the first ``n_starts``, then each
+        batch doubles the total).
+    distinct : tuple of int
+        Distinct equilibria found by each batch alone.
+    new : tuple of int
+        Equilibria first found by each batch.
+    complete : bool
+        True if the last batch (a doubling of the starts) found no new equilibrium.
+    """
+
+    def __init__(self, items, *, starts=(), distinct=(), new=(), complete=True) -> None:
+        super().__init__(items)
+        self.starts = tuple(starts)
+        self.distinct = tuple(distinct)
+        self.new = tuple(new)
+        self.complete = bool(complete)
+
+    @property
+    def n_starts(self) -> int:
+        """Total number of starting points used."""
+        return int(sum(self.starts))
+
+
+def _batch_candidates(model, starts, u, lo, hi, tol):
+    """Damped Newton on a batch of starts; distinct converged points (not polished)."""
+    Q = _newton_batch(model, starts, u)
+    with np.errstate(all="ignore"):
+        g = model.static_residual(Q, u)
+    ok = np.all(np.isfinite(Q), axis=1) & np.all(np.isfinite(g), axis=1) & (
+        np.linalg.norm(g, axis=1) < 1e-3 * model.params.g * model.params.total_mass
+    )
+    candidates: list[np.ndarray] = []
+    for q in Q[ok]:
+        q = _wrap_angles(model, q, lo, hi)
+        if not any(_same(model, q, c, tol) for c in candidates):
+            candidates.append(q)
+    return candidates
+
+
 def find_equilibria(
     model: CraneModel,
     u=None,
     bounds: Mapping[str, Sequence[float]] | None = None,
     *,
-    n_starts: int = 1024,
+    n_starts: int = 512,
+    max_starts: int = 16384,
     seed: int = 0,
     tol: float = 1e-6,
-) -> list[Equilibrium]:
+) -> EquilibriumList:
     """All equilibria of the model in a box, with residual, eigenvalues and stability.
 
     Parameters
@@ -288,75 +398,312 @@ def find_equilibria(
         Constant inputs (Fw1, Fw2, M, F); zero if omitted.
     bounds : dict, optional
         ``{coordinate: (lo, hi)}`` overriding :func:`default_bounds`
-        (th1 in [-pi/2, pi/2], th2 in [-pi, pi]).
+        (th1 in [-pi/2, pi/2], th2 in [-pi, pi]); finite, ``lo < hi``, and
+        ``lo >= 0`` for the extension s.
     n_starts : int, optional
-        Number of quasi-random (Sobol) starting points; rounded up to a power of 2.
+        Quasi-random (Sobol) starting points of the first batch, rounded up to a power
+        of 2, in [2, 65536].
+    max_starts : int, optional
+        Largest total number of starts, in [n_starts, 65536] (see Notes).
     seed : int, optional
-        Seed of the scrambled Sobol sequence (results are deterministic).
+        Seed (>= 0) of the scrambled Sobol sequence (results are deterministic).
     tol : float, optional
-        Two solutions closer than this (max abs difference, angles modulo 2 pi)
-        are the same equilibrium.
+        Two solutions are the same equilibrium if every coordinate differs by less
+        than ``tol`` times its scale (:func:`coordinate_scales`, angles modulo
+        2 pi). In [1e-10, 1e-3]: finer would keep rounding duplicates of one root,
+        coarser could merge distinct roots.
 
     Returns
     -------
-    list of Equilibrium
-        Stable ones first, then by distance from q = 0.
+    EquilibriumList
+        Stable ones first, then by distance from q = 0; its attributes ``starts``,
+        ``distinct``, ``new`` (per batch) and ``complete`` say how complete it is.
 
     Raises
     ------
     ConvergenceError
         If no equilibrium lies in the box.
     ValueError
-        For unknown coordinate names or malformed bounds or inputs.
+        For unknown coordinate names, malformed bounds or inputs, counts or
+        tolerances out of range (the message names the argument).
+    TypeError
+        For a model that is not a CraneModel, or non-numeric arguments.
+
+    Warns
+    -----
+    IncompleteSearchWarning
+        If the doubling of the starts still found new equilibria when ``max_starts``
+        was reached: the list may be incomplete (the message gives the distinct and
+        new roots per batch).
 
     Notes
     -----
-    Every start is iterated at once (damped Newton with exact Jacobians); converged
-    points are polished with ``scipy.optimize.root`` (``hybr``) and kept only if it
-    reports success, the relative residual is below 1e-9 and the point lies in the box.
+    Every start of a batch is iterated at once (damped Newton with exact Jacobians);
+    converged points are polished with ``scipy.optimize.root`` (``hybr``) and kept only
+    if it reports success, the relative residual is below 1e-9 and the point lies in
+    the box. The first batch has ``n_starts`` points; each further batch, the next
+    points of the same Sobol sequence, doubles the total, until a batch finds no
+    equilibrium not found before (``complete``) or the total would exceed
+    ``max_starts`` (warning). The default (512, then 512 more) is complete for the
+    default box: the 8 equilibria of the Problem 2 model and the 8 of the free-s model.
     """
     if not isinstance(model, CraneModel):
         raise TypeError(f"model must be a CraneModel, got {type(model).__name__}")
     u = _check_u(u)
     lo, hi = _check_bounds(model, bounds)
-    if n_starts < 1:
-        raise ValueError(f"n_starts must be >= 1, got {n_starts}")
-    m = int(np.ceil(np.log2(max(n_starts, 2))))
-    starts = qmc.scale(qmc.Sobol(model.n, scramble=True, seed=seed).random_base2(m), lo, hi)
-    Q = _newton_batch(model, starts, u)
-    g = model.static_residual(Q, u)
-    ok = np.all(np.isfinite(Q), axis=1) & (
-        np.linalg.norm(g, axis=1) < 1e-3 * model.params.g * model.params.total_mass
-    )
-    candidates: list[np.ndarray] = []
-    for q in Q[ok]:
-        q = _wrap_angles(model, q, lo, hi)
-        if not any(_same(model, q, c, tol) for c in candidates):
-            candidates.append(q)
+    n_starts = as_int(n_starts, "n_starts", low=2, high=MAX_STARTS)
+    max_starts = as_int(max_starts, "max_starts", low=n_starts, high=MAX_STARTS)
+    seed = as_int(seed, "seed", low=0)
+    tol = as_float(tol, "tol", low=TOL_RANGE[0], high=TOL_RANGE[1])
+    scales = coordinate_scales(model)
+    tol_q = tol * np.array([scales[c] for c in model.coords])
+    m = int(np.ceil(np.log2(n_starts)))
+    engine = qmc.Sobol(model.n, scramble=True, seed=seed)
 
     found: list[Equilibrium] = []
-    for q in candidates:
-        try:
-            qs = _wrap_angles(model, solve_equilibrium(model, q, u), lo, hi)
-        except ConvergenceError:
-            continue
-        if not (np.all(qs >= lo - 1e-9) and np.all(qs <= hi + 1e-9)):
-            continue
-        if any(_same(model, qs, e.q, tol) for e in found):
-            continue
-        found.append(make_equilibrium(model, qs, u))
+    starts, distinct, new = [], [], []
+    total = 0
+    while True:
+        size = 2**m if total == 0 else total
+        if total + size > max(max_starts, 2**m):
+            break
+        batch = qmc.scale(engine.random_base2(m) if total == 0 else engine.random(size), lo, hi)
+        total += size
+        this: list[np.ndarray] = []
+        n_new = 0
+        for q in _batch_candidates(model, batch, u, lo, hi, tol_q):
+            try:
+                qs = _wrap_angles(model, solve_equilibrium(model, q, u), lo, hi)
+            except ConvergenceError:
+                continue
+            if not (np.all(qs >= lo - 1e-9) and np.all(qs <= hi + 1e-9)):
+                continue
+            if any(_same(model, qs, t, tol_q) for t in this):
+                continue
+            this.append(qs)
+            if not any(_same(model, qs, e.q, tol_q) for e in found):
+                found.append(make_equilibrium(model, qs, u))
+                n_new += 1
+        starts.append(size)
+        distinct.append(len(this))
+        new.append(n_new)
+        if len(starts) > 1 and n_new == 0:
+            break
+    complete = len(starts) > 1 and new[-1] == 0
     if not found:
         box = {c: (float(a), float(b)) for c, a, b in zip(model.coords, lo, hi, strict=True)}
         raise ConvergenceError(
             f"no equilibrium found in the box {box} for inputs u={u.tolist()} "
-            f"({2**m} starts); widen bounds or change the inputs"
+            f"({total} starts); widen bounds or change the inputs"
+        )
+    if not complete:
+        warnings.warn(
+            f"find_equilibria: the list of {len(found)} equilibria may be incomplete: "
+            f"batches of {starts} starts found {distinct} distinct roots, {new} new; "
+            f"raise max_starts (now {max_starts})",
+            IncompleteSearchWarning,
+            stacklevel=2,
         )
     found.sort(key=lambda e: (not e.stable, float(np.linalg.norm(e.q))))
-    return found
+    return EquilibriumList(found, starts=starts, distinct=distinct, new=new, complete=complete)
 
 
-def nearest(equilibria: Sequence[Equilibrium], q, stable_only: bool = False) -> Equilibrium:
-    """The equilibrium nearest to ``q`` (over the shared coordinates).
+@dataclass(frozen=True, eq=False)
+class EquilibriumMatch:
+    """The equilibrium chosen for a target pose, with how far it lies from it.
+
+    Attributes
+    ----------
+    equilibrium : Equilibrium
+        The nearest candidate (by :attr:`distance`).
+    target : dict
+        ``{coordinate: value}`` asked for.
+    deviation : dict
+        ``{coordinate: equilibrium - target}`` over the target's coordinates [m, rad]
+        (angle differences wrapped into [-pi, pi)).
+    distance : float
+        Scaled distance ``sqrt(sum((deviation_c / scale_c)^2))``, with
+        ``scale_c`` from :func:`coordinate_scales` (default box widths).
+    tol : dict
+        ``{coordinate: tolerance}`` [m, rad] on ``|deviation|``.
+    within_tol : bool
+        True if every ``|deviation_c| <= tol_c``.
+    stable_only : bool
+        Whether only asymptotically stable candidates were considered.
+    n_candidates : int
+        Number of candidates considered.
+    equilibria : tuple of Equilibrium
+        All equilibria it was chosen from (stable or not).
+    """
+
+    equilibrium: Equilibrium
+    target: dict[str, float]
+    deviation: dict[str, float]
+    distance: float
+    tol: dict[str, float]
+    within_tol: bool
+    stable_only: bool
+    n_candidates: int
+    equilibria: tuple[Equilibrium, ...] = field(repr=False)
+
+    @property
+    def moved(self) -> bool:
+        """True if the chosen point lies off the target (outside ``tol``): a branch lost."""
+        return not self.within_tol
+
+    @property
+    def q(self) -> np.ndarray:
+        """Coordinates of the chosen equilibrium."""
+        return self.equilibrium.q
+
+    def describe(self) -> str:
+        """One line: target, chosen point, deviations against tolerances."""
+        kind = "stable " if self.stable_only else ""
+        devs = ", ".join(
+            f"{c} {self.deviation[c]:+.4g} (tol {self.tol[c]:.3g})" for c in self.deviation
+        )
+        tgt = ", ".join(f"{c}={v:.6g}" for c, v in self.target.items())
+        return (
+            f"nearest {kind}equilibrium to ({tgt}) is {self.equilibrium!r}: deviation {devs}; "
+            f"scaled distance {self.distance:.3g}"
+        )
+
+
+_ON_FAR = ("raise", "warn", "ignore")
+
+
+def _scales_of(e: Equilibrium) -> dict[str, float]:
+    model = e.linear.model
+    if isinstance(model, CraneModel):
+        return coordinate_scales(model)
+    return {c: 1.0 for c in e.coords}
+
+
+def match_equilibrium(
+    equilibria: Sequence[Equilibrium],
+    q,
+    stable_only: bool = False,
+    *,
+    tol: Mapping[str, float] | None = None,
+    on_far: str = "raise",
+) -> EquilibriumMatch:
+    """The equilibrium nearest to a target pose, with its deviation and distance.
+
+    The distance is scaled per coordinate by :func:`coordinate_scales` (the widths of
+    the default box: y1 by 2 L, th1 by pi, th2 by 2 pi, s by 2 (l2 + l4)), so that
+    metres and radians compare; angle differences are taken modulo 2 pi. The match
+    is accepted if each coordinate lies within its tolerance.
+
+    Parameters
+    ----------
+    equilibria : sequence of Equilibrium
+        Candidates (e.g. from :func:`find_equilibria`).
+    q : array_like or dict
+        Target coordinates (all of them), or a dict ``{name: value}`` comparing only
+        those names.
+    stable_only : bool, optional
+        Consider only asymptotically stable equilibria.
+    tol : dict, optional
+        ``{coordinate: tolerance}`` [m, rad], > 0, on ``|equilibrium - target|``;
+        coordinates not given get 0.05 times their scale (4.5 m on y1, 0.157 rad on
+        th1, 0.314 rad on th2, 2 m on s with the default parameters).
+    on_far : {"raise", "warn", "ignore"}, optional
+        What to do when the nearest candidate lies outside ``tol``: raise
+        :class:`~crane_lti.errors.OperatingPointError` (default), warn with
+        :class:`~crane_lti.errors.OperatingPointWarning`, or return it silently
+        (``moved`` is True in both latter cases).
+
+    Returns
+    -------
+    EquilibriumMatch
+
+    Raises
+    ------
+    OperatingPointError
+        If there is no (stable) candidate, or the nearest is too far and ``on_far``
+        is ``"raise"``.
+    ValueError
+        Malformed target, tolerances or ``on_far``.
+    """
+    stable_only = as_bool(stable_only, "stable_only")
+    if on_far not in _ON_FAR:
+        raise ValueError(f"on_far must be one of {_ON_FAR}, got {on_far!r}")
+    equilibria = tuple(equilibria)
+    if not equilibria:
+        raise OperatingPointError("no equilibrium to choose from (empty list)")
+    coords = equilibria[0].coords
+    if isinstance(q, Mapping):
+        check_names(list(q), coords, "coordinate")
+        ref = {c: as_float(v, f"q[{c!r}]") for c, v in q.items()}
+        if not ref:
+            raise ValueError("q must name at least one coordinate")
+    else:
+        qa = np.asarray(q, dtype=float)
+        if qa.shape != (len(coords),):
+            raise ValueError(
+                f"q must have shape ({len(coords)},) for coordinates "
+                f"{coords}, or be a dict of some of them; got shape {qa.shape}"
+            )
+        ref = {c: as_float(float(v), f"q[{c!r}]") for c, v in zip(coords, qa, strict=True)}
+    scales = _scales_of(equilibria[0])
+    tols = {c: NEAREST_TOL * scales[c] for c in ref}
+    if tol is not None:
+        if not isinstance(tol, Mapping):
+            raise TypeError(f"tol must be a dict {{coordinate: tolerance}}, got {tol!r}")
+        check_names(list(tol), coords, "coordinate")
+        for c, v in tol.items():
+            v = as_float(v, f"tol[{c!r}]", low=0.0, low_open=True)
+            if c in tols:
+                tols[c] = v
+    pool = [e for e in equilibria if e.stable or not stable_only]
+    if not pool:
+        verdicts = sorted({e.verdict for e in equilibria})
+        raise OperatingPointError(
+            f"no stable equilibrium among the {len(equilibria)} found "
+            f"(verdicts: {', '.join(verdicts)})"
+        )
+    names = list(ref)
+    idx = [coords.index(c) for c in names]
+    target = np.array([ref[c] for c in names])
+    w = np.array([scales[c] for c in names])
+    devs = [_wrapped_difference(names, e.q[idx], target) for e in pool]
+    dists = [float(np.sqrt(np.sum((d / w) ** 2))) for d in devs]
+    k = int(np.argmin(dists))
+    dev = {c: float(v) for c, v in zip(names, devs[k], strict=True)}
+    match = EquilibriumMatch(
+        equilibrium=pool[k],
+        target=ref,
+        deviation=dev,
+        distance=dists[k],
+        tol=tols,
+        within_tol=all(abs(dev[c]) <= tols[c] for c in names),
+        stable_only=stable_only,
+        n_candidates=len(pool),
+        equilibria=equilibria,
+    )
+    if match.moved and on_far == "raise":
+        raise OperatingPointError(
+            f"{match.describe()}: outside the tolerance; pass tol= to accept it, or "
+            "on_far='warn'"
+        )
+    if match.moved and on_far == "warn":
+        warnings.warn(f"{match.describe()}: outside the tolerance", OperatingPointWarning,
+                      stacklevel=2)
+    return match
+
+
+def nearest(
+    equilibria: Sequence[Equilibrium],
+    q,
+    stable_only: bool = False,
+    *,
+    tol: Mapping[str, float] | None = None,
+    on_far: str = "raise",
+) -> Equilibrium:
+    """The equilibrium nearest to ``q`` (scaled distance), checked against a tolerance.
+
+    :func:`match_equilibrium` without the report: the same rule and arguments, the
+    chosen :class:`Equilibrium` only (the error or warning gives the distance).
 
     Parameters
     ----------
@@ -367,29 +714,89 @@ def nearest(equilibria: Sequence[Equilibrium], q, stable_only: bool = False) -> 
         those names.
     stable_only : bool, optional
         Consider only asymptotically stable equilibria.
+    tol : dict, optional
+        ``{coordinate: tolerance}`` [m, rad] (default 0.05 of each coordinate's scale,
+        see :func:`match_equilibrium`).
+    on_far : {"raise", "warn", "ignore"}, optional
+        Behaviour when the nearest candidate lies outside ``tol`` (default: raise
+        :class:`~crane_lti.errors.OperatingPointError`).
 
     Returns
     -------
     Equilibrium
+
+    Raises
+    ------
+    OperatingPointError
+        No (stable) candidate, or the nearest is outside ``tol`` (``on_far="raise"``).
     """
-    pool = [e for e in equilibria if e.stable or not stable_only]
-    if not pool:
-        raise ValueError("no (stable) equilibrium to choose from")
-    if isinstance(q, Mapping):
-        ref = dict(q)
-    else:
-        q = np.asarray(q, dtype=float)
-        if q.shape != (len(pool[0].coords),):
-            raise ValueError(
-                f"q must have shape ({len(pool[0].coords)},) for coordinates "
-                f"{pool[0].coords}, or be a dict of some of them; got shape {q.shape}"
-            )
-        ref = dict(zip(pool[0].coords, q, strict=True))
+    return match_equilibrium(equilibria, q, stable_only, tol=tol, on_far=on_far).equilibrium
 
-    def dist(e: Equilibrium) -> float:
-        return float(sum((e[c] - v) ** 2 for c, v in ref.items()))
 
-    return min(pool, key=dist)
+def choose_operating_point(
+    model: CraneModel,
+    target,
+    *,
+    stable_only: bool = True,
+    u=None,
+    bounds: Mapping[str, Sequence[float]] | None = None,
+    tol: Mapping[str, float] | None = None,
+    on_far: str = "raise",
+    equilibria: Sequence[Equilibrium] | None = None,
+) -> EquilibriumMatch:
+    """The operating point a report or scenario linearizes: the documented rule.
+
+    All equilibria in the box are found (:func:`find_equilibria`, complete by
+    doubling), and the asymptotically stable one nearest to ``target`` is chosen by
+    the scaled distance of :func:`match_equilibrium` (each coordinate divided by its
+    default box width; angles modulo 2 pi). If it lies outside ``tol`` the target's
+    branch was lost (``moved``): an error by default, a warning or nothing on request.
+
+    Parameters
+    ----------
+    model : CraneModel
+        The model.
+    target : array_like or dict
+        Target pose, e.g. the printed equilibrium ``(y1, th1, th2)`` or
+        ``{"th2": 0.3, "s": 22.0}``.
+    stable_only : bool, optional
+        Choose among asymptotically stable equilibria only (default True).
+    u : array_like, shape (4,), optional
+        Constant inputs (zero if omitted).
+    bounds : dict, optional
+        Search box (see :func:`find_equilibria`).
+    tol : dict, optional
+        ``{coordinate: tolerance}`` [m, rad] (default 0.05 of each scale).
+    on_far : {"raise", "warn", "ignore"}, optional
+        Behaviour when the chosen point lies outside ``tol``.
+    equilibria : sequence of Equilibrium, optional
+        Equilibria already found for this model and inputs (skips the search).
+
+    Returns
+    -------
+    EquilibriumMatch
+        ``.equilibrium`` the point, ``.distance`` the scaled distance, ``.moved``
+        whether it lies off the target, ``.equilibria`` all of them.
+
+    Raises
+    ------
+    OperatingPointError
+        If no stable equilibrium exists in the box, or (``on_far="raise"``) the
+        nearest lies outside ``tol``. One line, naming the target and the distance.
+    ConvergenceError
+        If no equilibrium at all lies in the box.
+
+    Examples
+    --------
+    >>> from crane_lti import CraneModel, choose_operating_point
+    >>> op = choose_operating_point(CraneModel(lock_s=20.0), (-0.008309, -0.057657, -0.028829))
+    >>> op.moved, round(op.equilibrium["th2"], 6)
+    (False, -0.028829)
+    """
+    if not isinstance(model, CraneModel):
+        raise TypeError(f"model must be a CraneModel, got {type(model).__name__}")
+    eqs = find_equilibria(model, u, bounds) if equilibria is None else equilibria
+    return match_equilibrium(eqs, target, stable_only, tol=tol, on_far=on_far)
 
 
 @dataclass(frozen=True, eq=False)

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-__all__ = ["ConvergenceError", "NotAnEquilibriumError", "SimulationError"]
+__all__ = [
+    "ConvergenceError",
+    "IncompleteSearchWarning",
+    "NotAnEquilibriumError",
+    "OperatingPointError",
+    "OperatingPointWarning",
+    "SimulationError",
+]
 
 
 class ConvergenceError(RuntimeError):
@@ -32,3 +39,15 @@ class SimulationError(ConvergenceError):
         super().__init__(message)
         self.t_reached = t_reached
         self.solver_message = solver_message
+
+
+class OperatingPointError(ValueError):
+    """No (stable) equilibrium matches a requested operating point within tolerance."""
+
+
+class OperatingPointWarning(UserWarning):
+    """The equilibrium chosen for an operating point lies off the requested one."""
+
+
+class IncompleteSearchWarning(UserWarning):
+    """A multistart search may have missed solutions (more starts kept finding new ones)."""

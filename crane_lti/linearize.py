@@ -25,9 +25,13 @@ import numpy as np
 from .derivatives import complex_step_jacobian
 from .errors import NotAnEquilibriumError
 from .nonlinear import SecondOrderSystem
-from .validation import as_array, check_names
+from .validation import as_array, as_bool, as_float, check_names
 
-__all__ = ["LinearModel", "LinearPlant", "linearize", "equilibrium_residual"]
+__all__ = ["LinearModel", "LinearPlant", "linearize", "equilibrium_residual", "RTOL_MAX"]
+
+#: Largest relative static residual that may be called an equilibrium (1 %): a looser
+#: test would accept points where the static forces do not balance at all.
+RTOL_MAX = 1e-2
 
 
 def equilibrium_residual(model: SecondOrderSystem, q, u=None) -> tuple[float, float]:
@@ -326,7 +330,8 @@ def linearize(
         :class:`~crane_lti.errors.NotAnEquilibriumError` is raised. If True, any point
         is accepted and :attr:`LinearModel.drift` holds the affine term.
     rtol : float, optional
-        Relative residual accepted as an equilibrium.
+        Relative residual accepted as an equilibrium, in (0, 1e-2] (:data:`RTOL_MAX`):
+        the static residual over the largest static force (gravity, springs, inputs).
 
     Returns
     -------
@@ -336,6 +341,8 @@ def linearize(
     ------
     NotAnEquilibriumError
         If ``affine`` is False and the point is not an equilibrium.
+    ValueError
+        If ``rtol`` is out of range (or malformed operating point or inputs).
 
     Examples
     --------
@@ -347,6 +354,8 @@ def linearize(
     """
     if not isinstance(model, SecondOrderSystem):
         raise TypeError(f"model must be a CraneModel or LinearPlant, got {type(model).__name__}")
+    affine = as_bool(affine, "affine")
+    rtol = as_float(rtol, "rtol", low=0.0, low_open=True, high=RTOL_MAX)
     q0, qd0, u0 = _operating_point(model, operating_point, u0)
     res, scale = equilibrium_residual(model, q0, u0)
     qdd0 = model.accelerations(q0, qd0, u0)

@@ -26,7 +26,7 @@ import numpy as np
 
 from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .params import CraneParams
-from .validation import as_array, check_names
+from .validation import as_array, as_float, check_names
 
 __all__ = ["CraneModel", "SecondOrderSystem", "FORCE_TERMS"]
 
@@ -272,8 +272,9 @@ class CraneModel(SecondOrderSystem):
     params : CraneParams, optional
         Parameters (default: :class:`CraneParams` defaults).
     lock_s : float, optional
-        If given, the telescope extension is held at this value [m] and the model has
-        the three coordinates ``(y1, th1, th2)`` (the Problem 2 model for
+        If given, the telescope extension is held at this value [m], >= 0 like
+        ``CraneParams.s0`` (s < 0 would put the rod through the joint), and the model
+        has the three coordinates ``(y1, th1, th2)`` (the Problem 2 model for
         ``lock_s = params.s0``).
 
     Attributes
@@ -310,9 +311,7 @@ class CraneModel(SecondOrderSystem):
         if not isinstance(params, CraneParams):
             raise TypeError(f"params must be a CraneParams, got {type(params).__name__}")
         if lock_s is not None:
-            lock_s = float(lock_s)
-            if not np.isfinite(lock_s):
-                raise ValueError(f"lock_s must be a finite extension in m, got {lock_s!r}")
+            lock_s = as_float(lock_s, "lock_s", low=0.0)
         self.params = params
         self.lock_s = lock_s
         self.kin = Kinematics(params)

@@ -9,8 +9,9 @@ rest. They are defaults, never constants: every field can be overridden with
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, fields
+
+from .validation import as_float
 
 __all__ = ["CraneParams"]
 
@@ -63,8 +64,10 @@ class CraneParams:
 
     Raises
     ------
+    TypeError
+        If a value is not a real number (booleans and strings are rejected).
     ValueError
-        If a value is not a finite real number, a mass, inertia, stiffness or main
+        If a value is not finite, a mass, inertia, stiffness or main
         length is not > 0, or a damper, load or offset is < 0. The message names the
         field, its value and the accepted range.
 
@@ -102,26 +105,13 @@ class CraneParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                try:
-                    value = float(value)  # numpy scalars
-                except (TypeError, ValueError):
-                    raise TypeError(
-                        f"CraneParams.{f.name} must be a real number, got {value!r}"
-                    ) from None
-            value = float(value)
-            if not math.isfinite(value):
-                raise ValueError(
-                    f"CraneParams.{f.name} must be finite, got {value!r}"
-                )
-            if f.name in _POSITIVE and not value > 0:
-                raise ValueError(
-                    f"CraneParams.{f.name} must be > 0, got {value!r}"
-                )
-            if f.name in _NONNEGATIVE and value < 0:
-                raise ValueError(
-                    f"CraneParams.{f.name} must be >= 0, got {value!r}"
-                )
+            name = f"CraneParams.{f.name}"
+            if f.name in _POSITIVE:
+                value = as_float(value, name, low=0.0, low_open=True)
+            elif f.name in _NONNEGATIVE:
+                value = as_float(value, name, low=0.0)
+            else:  # pragma: no cover - every field is in one of the lists
+                value = as_float(value, name)
             object.__setattr__(self, f.name, value)
 
     def replace(self, **changes: float) -> CraneParams:

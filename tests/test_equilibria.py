@@ -100,7 +100,7 @@ def test_default_box_follows_the_buoyancy_sinkage():
     """A soft buoyancy sinks the boat deep: the default box still holds the equilibria."""
     p = CraneParams(kw=3e6)
     eqs = find_equilibria(CraneModel(p, lock_s=20.0))
-    level = nearest(eqs, [-p.g * p.total_mass / (2 * p.kw) + p.h1, 0.0, 0.0])
+    level = nearest(eqs, {"y1": -p.g * p.total_mass / (2 * p.kw) + p.h1, "th1": 0.0})
     # heave balance (2.5) with kw: 2 kw (y1 - h1 cos th1) + g m = 0
     assert level["y1"] == pytest.approx(p.h1 * np.cos(level["th1"]) - p.g * p.total_mass /
                                         (2 * p.kw), rel=1e-9)
