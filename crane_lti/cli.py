@@ -1,61 +1,92 @@
-"""Command line: ``crane-lti reproduce --out DIR`` and small analysis commands."""
+"""Command line: ``crane-lti reproduce --out DIR`` and small analysis commands.
+
+Every error ends the command with one line on stderr (``crane-lti: error: ...``) and
+exit status 1; ``--debug`` shows the Python traceback instead. The output folder of
+``reproduce`` is checked (a folder, creatable and writable) before any computing.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 
+import numpy as np
+
+from .errors import ConvergenceError
 from .params import CraneParams
 
 __all__ = ["main"]
 
+#: Errors reported as one line (anything else is a bug and keeps its traceback).
+_USER_ERRORS = (
+    ValueError, TypeError, ArithmeticError, ConvergenceError, OSError, MemoryError,
+    np.linalg.LinAlgError,
+)
+
+
+class _CliError(Exception):
+    """An error of the command line itself (bad option, unusable output folder)."""
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split())
+    return text or type(err).__name__
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit status 1."""
+
+    def error(self, message: str):  # noqa: D102 - argparse hook
+        raise SystemExit(f"{self.prog}: error: {_one_line(Exception(message))}")
+
 
 def _params(overrides: Sequence[str]) -> CraneParams:
-    changes = {}
+    changes: dict[str, float] = {}
+    given: dict[str, str] = {}
     for item in overrides:
         name, sep, value = item.partition("=")
+        name = name.strip()
         if not sep:
-            raise SystemExit(f"--set expects NAME=VALUE, got {item!r}")
+            raise _CliError(f"--set expects NAME=VALUE, got {item!r}")
+        if name in given:
+            raise _CliError(f"--set {name} given more than once ({given[name]} and {value}); "
+                            "give each parameter once")
+        given[name] = value
         try:
-            changes[name.strip()] = float(value)
+            changes[name] = float(value)
         except ValueError:
-            raise SystemExit(f"--set {name}: {value!r} is not a number") from None
+            raise _CliError(f"--set {name}: {value!r} is not a number") from None
     try:
         return CraneParams().replace(**changes)
     except (TypeError, ValueError) as err:
-        raise SystemExit(f"--set: {err}") from None
+        raise _CliError(f"--set: {err}") from None
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``crane-lti`` command.
+def _check_out(path: str) -> Path:
+    """The output folder: created if missing, and writable; checked before computing."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise _CliError(f"--out {path}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise _CliError(f"--out {path}: cannot create the folder ({err.strerror})") from None
+    try:
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as err:
+        raise _CliError(f"--out {path}: the folder is not writable ({err.strerror})") from None
+    return out
 
-    Parameters
-    ----------
-    argv : sequence of str, optional
-        Arguments (default: ``sys.argv[1:]``).
 
-    Returns
-    -------
-    int
-        Exit status.
-    """
-    parser = argparse.ArgumentParser(prog="crane-lti", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    rep = sub.add_parser("reproduce", help="reproduce the report's results into a folder")
-    rep.add_argument("--out", required=True, help="output folder")
-    rep.add_argument("--no-figures", action="store_true", help="skip the figures")
-    eq = sub.add_parser("equilibria", help="list all equilibria (JSON)")
-    eq.add_argument("--free-s", action="store_true", help="telescope free (4 DOF)")
-    for p in (rep, eq):
-        p.add_argument(
-            "--set", action="append", default=[], metavar="NAME=VALUE",
-            help="override a parameter, e.g. --set kw=3e7 (repeatable)",
-        )
-    args = parser.parse_args(argv)
+def _run(args) -> int:
     params = _params(args.set)
     if args.command == "reproduce":
+        _check_out(args.out)
         from .report import reproduce
 
         results = reproduce(args.out, params, figures=not args.no_figures)
@@ -69,6 +100,48 @@ def main(argv: Sequence[str] | None = None) -> int:
     json.dump([e.as_dict() for e in find_equilibria(model)], sys.stdout, indent=1)
     print()
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``crane-lti`` command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status (0).
+
+    Raises
+    ------
+    SystemExit
+        On any error, with a one-line message (printed on stderr, exit status 1);
+        with ``--debug`` the original exception propagates with its traceback.
+    """
+    parser = _Parser(prog="crane-lti", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true",
+                        help="show the Python traceback of an error")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    rep = sub.add_parser("reproduce", help="reproduce the report's results into a folder")
+    rep.add_argument("--out", required=True, help="output folder (created if missing)")
+    rep.add_argument("--no-figures", action="store_true", help="skip the figures")
+    eq = sub.add_parser("equilibria", help="list all equilibria (JSON)")
+    eq.add_argument("--free-s", action="store_true", help="telescope free (4 DOF)")
+    for p in (rep, eq):
+        p.add_argument(
+            "--set", action="append", default=[], metavar="NAME=VALUE",
+            help="override a parameter, e.g. --set kw=3e7 (each parameter once)",
+        )
+    args = parser.parse_args(argv)
+    try:
+        return _run(args)
+    except (_CliError, *_USER_ERRORS) as err:
+        if args.debug:
+            raise
+        raise SystemExit(f"crane-lti: error: {_one_line(err)}") from None
 
 
 if __name__ == "__main__":  # pragma: no cover

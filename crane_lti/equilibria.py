@@ -861,7 +861,8 @@ def trim(
     model : CraneModel
         The model.
     fixed : dict
-        ``{coordinate: value}`` held, e.g. ``{"th2": 0.3, "s": 22.0}``.
+        ``{coordinate: value}`` held, e.g. ``{"th2": 0.3, "s": 22.0}`` (finite; an
+        extension s >= 0).
     free_inputs : str or sequence of str, optional
         Inputs to solve for (default M and F).
     u : array_like, shape (4,), optional
@@ -869,9 +870,10 @@ def trim(
     guess : dict, optional
         Initial guesses for free coordinates (default: 0, s: its rest length).
     bounds : dict, optional
-        ``{name: (lo, hi)}`` for any unknown (coordinate or free input).
+        ``{name: (lo, hi)}`` for any unknown (coordinate or free input); ``lo`` may be
+        ``-inf`` and ``hi`` ``inf``.
     tol : float, optional
-        Relative residual under which the pose counts as held exactly.
+        Relative residual under which the pose counts as held exactly, in (0, 1e-2].
     strict : bool, optional
         If True (default) raise when the pose cannot be held exactly; if False return
         the least-squares best fit with ``exact=False``.
@@ -894,13 +896,16 @@ def trim(
     >>> r.exact
     True
     """
+    if not isinstance(fixed, Mapping):
+        raise TypeError(f"fixed must be a dict {{coordinate: value}}, got {fixed!r}")
     fixed = dict(fixed)
     check_names(list(fixed), model.coords, "coordinate")
     free_inputs = check_names(free_inputs, model.inputs, "input")
     u0 = _check_u(u)
+    tol = as_float(tol, "tol", low=0.0, low_open=True, high=RTOL_MAX)
+    strict = as_bool(strict, "strict")
     for name, v in fixed.items():
-        if not np.isfinite(v):
-            raise ValueError(f"fixed[{name!r}] must be finite, got {v!r}")
+        fixed[name] = as_float(v, f"fixed[{name!r}]", low=0.0 if name == "s" else None)
     free_coords = [c for c in model.coords if c not in fixed]
     unknowns = free_coords + free_inputs
     if not unknowns:
@@ -911,14 +916,20 @@ def trim(
         check_names(list(bounds), unknowns, "unknown (free coordinate or free input)")
         for name, lim in bounds.items():
             i = unknowns.index(name)
-            lo[i], hi[i] = (float(v) for v in lim)
+            try:
+                a, b = lim
+            except (TypeError, ValueError):
+                raise ValueError(f"bounds[{name!r}] must be (lo, hi), got {lim!r}") from None
+            lo[i] = -np.inf if a == -np.inf else as_float(a, f"bounds[{name!r}] lo")
+            hi[i] = as_float(b, f"bounds[{name!r}] hi", allow_inf=True)
             if not lo[i] < hi[i]:
                 raise ValueError(f"bounds[{name!r}] must have lo < hi, got {lim!r}")
     p = model.params
     g0 = {"s": p.l2 + p.l4}
     if guess is not None:
         check_names(list(guess), free_coords, "free coordinate")
-        g0.update(guess)
+        g0.update({c: as_float(v, f"guess[{c!r}]", low=0.0 if c == "s" else None)
+                   for c, v in guess.items()})
     z0 = np.array(
         [g0.get(c, 0.0) for c in free_coords] + [u0[model.inputs.index(i)] for i in free_inputs]
     )

@@ -37,11 +37,12 @@ from scipy.interpolate import make_interp_spline
 from .nonlinear import CraneModel
 from .params import CraneParams
 from .scenarios import measured_motion_2_3
-from .validation import check_names
+from .validation import as_float, as_int, check_names
 
 __all__ = [
     "BOAT_COORDS",
     "KNOWN_INPUTS",
+    "MAX_SAMPLES",
     "REPORT_2_3",
     "WAVE_INPUTS",
     "SampledMotion",
@@ -51,6 +52,9 @@ __all__ = [
     "reconstruct_wave_forces",
     "signal_statistics",
 ]
+
+#: Most output times of a wave-force reconstruction (memory: 10 doubles each).
+MAX_SAMPLES = 10_000_000
 
 #: The prescribed (measured) coordinates.
 BOAT_COORDS: tuple[str, ...] = ("y1", "th1")
@@ -102,6 +106,7 @@ class SampledMotion:
     """
 
     def __init__(self, t, y1, th1, k: int = 5) -> None:
+        k = as_int(k, "k")
         t = _finite_1d(t, "t")
         y1 = _finite_1d(y1, "y1")
         th1 = _finite_1d(th1, "th1")
@@ -484,9 +489,10 @@ def reconstruct_wave_forces(
     method : str, optional
         :func:`scipy.integrate.solve_ivp` method (default ``"DOP853"``).
     rtol, atol : float, optional
-        Integration tolerances (defaults those of the report, 1e-10 and 1e-12).
+        Integration tolerances (defaults those of the report, 1e-10 and 1e-12);
+        rtol in (0, 1e-2], atol > 0.
     max_step : float, optional
-        Largest integration step [s] (default unbounded).
+        Largest integration step [s], > 0 (default unbounded).
 
     Returns
     -------
@@ -531,9 +537,11 @@ def reconstruct_wave_forces(
     for label, arr in (("free0", free0), ("free_rate0", free_rate0)):
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"{label} contains non-finite values (NaN or inf)")
-    for label, tol in (("rtol", rtol), ("atol", atol)):
-        if not (np.isfinite(tol) and tol > 0):
-            raise ValueError(f"{label} must be a finite number > 0, got {tol!r}")
+    rtol = as_float(rtol, "rtol", low=0.0, low_open=True, high=1e-2)
+    atol = as_float(atol, "atol", low=0.0, low_open=True)
+    max_step = as_float(max_step, "max_step", low=0.0, low_open=True, allow_inf=True)
+    if t.size > MAX_SAMPLES:
+        raise ValueError(f"t has {t.size} times; at most {MAX_SAMPLES} are stored")
 
     def rhs(time, z):
         qb, qdb, qddb = _eval_motion(motion, np.asarray(time))
@@ -586,7 +594,8 @@ def problem2_3_results(
         Parameters (default: :class:`CraneParams` defaults); the rod is locked at
         ``params.s0``.
     dt : float, optional
-        Time step [s] of the grid on which the statistics are computed (default 0.01).
+        Time step [s] of the grid on which the statistics are computed (default 0.01),
+        in [300 / MAX_SAMPLES, 300] (at most :data:`MAX_SAMPLES` samples).
     every : float, optional
         Spacing [s] of the returned time series (default 1); a multiple of ``dt``.
 
@@ -599,6 +608,8 @@ def problem2_3_results(
         ``solver``.
     """
     params = CraneParams() if params is None else params
+    dt = as_float(dt, "dt", low=300.0 / MAX_SAMPLES, high=300.0)
+    every = as_float(every, "every", low=dt, high=300.0)
     steps = round(300.0 / dt)
     stride = round(every / dt)
     if not np.isclose(steps * dt, 300.0) or not np.isclose(stride * dt, every) or stride < 1:

@@ -39,7 +39,7 @@ from .equilibria import solve_equilibrium
 from .linearize import LinearModel
 from .nonlinear import CraneModel
 from .params import CraneParams
-from .validation import check_names
+from .validation import as_bool, as_float, check_names
 
 __all__ = [
     "EigenAnalysis",
@@ -89,6 +89,10 @@ def _dominant(shapes: np.ndarray, coords: Sequence[str]) -> tuple[str, ...]:
     return tuple(coords[i] for i in np.argmax(np.abs(shapes), axis=0))
 
 
+#: Most frequencies of one response (memory: a batched solve per frequency).
+MAX_FREQUENCIES = 1_000_000
+
+
 def _check_frequencies(w) -> np.ndarray:
     try:
         w = np.asarray(w, dtype=float)
@@ -100,6 +104,8 @@ def _check_frequencies(w) -> np.ndarray:
         raise ValueError(f"frequencies must be a non-empty 1-D array, got shape {w.shape}")
     if not np.all(np.isfinite(w)):
         raise ValueError("frequencies contain NaN or inf")
+    if w.size > MAX_FREQUENCIES:
+        raise ValueError(f"frequencies: {w.size} values, at most {MAX_FREQUENCIES} are accepted")
     if np.any(w <= 0):
         raise ValueError(
             f"frequencies must be > 0 rad/s (use asymptotes() for the static gain), "
@@ -248,6 +254,8 @@ def eigen_analysis(lin: LinearModel, *, tol: float | None = None) -> EigenAnalys
     shapes = _normalize_columns(V[: lin.n, :])
     if tol is None:
         tol = 1e-9 * max(1.0, float(wn.max(initial=0.0)))
+    else:
+        tol = as_float(tol, "tol", low=0.0)
     if np.all(lam.real < -tol):
         verdict, stable = "asymptotically stable", True
     elif np.any(lam.real > tol):
@@ -479,8 +487,7 @@ class FrequencyResponse:
         low, high : numpy.ndarray, shape (n_out, n_in)
             Fitted slopes at the lowest and highest frequencies.
         """
-        if not span_decades > 0:
-            raise ValueError(f"span_decades must be > 0, got {span_decades!r}")
+        span_decades = as_float(span_decades, "span_decades", low=0.0, low_open=True)
         order = np.argsort(self.w)
         lw = np.log10(self.w[order])
         if lw.size < 2 or lw[-1] == lw[0]:
@@ -760,7 +767,7 @@ def asymptotes(
     damped : bool, optional
         If False, ``D = 0``.
     rtol : float, optional
-        A term counts as zero below ``rtol`` times its natural scale.
+        A term counts as zero below ``rtol`` times its natural scale, in (0, 1e-2].
 
     Returns
     -------
@@ -772,6 +779,8 @@ def asymptotes(
         For unknown names, or if ``K`` is singular (no finite static gain).
     """
     lin = _check_linear_model(lin)
+    damped = as_bool(damped, "damped")
+    rtol = as_float(rtol, "rtol", low=0.0, low_open=True, high=1e-2)
     inputs, outputs, cols = _names(lin, inputs, outputs)
     n = lin.n
     D = lin.D if damped else np.zeros_like(lin.D)
@@ -981,8 +990,9 @@ def frequency_sensitivities(
     """
     if not isinstance(model, CraneModel):
         raise TypeError(f"model must be a CraneModel, got {type(model).__name__}")
-    if not (0 < rel_step < 1e-2):
-        raise ValueError(f"rel_step must be in (0, 1e-2), got {rel_step!r}")
+    relative = as_bool(relative, "relative")
+    resolve = as_bool(resolve, "resolve")
+    rel_step = as_float(rel_step, "rel_step", low=0.0, low_open=True, high=1e-2, high_open=True)
     accepted = CraneParams.names() + (("lock_s",) if model.lock_s is not None else ())
     if params is None:
         params = MASS_PARAMS + STIFFNESS_PARAMS + LENGTH_PARAMS + ("g",)

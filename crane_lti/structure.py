@@ -26,7 +26,7 @@ import numpy as np
 
 from .dependent import DEPENDENT_COORDS, DependentModel
 from .geometry import COORDS, INPUTS
-from .validation import check_names
+from .validation import as_int, check_names
 
 __all__ = [
     "DofResult",
@@ -41,6 +41,8 @@ __all__ = [
 ]
 
 _RANK_TOL = 1e-9
+#: Most random configurations drawn by one analysis.
+MAX_SAMPLES = 10_000
 #: Names a candidate coordinate may have: a dependent coordinate, or the extension s.
 CANDIDATE_NAMES: tuple[str, ...] = DEPENDENT_COORDS + ("s",)
 
@@ -54,9 +56,7 @@ def _model(model: DependentModel | None) -> DependentModel:
 
 
 def _check_samples(n_samples) -> int:
-    if not isinstance(n_samples, int | np.integer) or n_samples < 1:
-        raise ValueError(f"n_samples must be an integer >= 1, got {n_samples!r}")
-    return int(n_samples)
+    return as_int(n_samples, "n_samples", low=1, high=MAX_SAMPLES)
 
 
 def _rank(A: np.ndarray, tol: float = _RANK_TOL) -> int:
@@ -78,7 +78,7 @@ def random_configurations(model: DependentModel | None = None, n_samples: int = 
     n_samples : int, optional
         Number of configurations.
     seed : int, optional
-        Random seed.
+        Random seed, >= 0.
 
     Returns
     -------
@@ -88,7 +88,7 @@ def random_configurations(model: DependentModel | None = None, n_samples: int = 
     """
     model = _model(model)
     n_samples = _check_samples(n_samples)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(as_int(seed, "seed", low=0))
     lo = np.array([-2.0, -0.5, -np.pi, 5.0])
     hi = np.array([2.0, 0.5, np.pi, 35.0])
     qr = lo + (hi - lo) * rng.random((n_samples, 4))
@@ -149,7 +149,7 @@ def degrees_of_freedom(model: DependentModel | None = None, n_samples: int = 8,
     n_samples : int, optional
         Number of random configurations on the constraint manifold.
     seed : int, optional
-        Random seed.
+        Random seed, >= 0.
 
     Returns
     -------
@@ -241,7 +241,7 @@ def actuation_analysis(model: DependentModel | None = None,
     n_samples : int, optional
         Number of random configurations.
     seed : int, optional
-        Random seed.
+        Random seed, >= 0.
 
     Returns
     -------
@@ -252,7 +252,7 @@ def actuation_analysis(model: DependentModel | None = None,
     dist = tuple(check_names(list(disturbances), INPUTS, "input"))
     act = tuple(n for n in INPUTS if n not in dist)
     dof = degrees_of_freedom(model, n_samples, seed).dof
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(as_int(seed, "seed", low=0))
     lo = np.array([-2.0, -0.5, -np.pi, 5.0])
     hi = np.array([2.0, 0.5, np.pi, 35.0])
     qr = lo + (hi - lo) * rng.random((_check_samples(n_samples), 4))
@@ -316,7 +316,7 @@ def check_minimal_coordinates(coords: Sequence[str], model: DependentModel | Non
     n_samples : int, optional
         Number of random configurations on the manifold.
     seed : int, optional
-        Random seed.
+        Random seed, >= 0.
 
     Returns
     -------

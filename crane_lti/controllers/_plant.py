@@ -20,7 +20,10 @@ import numpy as np
 from ..linearize import LinearModel
 from ..validation import check_names
 
-__all__ = ["MAX_DEVIATION", "Plant", "as_plant"]
+__all__ = ["MAX_DEVIATION", "Plant", "WAVE_FORCES", "as_plant"]
+
+#: Inputs that are disturbances (wave forces at H1, H2), never actuators of a design.
+WAVE_FORCES: tuple[str, ...] = ("Fw1", "Fw2")
 
 #: Default maximum deviations (SI units) used by Bryson's rule and for scaling:
 #: coordinates and their rates (per second), inputs, and point coordinates
@@ -380,7 +383,8 @@ def sort_eigs(eigs) -> np.ndarray:
 def active_inputs(plant: Plant, inputs, default: Sequence[str]) -> list[str]:
     """Resolve the actuated inputs; inputs with a zero column of B are rejected.
 
-    With ``inputs=None`` the defaults that act on the plant are used (those with a
+    The wave forces :data:`WAVE_FORCES` (``Fw1``, ``Fw2``) are never actuators: asking
+    for one raises. With ``inputs=None`` the defaults that act on the plant are used (those with a
     zero column, such as F with the telescope locked, are dropped silently); an input
     asked for explicitly that has no effect raises.
 
@@ -396,6 +400,12 @@ def active_inputs(plant: Plant, inputs, default: Sequence[str]) -> list[str]:
     explicit = inputs is not None
     if explicit:
         names = check_names(inputs, plant.inputs, "input")
+        waves = [i for i in names if i in WAVE_FORCES]
+        if waves:
+            raise ValueError(
+                f"inputs: {waves} are wave forces (disturbances), not actuators; "
+                f"choose among {[i for i in plant.inputs if i not in WAVE_FORCES]}"
+            )
     else:
         names = [i for i in default if i in plant.inputs] or list(plant.inputs)
     plant.input_columns(names)

@@ -26,6 +26,7 @@ a destabilizing gain, hence CLARABEL and an eigenvalue check after every solve.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -33,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConvergenceError
-from ..validation import check_names
+from ..validation import as_array, as_bool, as_float, as_int, check_names
 from ._plant import active_inputs, as_plant, check_deviations, fmt_eigs, max_deviation, sort_eigs
 from .observers import DISTURBANCES
 from .statefeedback import ACTUATORS, StateFeedback, _check_stabilizable, _scaled
@@ -91,7 +92,8 @@ def lmi_decay(
         gain (default). If False, only feasibility with ``X >= I`` is asked for and
         the gain can be large.
     margin : float, optional
-        The strict inequality is imposed as ``<= -margin I`` (scaled units).
+        The strict inequality is imposed as ``<= -margin I`` (scaled units), in
+        (0, 1e-2].
     max_states, max_inputs : mapping, optional
         Maximum-deviation overrides for the scaling.
     solver : str, optional
@@ -116,9 +118,9 @@ def lmi_decay(
     """
     import cvxpy as cp
 
-    alpha = float(alpha)
-    if not (np.isfinite(alpha) and alpha >= 0):
-        raise ValueError(f"alpha must be a finite decay rate >= 0, got {alpha!r}")
+    alpha = as_float(alpha, "alpha", low=0.0)
+    minimize_gain = as_bool(minimize_gain, "minimize_gain")
+    margin = as_float(margin, "margin", low=0.0, low_open=True, high=1e-2)
     plant = as_plant(lin)
     names = active_inputs(plant, inputs, ACTUATORS)
     max_states = check_deviations(max_states, plant.states, "max_states")
@@ -182,33 +184,56 @@ def peak_gain(sys, omega=None, *, n_points: int = 2000) -> tuple[float, float]:
 
     Evaluated on a logarithmic grid (vectorized over frequencies, including 0) and
     refined by a bounded scalar search around the grid maximum. A lower bound of the
-    true norm, accurate to the refinement tolerance; no bisection. Meaningful for
-    stable systems.
+    true norm, accurate to the refinement tolerance; no bisection. The H-infinity norm
+    exists for asymptotically stable systems only: for a system with an eigenvalue
+    on or right of the imaginary axis the result is ``inf``.
 
     Parameters
     ----------
     sys : control.StateSpace or tuple
         Continuous-time system, or its matrices ``(A, B, C, D)``.
     omega : array_like, optional
-        Frequencies [rad/s] (default: 2000 log-spaced points from 1/100 of the
-        smallest to 100 times the largest eigenvalue magnitude, and 0).
+        Frequencies [rad/s], finite and >= 0 (default: ``n_points`` log-spaced points
+        from 1/100 of the smallest to 100 times the largest eigenvalue magnitude, and 0).
     n_points : int, optional
-        Grid size when ``omega`` is not given.
+        Grid size when ``omega`` is not given, in [2, 100000].
 
     Returns
     -------
     peak : float
-        ``max_w sigma_max(G(jw))``.
+        ``max_w sigma_max(G(jw))``; ``inf`` if the system is not asymptotically stable.
     omega_peak : float
-        Frequency of the peak [rad/s].
+        Frequency of the peak [rad/s]; for an unstable or marginal system, the
+        ``|imag|`` of its rightmost eigenvalue.
+
+    Raises
+    ------
+    ValueError
+        Bad ``n_points`` or ``omega``, or non-finite matrices of mismatched shapes.
     """
     from scipy.optimize import minimize_scalar
 
+    n_points = as_int(n_points, "n_points", low=2, high=100_000)
     if isinstance(sys, tuple):
-        A, B, C, D = (np.atleast_2d(np.asarray(v, dtype=float)) for v in sys)
+        A, B, C, D = (np.atleast_2d(as_array(v, name, real=True))
+                      for v, name in zip(sys, "ABCD", strict=True))
     else:
         A, B, C, D = (np.asarray(v, dtype=float) for v in (sys.A, sys.B, sys.C, sys.D))
-    w = _frequency_grid(A, int(n_points)) if omega is None else np.asarray(omega, float)
+    n = A.shape[0]
+    if A.shape != (n, n) or B.shape[0] != n or C.shape[1] != n or \
+            D.shape != (C.shape[0], B.shape[1]):
+        raise ValueError(f"peak_gain: matrices of mismatched shapes A {A.shape}, B {B.shape}, "
+                         f"C {C.shape}, D {D.shape}")
+    ev = np.linalg.eigvals(A) if n else np.zeros(0)
+    if ev.size and not ev.real.max() < -1e-12 * max(1.0, float(np.abs(ev).max())):
+        return math.inf, float(abs(ev[np.argmax(ev.real)].imag))
+    if omega is None:
+        w = _frequency_grid(A, n_points)
+    else:
+        w = as_array(omega, "omega", real=True).ravel()
+        if w.size == 0 or np.any(w < 0) or w.size > 100_000:
+            raise ValueError(f"omega must be 1 to 100000 frequencies >= 0 rad/s, got {w.size} "
+                             f"values, min {w.min() if w.size else 'none'}")
     s = _sigma_max(A, B, C, D, w)
     k = int(np.argmax(s))
     peak, wpk = float(s[k]), float(w[k])
@@ -234,8 +259,11 @@ def hamiltonian_bound(A, B, C, gamma: float, rtol: float = 1e-8) -> bool:
     gamma : float
         Candidate bound, > 0.
     rtol : float, optional
-        Real parts below ``rtol`` times the largest eigenvalue magnitude count as zero.
+        Real parts below ``rtol`` times the largest eigenvalue magnitude count as zero,
+        in (0, 1e-2].
     """
+    gamma = as_float(gamma, "gamma", low=0.0, low_open=True)
+    rtol = as_float(rtol, "rtol", low=0.0, low_open=True, high=1e-2)
     A, B, C = (np.asarray(v, dtype=float) for v in (A, B, C))
     H = np.block([[A, B @ B.T / gamma**2], [-C.T @ C, -A.T]])
     ev = np.linalg.eigvals(H)
@@ -352,7 +380,7 @@ def hinf_state_feedback(
     input_weight : float, optional
         Weight of the scaled inputs in ``z`` (> 0; makes the problem regular).
     margin : float, optional
-        The strict inequality is imposed as ``<= -margin I``.
+        The strict inequality is imposed as ``<= -margin I``, in (0, 1e-2].
     max_states, max_inputs, max_outputs : mapping, optional
         Maximum-deviation overrides for states, actuated inputs, and for the
         disturbances and performance outputs.
@@ -386,9 +414,8 @@ def hinf_state_feedback(
         raise ValueError(f"an input cannot be both actuated and a disturbance: "
                          f"{sorted(set(disturbances) & set(names))}")
     performance = check_names(performance, plant.output_names, "performance output")
-    input_weight = float(input_weight)
-    if not (np.isfinite(input_weight) and input_weight > 0):
-        raise ValueError(f"input_weight must be finite and > 0, got {input_weight!r}")
+    input_weight = as_float(input_weight, "input_weight", low=0.0, low_open=True)
+    margin = as_float(margin, "margin", low=0.0, low_open=True, high=1e-2)
     max_states = check_deviations(max_states, plant.states, "max_states")
     max_inputs = check_deviations(max_inputs, names, "max_inputs")
     max_outputs = check_deviations(max_outputs, list(disturbances) + list(performance),

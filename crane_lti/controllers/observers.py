@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConvergenceError
-from ..validation import check_names
+from ..validation import as_float, check_names
 from ._plant import (
     _POINT_DEVIATION,
     Plant,
@@ -228,7 +228,7 @@ def kalman(
     max_states : mapping, optional
         ``{state: max deviation}`` overriding the scaling defaults.
     rank_tol : float, optional
-        Relative singular-value tolerance of the observability test.
+        Relative singular-value tolerance of the observability test, in (0, 1e-2].
 
     Returns
     -------
@@ -270,6 +270,7 @@ def kalman(
     Cs = C * Tx[None, :] / Ty[:, None]
     Qns = Qn / np.outer(Tw, Tw)
     Rns = Rn / np.outer(Ty, Ty)
+    rank_tol = as_float(rank_tol, "rank_tol", low=0.0, low_open=True, high=1e-2)
     rank = _check_observable(As, Cs, outputs, rank_tol)
     try:
         Ls, Ps, _ = control.lqe(As, Gs, Cs, Qns, Rns)
@@ -316,7 +317,7 @@ def luenberger(
     max_states : mapping, optional
         ``{state: max deviation}`` overriding the scaling defaults.
     rank_tol : float, optional
-        Relative singular-value tolerance of the observability test.
+        Relative singular-value tolerance of the observability test, in (0, 1e-2].
 
     Returns
     -------
@@ -343,6 +344,7 @@ def luenberger(
     Ty = np.array([measurement_noise(o) for o in outputs])
     As = plant.A * Tx[None, :] / Tx[:, None]
     Cs = C * Tx[None, :] / Ty[:, None]
+    rank_tol = as_float(rank_tol, "rank_tol", low=0.0, low_open=True, high=1e-2)
     rank = _check_observable(As, Cs, outputs, rank_tol)
     try:
         Ls = np.asarray(control.place(As.T, Cs.T, p)).T

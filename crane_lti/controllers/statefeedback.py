@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConvergenceError
-from ..validation import check_names
+from ..validation import as_bool, check_names
 from ._plant import (
     Plant,
     active_inputs,
@@ -419,6 +419,7 @@ def place_poles(
     names = active_inputs(plant, inputs, ACTUATORS)
     max_states = check_deviations(max_states, plant.states, "max_states")
     max_inputs = check_deviations(max_inputs, names, "max_inputs")
+    allow_unstable = as_bool(allow_unstable, "allow_unstable")
     p = _check_poles(poles, plant.n)
     if not allow_unstable and np.any(p.real >= 0):
         raise ValueError(f"poles must have negative real parts (allow_unstable=True to "
