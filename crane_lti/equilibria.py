@@ -55,7 +55,7 @@ MAX_STARTS = 2**16
 #: Accepted range of the merge tolerance of :func:`find_equilibria` (scaled units).
 TOL_RANGE = (1e-10, 1e-3)
 #: Default tolerance of :func:`nearest`, as a fraction of each coordinate's scale.
-NEAREST_TOL = 0.05
+NEAREST_TOL = 0.1
 
 
 @dataclass(frozen=True, eq=False)
@@ -528,12 +528,18 @@ class EquilibriumMatch:
         ``{coordinate: tolerance}`` [m, rad] on ``|deviation|``.
     within_tol : bool
         True if every ``|deviation_c| <= tol_c``.
+    on_branch : bool
+        True if no equilibrium of ``equilibria`` (stable or not) lies nearer the
+        target than the chosen one: with ``stable_only``, False means the target's own
+        branch is unstable and a stable point elsewhere was chosen.
     stable_only : bool
         Whether only asymptotically stable candidates were considered.
     n_candidates : int
         Number of candidates considered.
-    equilibria : tuple of Equilibrium
-        All equilibria it was chosen from (stable or not).
+    equilibria : EquilibriumList or tuple of Equilibrium
+        All equilibria it was chosen from (stable or not), as given (the
+        :class:`EquilibriumList` of :func:`choose_operating_point`, with its
+        completeness).
     """
 
     equilibrium: Equilibrium
@@ -542,14 +548,16 @@ class EquilibriumMatch:
     distance: float
     tol: dict[str, float]
     within_tol: bool
+    on_branch: bool
     stable_only: bool
     n_candidates: int
-    equilibria: tuple[Equilibrium, ...] = field(repr=False)
+    equilibria: Sequence[Equilibrium] = field(repr=False)
 
     @property
     def moved(self) -> bool:
-        """True if the chosen point lies off the target (outside ``tol``): a branch lost."""
-        return not self.within_tol
+        """True if the chosen point is off the target's branch: outside ``tol``, or an
+        (unstable) equilibrium lies nearer the target."""
+        return not (self.within_tol and self.on_branch)
 
     @property
     def q(self) -> np.ndarray:
@@ -563,9 +571,10 @@ class EquilibriumMatch:
             f"{c} {self.deviation[c]:+.4g} (tol {self.tol[c]:.3g})" for c in self.deviation
         )
         tgt = ", ".join(f"{c}={v:.6g}" for c, v in self.target.items())
+        branch = "" if self.on_branch else "; an unstable equilibrium lies nearer"
         return (
             f"nearest {kind}equilibrium to ({tgt}) is {self.equilibrium!r}: deviation {devs}; "
-            f"scaled distance {self.distance:.3g}"
+            f"scaled distance {self.distance:.3g}{branch}"
         )
 
 
@@ -592,7 +601,8 @@ def match_equilibrium(
     The distance is scaled per coordinate by :func:`coordinate_scales` (the widths of
     the default box: y1 by 2 L, th1 by pi, th2 by 2 pi, s by 2 (l2 + l4)), so that
     metres and radians compare; angle differences are taken modulo 2 pi. The match
-    is accepted if each coordinate lies within its tolerance.
+    is accepted (not ``moved``) if each coordinate lies within its tolerance and no
+    equilibrium at all (stable or not) lies nearer the target than the chosen one.
 
     Parameters
     ----------
@@ -605,10 +615,11 @@ def match_equilibrium(
         Consider only asymptotically stable equilibria.
     tol : dict, optional
         ``{coordinate: tolerance}`` [m, rad], > 0, on ``|equilibrium - target|``;
-        coordinates not given get 0.05 times their scale (4.5 m on y1, 0.157 rad on
-        th1, 0.314 rad on th2, 2 m on s with the default parameters).
+        coordinates not given get 0.1 times their scale (9 m on y1, 0.314 rad on
+        th1, 0.628 rad on th2, 4 m on s with the default parameters).
     on_far : {"raise", "warn", "ignore"}, optional
-        What to do when the nearest candidate lies outside ``tol``: raise
+        What to do when the nearest candidate is ``moved`` (outside ``tol``, or an
+        unstable equilibrium lies nearer the target): raise
         :class:`~crane_lti.errors.OperatingPointError` (default), warn with
         :class:`~crane_lti.errors.OperatingPointWarning`, or return it silently
         (``moved`` is True in both latter cases).
@@ -620,7 +631,7 @@ def match_equilibrium(
     Raises
     ------
     OperatingPointError
-        If there is no (stable) candidate, or the nearest is too far and ``on_far``
+        If there is no (stable) candidate, or the nearest is ``moved`` and ``on_far``
         is ``"raise"``.
     ValueError
         Malformed target, tolerances or ``on_far``.
@@ -628,7 +639,8 @@ def match_equilibrium(
     stable_only = as_bool(stable_only, "stable_only")
     if on_far not in _ON_FAR:
         raise ValueError(f"on_far must be one of {_ON_FAR}, got {on_far!r}")
-    equilibria = tuple(equilibria)
+    if not isinstance(equilibria, EquilibriumList):
+        equilibria = tuple(equilibria)
     if not equilibria:
         raise OperatingPointError("no equilibrium to choose from (empty list)")
     coords = equilibria[0].coords
@@ -666,10 +678,15 @@ def match_equilibrium(
     idx = [coords.index(c) for c in names]
     target = np.array([ref[c] for c in names])
     w = np.array([scales[c] for c in names])
-    devs = [_wrapped_difference(names, e.q[idx], target) for e in pool]
+
+    def deviation(e: Equilibrium) -> np.ndarray:
+        return _wrapped_difference(names, e.q[idx], target)
+
+    devs = [deviation(e) for e in pool]
     dists = [float(np.sqrt(np.sum((d / w) ** 2))) for d in devs]
     k = int(np.argmin(dists))
     dev = {c: float(v) for c, v in zip(names, devs[k], strict=True)}
+    closest = min(float(np.sqrt(np.sum((deviation(e) / w) ** 2))) for e in equilibria)
     match = EquilibriumMatch(
         equilibrium=pool[k],
         target=ref,
@@ -677,17 +694,18 @@ def match_equilibrium(
         distance=dists[k],
         tol=tols,
         within_tol=all(abs(dev[c]) <= tols[c] for c in names),
+        on_branch=bool(dists[k] <= closest + 1e-12),
         stable_only=stable_only,
         n_candidates=len(pool),
         equilibria=equilibria,
     )
     if match.moved and on_far == "raise":
         raise OperatingPointError(
-            f"{match.describe()}: outside the tolerance; pass tol= to accept it, or "
-            "on_far='warn'"
+            f"{match.describe()}: off the target's branch; pass tol= to widen the "
+            "tolerance, or on_far='warn'"
         )
     if match.moved and on_far == "warn":
-        warnings.warn(f"{match.describe()}: outside the tolerance", OperatingPointWarning,
+        warnings.warn(f"{match.describe()}: off the target's branch", OperatingPointWarning,
                       stacklevel=2)
     return match
 
@@ -715,10 +733,11 @@ def nearest(
     stable_only : bool, optional
         Consider only asymptotically stable equilibria.
     tol : dict, optional
-        ``{coordinate: tolerance}`` [m, rad] (default 0.05 of each coordinate's scale,
+        ``{coordinate: tolerance}`` [m, rad] (default 0.1 of each coordinate's scale,
         see :func:`match_equilibrium`).
     on_far : {"raise", "warn", "ignore"}, optional
-        Behaviour when the nearest candidate lies outside ``tol`` (default: raise
+        Behaviour when the nearest candidate is off the target's branch (outside
+        ``tol``, or an unstable equilibrium lies nearer; default: raise
         :class:`~crane_lti.errors.OperatingPointError`).
 
     Returns
@@ -728,7 +747,8 @@ def nearest(
     Raises
     ------
     OperatingPointError
-        No (stable) candidate, or the nearest is outside ``tol`` (``on_far="raise"``).
+        No (stable) candidate, or the nearest is off the target's branch
+        (``on_far="raise"``).
     """
     return match_equilibrium(equilibria, q, stable_only, tol=tol, on_far=on_far).equilibrium
 
@@ -750,7 +770,9 @@ def choose_operating_point(
     doubling), and the asymptotically stable one nearest to ``target`` is chosen by
     the scaled distance of :func:`match_equilibrium` (each coordinate divided by its
     default box width; angles modulo 2 pi). If it lies outside ``tol`` the target's
-    branch was lost (``moved``): an error by default, a warning or nothing on request.
+    branch was lost (``moved``), and also if an unstable equilibrium lies nearer the
+    target (the target's own branch is unstable): an error by default, a warning or
+    nothing on request.
 
     Parameters
     ----------
@@ -766,9 +788,9 @@ def choose_operating_point(
     bounds : dict, optional
         Search box (see :func:`find_equilibria`).
     tol : dict, optional
-        ``{coordinate: tolerance}`` [m, rad] (default 0.05 of each scale).
+        ``{coordinate: tolerance}`` [m, rad] (default 0.1 of each scale).
     on_far : {"raise", "warn", "ignore"}, optional
-        Behaviour when the chosen point lies outside ``tol``.
+        Behaviour when the chosen point is ``moved`` (off the target's branch).
     equilibria : sequence of Equilibrium, optional
         Equilibria already found for this model and inputs (skips the search).
 
@@ -782,7 +804,7 @@ def choose_operating_point(
     ------
     OperatingPointError
         If no stable equilibrium exists in the box, or (``on_far="raise"``) the
-        nearest lies outside ``tol``. One line, naming the target and the distance.
+        chosen one is ``moved``. One line, naming the target and the distance.
     ConvergenceError
         If no equilibrium at all lies in the box.
 

@@ -187,10 +187,10 @@ CASES: tuple[Case, ...] = (
       lambda: cl.solve_equilibrium(p2_model(), PRINTED, rtol=0.0)),
     # --- choosing an equilibrium for a target pose
     C("nearest_far", "nearest", "mL doubled, stable_only, printed pose (was: 1.54 rad off, "
-      "silently)", "error OperatingPointError", "th2 -1.542 (tol 0.314)",
+      "silently)", "error OperatingPointError", "th2 -1.542 (tol 0.628)",
       lambda: cl.nearest(heavy_load_eqs(), PRINTED, stable_only=True)),
     C("nearest_warn", "match_equilibrium", "the same, on_far='warn'",
-      "warning OperatingPointWarning", "outside the tolerance", _nearest_warn),
+      "warning OperatingPointWarning", "off the target's branch", _nearest_warn),
     C("nearest_close", "match_equilibrium", "printed pose, defaults", "result",
       "scaled distance < 1e-6, not moved", _nearest_close),
     C("nearest_own_tol", "match_equilibrium", "mL doubled, tol={'th2': 2.0}", "result",
