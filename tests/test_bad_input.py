@@ -99,8 +99,8 @@ def _nearest_close():
 
 
 def _nearest_own_tol():
-    m = cl.match_equilibrium(heavy_load_eqs(), {"th2": PRINTED[2]}, True, tol={"th2": 2.0})
-    assert not m.moved and m.equilibrium["th2"] == pytest.approx(-np.pi / 2, abs=1e-9)
+    m = cl.match_equilibrium(p2_eqs(), PRINTED, True, tol={"th2": 1e-6, "y1": 1e-6})
+    assert not m.moved and m.tol["th2"] == 1e-6 and abs(m.deviation["th2"]) < 1e-6
 
 
 def _no_stable():
@@ -193,8 +193,14 @@ CASES: tuple[Case, ...] = (
       "warning OperatingPointWarning", "off the target's branch", _nearest_warn),
     C("nearest_close", "match_equilibrium", "printed pose, defaults", "result",
       "scaled distance < 1e-6, not moved", _nearest_close),
-    C("nearest_own_tol", "match_equilibrium", "mL doubled, tol={'th2': 2.0}", "result",
-      "the stable th2 = -pi/2 point, within the wider tolerance", _nearest_own_tol),
+    C("nearest_own_tol", "match_equilibrium", "printed pose, tol={'th2': 1e-6, 'y1': 1e-6}",
+      "result", "within the tolerances given (the printed digits)", _nearest_own_tol),
+    C("nearest_tight_tol", "nearest", "printed pose, tol={'th2': 1e-8}",
+      "error OperatingPointError", "th2 +4.249e-07 (tol 1e-08)",
+      lambda: cl.nearest(p2_eqs(), PRINTED, tol={"th2": 1e-8})),
+    C("nearest_unstable_branch", "nearest", "stable_only, target th2 = pi/2 (an unstable "
+      "equilibrium there)", "error OperatingPointError", "an unstable equilibrium lies nearer",
+      lambda: cl.nearest(p2_eqs(), {"th2": np.pi / 2}, stable_only=True)),
     C("nearest_tol_neg", "nearest", "tol={'th2': -1}", "error ValueError",
       "tol['th2'] must be > 0", lambda: cl.nearest(p2_eqs(), PRINTED, tol={"th2": -1.0})),
     C("nearest_tol_name", "nearest", "tol={'s': 1} on the s-locked model", "error ValueError",
