@@ -1034,7 +1034,7 @@ def calibrate_kw(
     th2 : float, optional
         Arm angle used to evaluate the heave equation (it does not enter at th1 = 0).
     s : float, optional
-        Telescope extension for a free-s model (default s0).
+        Telescope extension for a free-s model (default s0), >= 0.
 
     Returns
     -------
@@ -1050,10 +1050,11 @@ def calibrate_kw(
         model = CraneModel(lock_s=CraneParams().s0)
     elif isinstance(model, CraneParams):
         model = CraneModel(model, lock_s=model.s0)
-    pose = {"y1": y1, "th1": th1, "th2": th2, "s": model.params.s0 if s is None else s}
+    pose = {
+        "y1": as_float(y1, "y1"), "th1": as_float(th1, "th1"), "th2": as_float(th2, "th2"),
+        "s": model.params.s0 if s is None else as_float(s, "s", low=0.0),
+    }
     q = np.array([pose[c] for c in model.coords], dtype=float)
-    if not np.all(np.isfinite(q)):
-        raise ValueError(f"floating condition must be finite, got {pose}")
     i = model.coords.index("y1")
     g1 = model.replace(kw=1.0).static_force(q)[i]
     g2 = model.replace(kw=2.0).static_force(q)[i]

@@ -39,7 +39,7 @@ from .equilibria import solve_equilibrium
 from .linearize import LinearModel
 from .nonlinear import CraneModel
 from .params import CraneParams
-from .validation import as_bool, as_float, check_names
+from .validation import as_bool, as_float, as_int, check_names
 
 __all__ = [
     "EigenAnalysis",
@@ -197,6 +197,7 @@ class EigenAnalysis:
         -------
         str
         """
+        digits = as_int(digits, "digits", low=0, high=17)
         rows = [
             [
                 str(i + 1),
@@ -328,6 +329,7 @@ class UndampedModes:
         -------
         str
         """
+        digits = as_int(digits, "digits", low=0, high=17)
         rows = [
             [
                 str(i + 1),
@@ -871,6 +873,7 @@ class FrequencySensitivity:
         -------
         str
         """
+        digits = as_int(digits, "digits", low=0, high=17)
         data = self.normalized if self.relative else self.absolute
         fmt = f"{{:+.{digits}f}}" if self.relative else f"{{:+.{digits}e}}"
         rows = [[p] + [fmt.format(v) for v in data[i]] for i, p in enumerate(self.params)]
