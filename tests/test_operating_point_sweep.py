@@ -8,6 +8,7 @@ below and checked against an independent eigenvalue computation.
 """
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,8 @@ import pytest
 import crane_lti as cl
 from crane_lti.errors import OperatingPointError, OperatingPointWarning
 
+DOC = Path(__file__).resolve().parents[1] / "docs" / "bad_input.md"
+BEGIN, END = "<!-- sweep: begin -->", "<!-- sweep: end -->"
 PRINTED = (-0.008309, -0.057657, -0.028829)
 POSE = {"th2": 0.3, "s": 22.0}
 BASE = cl.CraneParams()
@@ -74,3 +77,25 @@ def test_operating_point_rule_under_parameter_changes(name, factor):
     model = cl.CraneModel(p)
     r = cl.trim(model, fixed=POSE)
     _check(model, POSE, r.u, trimmed)
+
+
+def render_table() -> str:
+    """The Markdown table of ``EXPECTED`` (docs/bad_input.md, between the markers)."""
+    rows = ["| parameter | factor | Problem 2 (printed pose) | trim th2 = 0.3, s = 22 |",
+            "|---|---|---|---|"]
+    for (name, factor), (p2, trimmed) in EXPECTED.items():
+        rows.append(f"| {name} | {'1/3' if factor < 1 else '3'} | {p2} | {trimmed} |")
+    return "\n".join(rows)
+
+
+def test_docs_table_matches_the_expectations():
+    text = DOC.read_text()
+    body = text[text.index(BEGIN) + len(BEGIN):text.index(END)].strip()
+    assert body == render_table(), "run python tests/test_operating_point_sweep.py"
+
+
+if __name__ == "__main__":
+    text = DOC.read_text()
+    start, stop = text.index(BEGIN) + len(BEGIN), text.index(END)
+    DOC.write_text(text[:start] + "\n" + render_table() + "\n" + text[stop:])
+    print(f"wrote {DOC}")
