@@ -72,5 +72,5 @@ def test_inverse_rejects_bad_tolerances():
     from crane_lti.scenarios import measured_motion_2_3
 
     model = cl.CraneModel(lock_s=20.0)
-    with pytest.raises(ValueError, match="rtol must be a finite number > 0"):
+    with pytest.raises(ValueError, match="rtol must be > 0"):
         cl.reconstruct_wave_forces(model, measured_motion_2_3(), [0.0, 1.0], [0.0], rtol=-1)
