@@ -4,8 +4,11 @@ from __future__ import annotations
 
 __all__ = [
     "ConvergenceError",
+    "IncompleteSearchWarning",
     "InfeasibleError",
     "NotAnEquilibriumError",
+    "OperatingPointError",
+    "OperatingPointWarning",
     "ScenarioError",
     "SimulationError",
 ]
@@ -82,3 +85,13 @@ class ScenarioError(ValueError):
 
     def __reduce__(self):
         return (type(self), (self.key, self._message))
+class OperatingPointError(ValueError):
+    """No (stable) equilibrium matches a requested operating point within tolerance."""
+
+
+class OperatingPointWarning(UserWarning):
+    """The equilibrium chosen for an operating point lies off the requested one."""
+
+
+class IncompleteSearchWarning(UserWarning):
+    """A multistart search may have missed solutions (more starts kept finding new ones)."""
