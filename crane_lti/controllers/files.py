@@ -1,0 +1,180 @@
+"""Controller files: a :class:`LinearController` as JSON, and back, bit-exact.
+
+The file holds the matrices (shape and row-major data; Python's ``repr`` of a float
+round-trips exactly), the signal names, ``Ts``, the operating point, the state names,
+the design recipe and a description of the plant it was designed for (states, inputs,
+operating coordinates and inputs). :func:`load_controller` with ``plant=`` checks that
+the plant has the controller's signals and the same operating point.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..linearize import LinearModel
+from .protocol import LinearController
+
+__all__ = ["FORMAT", "ControllerFileError", "load_controller", "save_controller"]
+
+#: Format tag written in every controller file.
+FORMAT = "crane_lti.controller"
+VERSION = 1
+_MATRICES = ("A", "By", "Bu", "C", "Dy", "Du")
+
+
+class ControllerFileError(ValueError):
+    """A controller file that cannot be read, or that does not match the plant."""
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    if obj is None or isinstance(obj, bool | int | float | str):
+        if isinstance(obj, float) and not np.isfinite(obj):
+            raise ValueError(f"cannot write a non-finite number ({obj!r}) to a controller file")
+        return obj
+    raise TypeError(f"cannot write a {type(obj).__name__} to a controller file")
+
+
+def _matrix(M: np.ndarray) -> dict:
+    M = np.asarray(M, dtype=float)
+    return {"shape": list(M.shape), "data": [float(v) for v in M.reshape(-1)]}
+
+
+def _plant_description(plant) -> dict:
+    if isinstance(plant, LinearModel):
+        return {"states": list(plant.states), "inputs": list(plant.inputs),
+                "outputs": list(plant.model.output_names()),
+                "q0": [float(v) for v in plant.q0], "u0": [float(v) for v in plant.u0]}
+    raise TypeError(f"plant must be a LinearModel, got {type(plant).__name__}")
+
+
+def save_controller(ctrl: LinearController, path, *, plant: LinearModel | None = None) -> Path:
+    """Write a linear controller to a JSON file.
+
+    Parameters
+    ----------
+    ctrl : LinearController
+        The controller.
+    path : str or pathlib.Path
+        File to write (``.json``).
+    plant : LinearModel, optional
+        The linearization it was designed for (its names and operating point are
+        stored and checked on loading).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+    """
+    if not isinstance(ctrl, LinearController):
+        raise TypeError(f"ctrl must be a LinearController, got {type(ctrl).__name__}")
+    doc = {
+        "format": FORMAT,
+        "version": VERSION,
+        "kind": "LinearController",
+        "Ts": float(ctrl.Ts),
+        "measured": list(ctrl.measured),
+        "commands": list(ctrl.commands),
+        "state_names": list(ctrl.state_names),
+        "y_op": [float(v) for v in ctrl.y_op],
+        "u_op": [float(v) for v in ctrl.u_op],
+        "x0": [float(v) for v in ctrl.x0],
+        "matrices": {k: _matrix(getattr(ctrl, k)) for k in _MATRICES},
+        "recipe": _jsonable(ctrl.recipe),
+        "plant": None if plant is None else _plant_description(plant),
+    }
+    path = Path(path)
+    path.write_text(json.dumps(doc, indent=1, allow_nan=False))
+    return path
+
+
+def _check_plant(doc: dict, plant: LinearModel, path) -> None:
+    names = set(plant.model.output_names())
+    missing = [m for m in doc["measured"] if m not in names]
+    if missing:
+        raise ControllerFileError(f"{path}: the plant has no output(s) {missing} that the "
+                                  f"controller measures; it has {sorted(names)}")
+    bad = [c for c in doc["commands"] if c not in plant.inputs]
+    if bad:
+        raise ControllerFileError(f"{path}: the plant has no input(s) {bad}; inputs are "
+                                  f"{list(plant.inputs)}")
+    stored = doc.get("plant")
+    if stored is not None:
+        if list(plant.states) != stored["states"]:
+            raise ControllerFileError(f"{path}: designed for states {stored['states']}, the "
+                                      f"plant has {list(plant.states)}")
+        for key, value in (("q0", plant.q0), ("u0", plant.u0)):
+            ref = np.asarray(stored[key], dtype=float)
+            if not np.allclose(value, ref, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(ref).max())):
+                raise ControllerFileError(
+                    f"{path}: designed at {key} = {ref.tolist()}, the plant's operating "
+                    f"point is {key} = {np.asarray(value).tolist()}")
+    y_op = np.asarray(plant.model.outputs(plant.x0(), doc["measured"]), dtype=float)
+    if not np.allclose(y_op, doc["y_op"], rtol=1e-9, atol=1e-12):
+        raise ControllerFileError(f"{path}: the controller's y_op {doc['y_op']} differs from "
+                                  f"the plant's outputs at its operating point {y_op.tolist()}")
+    u_op = np.array([plant.u0[plant.inputs.index(c)] for c in doc["commands"]])
+    if not np.allclose(u_op, doc["u_op"], rtol=1e-9, atol=1e-12):
+        raise ControllerFileError(f"{path}: the controller's u_op {doc['u_op']} differs from "
+                                  f"the plant's trim {u_op.tolist()}")
+
+
+def load_controller(path, *, plant: LinearModel | None = None) -> LinearController:
+    """Read a controller file written by :func:`save_controller`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+    plant : LinearModel, optional
+        If given, the controller's measured signals and commands must exist on it and
+        its operating point (stored plant description, ``y_op``, ``u_op``) must match.
+
+    Returns
+    -------
+    LinearController
+
+    Raises
+    ------
+    ControllerFileError
+        Not a controller file, an unknown version, or a plant that does not match.
+    """
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ControllerFileError(f"{path}: not a JSON controller file ({exc})") from exc
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise ControllerFileError(f"{path}: not a crane_lti controller file (format tag "
+                                  f"{doc.get('format') if isinstance(doc, dict) else None!r})")
+    if doc.get("version") != VERSION or doc.get("kind") != "LinearController":
+        raise ControllerFileError(f"{path}: unsupported version {doc.get('version')!r} or kind "
+                                  f"{doc.get('kind')!r} (this reads version {VERSION}, "
+                                  "LinearController)")
+    if plant is not None:
+        _check_plant(doc, plant, path)
+    mats = {}
+    for k in _MATRICES:
+        m = doc["matrices"][k]
+        mats[k] = np.array(m["data"], dtype=float).reshape(m["shape"])
+    return LinearController(
+        A=mats["A"], By=mats["By"], Bu=mats["Bu"], C=mats["C"], Dy=mats["Dy"], Du=mats["Du"],
+        Ts=doc["Ts"], measured=tuple(doc["measured"]), commands=tuple(doc["commands"]),
+        y_op=np.array(doc["y_op"], dtype=float), u_op=np.array(doc["u_op"], dtype=float),
+        state_names=tuple(doc["state_names"]), x0=np.array(doc["x0"], dtype=float),
+        recipe=doc["recipe"],
+    )
