@@ -67,7 +67,7 @@ def test_fit_recovers_a_resonator_exactly():
 def test_fit_to_jonswap_and_the_variance_of_the_filter(order):
     om = np.linspace(0.2, 3.0, 400)
     fit = fit_spectrum(om, jonswap, order=order)
-    assert fit.log_rms_error < (1.2 if order == 2 else 0.6)
+    assert fit.log_rms_error < (0.8 if order == 2 else 0.3)
     exo = shaping_filter(fit, ("Fw1",))
     X = scipy.linalg.solve_continuous_lyapunov(exo.S, -exo.G @ exo.intensity @ exo.G.T)
     var_model = (exo.H @ X @ exo.H.T).item()
@@ -75,7 +75,7 @@ def test_fit_to_jonswap_and_the_variance_of_the_filter(order):
     assert var_model == pytest.approx(var_fit, rel=1e-6)  # |G|^2/pi convention
     var_true = scipy.integrate.quad(jonswap, 0.1, 10.0, limit=500)[0]
     assert var_true == pytest.approx(2.0**2 / 16, rel=0.02)  # Hs = 4 sqrt(m0)
-    assert var_model == pytest.approx(var_true, rel=0.35 if order == 2 else 0.15)
+    assert var_model == pytest.approx(var_true, rel=0.15 if order == 2 else 0.03)
     wp = 2 * np.pi / 10
     assert om[np.argmax(fit.spectrum(om))] == pytest.approx(wp, rel=0.1)
 

@@ -342,7 +342,8 @@ def dlqr(
     Parameters
     ----------
     lin : LinearModel, control.StateSpace or SampledPlant
-        The plant (sampled at ``Ts`` with a zero-order hold unless already sampled).
+        The plant (sampled at ``Ts`` with a zero-order hold unless already sampled; a
+        SampledPlant is used as it is, ``Ts`` and ``delay`` are then ignored).
     inputs : str or sequence of str, optional
         Actuated inputs (default ``M, F``).
     Q : mapping or array_like, optional
@@ -366,7 +367,7 @@ def dlqr(
     ConvergenceError
         If the Riccati solver fails or the loop is not stable.
     """
-    dplant = sample_plant(lin, Ts, delay=delay)
+    dplant = lin if isinstance(lin, SampledPlant) else sample_plant(lin, Ts, delay=delay)
     inputs = check_names(inputs, dplant.inputs, "input")
     cols = dplant.input_columns(inputs)
     if Q is None:
@@ -552,7 +553,7 @@ def dkalman(
     -------
     DiscreteKalman
     """
-    dplant = sample_plant(lin, Ts, delay=delay)
+    dplant = lin if isinstance(lin, SampledPlant) else sample_plant(lin, Ts, delay=delay)
     measured = check_names(measured, dplant.output_names, "measured output")
     sig = measurement_sigmas(noise, measured)
     if not isinstance(disturbances, Mapping):
