@@ -1,0 +1,83 @@
+"""Controller files: bit-exact round trip and plant checks."""
+
+import json
+
+import numpy as np
+import pytest
+
+import crane_lti as cl
+from crane_lti.controllers.compensator import design_compensator
+from crane_lti.controllers.disturbance import bias, combine, harmonics
+from crane_lti.controllers.files import ControllerFileError, load_controller, save_controller
+from crane_lti.controllers.protocol import LinearController
+
+MATRICES = ("A", "By", "Bu", "C", "Dy", "Du", "y_op", "u_op", "x0")
+
+
+def _lin(th2=0.3):
+    model = cl.CraneModel()
+    return cl.linearize(model, cl.trim(model, fixed={"th2": th2, "s": 22.0},
+                                       u=[5e7, 5e7, 0, 0]))
+
+
+@pytest.fixture(scope="module")
+def lin():
+    return _lin()
+
+
+@pytest.fixture(scope="module")
+def ctrl(lin):
+    exo = combine(bias(("Fw1", "Fw2", "M", "F"), drift=1e5), harmonics(drift=1e5))
+    return design_compensator(lin, exo).controller
+
+
+def test_round_trip_is_bit_exact(ctrl, lin, tmp_path):
+    path = save_controller(ctrl, tmp_path / "c.json", plant=lin)
+    back = load_controller(path, plant=lin)
+    for k in MATRICES:
+        a, b = getattr(ctrl, k), getattr(back, k)
+        assert a.shape == b.shape and np.array_equal(a, b), k
+    assert back.Ts == ctrl.Ts
+    assert (back.measured, back.commands, back.state_names) == (
+        ctrl.measured, ctrl.commands, ctrl.state_names)
+    assert back.recipe == json.loads(json.dumps(ctrl.recipe))
+    # and it runs identically
+    ctrl.reset()
+    back.reset()
+    y = ctrl.y_op + 0.01
+    np.testing.assert_array_equal(ctrl.update(0, y, ctrl.u_op), back.update(0, y, back.u_op))
+
+
+def test_static_gain_round_trip(tmp_path):
+    c = LinearController(A=np.zeros((0, 0)), By=np.zeros((0, 1)), C=np.zeros((1, 0)),
+                         Dy=[[-1.5e7]], Ts=0.05, measured=("th2",), commands=("M",),
+                         y_op=[0.3], u_op=[3.2e7], recipe={"name": "static"})
+    back = load_controller(save_controller(c, tmp_path / "s.json"))
+    assert back.A.shape == (0, 0) and np.array_equal(back.Dy, c.Dy)
+
+
+def test_plant_mismatch_is_a_clear_error(ctrl, lin, tmp_path):
+    path = save_controller(ctrl, tmp_path / "c.json", plant=lin)
+    with pytest.raises(ControllerFileError, match="operating point"):
+        load_controller(path, plant=_lin(0.25))
+    locked = cl.CraneModel(lock_s=22.0)
+    lin3 = cl.linearize(locked, cl.trim(locked, fixed={"th2": 0.3}, free_inputs=("M",)))
+    with pytest.raises(ControllerFileError, match="output"):
+        load_controller(path, plant=lin3)
+    # without a stored plant description the operating point is still checked
+    path2 = save_controller(ctrl, tmp_path / "c2.json")
+    with pytest.raises(ControllerFileError, match="y_op"):
+        load_controller(path2, plant=_lin(0.25))
+    assert isinstance(load_controller(path2, plant=lin), LinearController)
+
+
+def test_not_a_controller_file(tmp_path):
+    p = tmp_path / "x.json"
+    p.write_text("{\"format\": \"other\"}")
+    with pytest.raises(ControllerFileError, match="not a crane_lti controller"):
+        load_controller(p)
+    p.write_text("not json")
+    with pytest.raises(ControllerFileError, match="JSON"):
+        load_controller(p)
+    with pytest.raises(TypeError, match="LinearController"):
+        save_controller(object(), tmp_path / "y.json")
