@@ -177,8 +177,18 @@ def test_anti_windup_by_construction_under_tight_torque_limits(comp, lin):
 def test_delay_design_runs_with_a_delayed_loop(lin):
     comp = design_compensator(lin, wave_model(), delay=1)
     assert comp.model.states[-2:] == ("M_prev", "F_prev")
-    assert np.abs(np.linalg.eigvals(closed_loop(comp)["A"])).max() < 1 + 1e-9
-    assert predicted_rms(comp)["norm"] < 0.02
+    A = closed_loop(comp)["A"]
+    rest = np.setdiff1d(np.arange(A.shape[0]), comp.exo_index)
+    assert np.abs(np.linalg.eigvals(A[np.ix_(rest, rest)])).max() < 1
+    pred = predicted_rms(comp, process=False)["norm"]
+    res = linear_loop(lin, comp.controller, 1500.0, noise=NOISE, seed=5, delay=1)
+    assert res.rms(100.0) == pytest.approx(pred, rel=0.05)
+    ol = linear_loop(lin, None, 600.0, waves)
+    sel = ol.t >= 300
+    rms_open = np.sqrt(np.mean(np.sum((ol.z[sel] - ol.z[sel].mean(0)) ** 2, axis=1)))
+    res = linear_loop(lin, comp.controller, 600.0, waves, noise=NOISE, delay=1,
+                      limits={"M": 2e8, "F": 3e7})
+    assert 20 * np.log10(rms_open / res.rms(300.0, 600.0)) > 50.0
 
 
 def test_exact_output_controller_uses_the_kinematics(comp, lin):

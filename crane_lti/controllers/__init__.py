@@ -7,6 +7,15 @@
 * :mod:`.lmi`: :func:`lmi_decay` (guaranteed decay rate, bounded gain),
   :func:`hinf_state_feedback` (wave forces to a performance output), :func:`peak_gain`.
 * :mod:`.closedloop`: :func:`simulate_closed_loop` on the nonlinear model.
+* :mod:`.discrete`: :func:`sample_plant`, :func:`dlqr` (weights by signal name),
+  :func:`dkalman` (filter and predictor forms).
+* :mod:`.disturbance`: wave-force exosystems (:func:`bias`, :func:`harmonics`,
+  :func:`shaping_filter` from :func:`fit_spectrum`), :func:`regulator_equations`.
+* :mod:`.compensator`: :func:`design_compensator` (discrete LQG with the wave model and
+  feedforward), :func:`exact_output_controller`, :func:`predicted_rms`,
+  :func:`linear_loop`.
+* :mod:`.servo`: :func:`design_servo` (internal-model servo with anti-windup).
+* :mod:`.files`: :func:`save_controller`, :func:`load_controller`.
 
 Every function accepts a :class:`~crane_lti.linearize.LinearModel` or a named
 :class:`control.StateSpace`; gains carry the signal names.
@@ -14,13 +23,70 @@ Every function accepts a :class:`~crane_lti.linearize.LinearModel` or a named
 
 from ._plant import MAX_DEVIATION, Plant, as_plant
 from .closedloop import ClosedLoopResult, simulate_closed_loop
+from .compensator import (
+    Compensator,
+    ExactOutputController,
+    LinearLoopResult,
+    compensation_weights,
+    design_compensator,
+    exact_output_controller,
+    linear_loop,
+    predicted_rms,
+)
+from .discrete import (
+    DiscreteKalman,
+    DiscreteStateFeedback,
+    SampledPlant,
+    dkalman,
+    dlqr,
+    sample_plant,
+)
+from .disturbance import (
+    Exosystem,
+    ShapingFit,
+    bias,
+    combine,
+    fit_spectrum,
+    harmonics,
+    regulator_equations,
+    shaping_filter,
+)
+from .files import ControllerFileError, load_controller, save_controller
 from .lmi import HinfStateFeedback, hinf_state_feedback, lmi_decay, peak_gain
 from .lqg import LQGController, lqg, output_feedback
 from .observers import Observer, kalman, luenberger, measurement_noise
 from .protocol import DiscreteController, LinearController, LoopContext, as_controller
+from .servo import ServoController, design_servo
 from .statefeedback import ACTUATORS, StateFeedback, lqr, place_poles, riccati_residual
 
 __all__ = [
+    "Compensator",
+    "ControllerFileError",
+    "DiscreteKalman",
+    "DiscreteStateFeedback",
+    "ExactOutputController",
+    "Exosystem",
+    "LinearLoopResult",
+    "SampledPlant",
+    "ServoController",
+    "ShapingFit",
+    "bias",
+    "combine",
+    "compensation_weights",
+    "design_compensator",
+    "design_servo",
+    "dkalman",
+    "dlqr",
+    "exact_output_controller",
+    "fit_spectrum",
+    "harmonics",
+    "linear_loop",
+    "load_controller",
+    "predicted_rms",
+    "regulator_equations",
+    "sample_plant",
+    "save_controller",
+    "shaping_filter",
     "DiscreteController",
     "LinearController",
     "LoopContext",

@@ -43,7 +43,7 @@ import numpy as np
 import scipy.linalg
 
 from ..linearize import LinearModel
-from ..validation import as_float, check_names
+from ..validation import as_float, as_int, check_names
 from ._plant import as_plant, max_deviation
 from .discrete import (
     DEFAULT_TS,
@@ -703,7 +703,8 @@ class LinearLoopResult:
 
 def linear_loop(lin, controller, t_end: float, disturbance=None, *,
                 noise: Sequence[float] | None = None, outputs: Sequence[str] = ("xP", "yP"),
-                limits: Mapping[str, float] | None = None, seed: int = 0) -> LinearLoopResult:
+                limits: Mapping[str, float] | None = None, seed: int = 0,
+                delay: int = 0) -> LinearLoopResult:
     """Run a discrete controller on the zero-order-hold sampled linearization.
 
     The plant is ``control.sample_system(lin.ss(), Ts, "zoh")`` with all inputs; the
@@ -728,11 +729,15 @@ def linear_loop(lin, controller, t_end: float, disturbance=None, *,
         ``{command: limit}`` saturating the total command (default none).
     seed : int, optional
         Seed of the measurement noise.
+    delay : int, optional
+        Computation delay of the loop in samples (0 or 1): the command computed at
+        ``t_k`` is applied over ``[t_{k+1}, t_{k+2})``.
 
     Returns
     -------
     LinearLoopResult
     """
+    delay = as_int(delay, "delay", low=0, high=1)
     plant = as_plant(lin)
     Ts = DEFAULT_TS if controller is None else float(controller.Ts)
     t_end = as_float(t_end, "t_end", low=0.0, low_open=True)
@@ -765,15 +770,19 @@ def linear_loop(lin, controller, t_end: float, disturbance=None, *,
     u_app = u0[ucols].copy()
     if controller is not None:
         controller.reset(LoopContext(Ts=Ts, t0=0.0, measured=measured, commands=commands,
-                                     u_initial=u_app.copy()))
+                                     u_initial=u_app.copy(), delay=delay))
+    u_next = u_app.copy()  # with a delay: the command waiting for the next sample
     Z = np.zeros((N, len(outputs)))
     U = np.zeros((N, len(commands)))
     for k in range(N):
         Z[k] = Cz @ x
         if controller is not None:
             y = y_op + Cy @ x + sig * rng.standard_normal(len(measured))
-            u_cmd = np.asarray(controller.update(k, y, u_app), dtype=float)
-            u_app = np.clip(u_cmd, lo, hi)
+            u_cmd = np.clip(np.asarray(controller.update(k, y, u_app), dtype=float), lo, hi)
+            if delay:
+                u_app, u_next = u_next, u_cmd
+            else:
+                u_app = u_cmd
         U[k] = u_app
         du = np.zeros(len(plant.inputs))
         du[ucols] = u_app - u0[ucols]
