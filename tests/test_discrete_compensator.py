@@ -220,3 +220,21 @@ def test_bad_design_input(lin):
         design_compensator(lin, wave_model(), noise=[0.01])
     with pytest.raises(TypeError):
         design_compensator(lin, wave_model(), bogus=1)
+
+
+def test_predictor_form_equals_the_delay_design_in_a_delayed_loop(lin):
+    """Same information (y up to k-1 for the command over [t_k, t_k+1)), same optimum."""
+    pred = design_compensator(lin, wave_model(), form="predictor").controller
+    dly = design_compensator(lin, wave_model(), delay=1).controller
+    a = linear_loop(lin, pred, 100.0, waves, noise=NOISE, seed=2)
+    b = linear_loop(lin, dly, 100.0, waves, noise=NOISE, seed=2, delay=1)
+    np.testing.assert_allclose(a.z, b.z, rtol=0, atol=1e-8 * np.abs(a.z).max())
+    np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-9 * np.abs(a.u).max())
+
+
+@pytest.mark.parametrize("Ts", [0.05, 0.2])
+def test_redesign_at_other_sample_periods(lin, Ts):
+    comp = design_compensator(lin, wave_model(), Ts=Ts)
+    assert comp.controller.Ts == Ts
+    assert comp.info["dlqr_residual"] < 1e-8 and comp.info["kalman_residual"] < 1e-8
+    assert predicted_rms(comp, process=False)["norm"] < 0.01

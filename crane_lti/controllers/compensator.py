@@ -64,9 +64,12 @@ __all__ = [
     "ACTUATOR_LIMITS",
     "Compensator",
     "ExactOutputController",
+    "LinearLoopResult",
+    "closed_loop",
     "compensation_weights",
     "design_compensator",
     "exact_output_controller",
+    "linear_loop",
     "predicted_rms",
 ]
 

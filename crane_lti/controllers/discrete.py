@@ -320,6 +320,32 @@ def dare_residual(A, B, Q, R, P, N=None) -> float:
     return float(np.linalg.norm(sum(terms)) / scale)
 
 
+def _solve_dare(solver, args, residual, what: str, rtol: float = 1e-8):
+    """Call ``control.dlqr`` / ``control.dlqe`` with slycot, then scipy; check the residual.
+
+    A solver warning (e.g. slycot's "may be inaccurate") counts as a failure of that
+    method; the result of either method is accepted only with a small relative residual.
+    """
+    import warnings
+
+    failures = []
+    for method in ("slycot", "scipy"):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                G, P, _ = solver(*args, method=method)
+        except (ArithmeticError, RuntimeError, ValueError, np.linalg.LinAlgError, UserWarning,
+                control.ControlArgument) as exc:
+            failures.append(f"{method}: {str(exc).strip().splitlines()[0] if str(exc) else exc!r}")
+            continue
+        res = residual(P)
+        if res < rtol:
+            return G, P, res
+        failures.append(f"{method}: relative residual {res:.2e}")
+    raise ConvergenceError(f"{what}: the discrete Riccati equation was not solved "
+                           f"({'; '.join(failures)})")
+
+
 def _state_scale(dplant: SampledPlant) -> np.ndarray:
     return np.array([max_deviation(s[: -len("_prev")] if s.endswith("_prev") else s)
                      for s in dplant.states])
@@ -392,16 +418,13 @@ def dlqr(
     Qs = Qx * np.outer(Tx, Tx)
     Qs = 0.5 * (Qs + Qs.T)
     Rs = Ru * np.outer(Tu, Tu)
-    try:
-        Ks, Ps, _ = control.dlqr(As, Bs, Qs, Rs)
-    except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
-        raise ConvergenceError(f"dlqr: the discrete Riccati solver failed: {exc}") from exc
+    Ks, Ps, res = _solve_dare(control.dlqr, (As, Bs, Qs, Rs),
+                              lambda P: dare_residual(As, Bs, Qs, Rs, P), "dlqr")
     K = Ks * Tu[:, None] / Tx[None, :]
     P = Ps / np.outer(Tx, Tx)
     eigs = sort_eigs(np.linalg.eigvals(dplant.A - Bu @ K))
     if not np.abs(eigs).max() < 1:
         raise ConvergenceError(f"dlqr: closed loop not stable: {fmt_eigs(eigs)}")
-    res = dare_residual(As, Bs, Qs, Rs, Ps)
     return DiscreteStateFeedback(
         K=K, P=P, eigenvalues=eigs, inputs=tuple(inputs), states=dplant.states, Q=Qx,
         R=Ru, N=np.zeros(Bu.shape), outputs=tuple(outs), plant=dplant,
@@ -502,10 +525,8 @@ def kalman_gains(A, G, C, W, V, *, scale=None, states: Sequence[str] = (),
     Vs = V / np.outer(Ty, Ty)
     Ws = Gs @ W @ Gs.T
     Ws = 0.5 * (Ws + Ws.T)
-    try:
-        Lps, Ps, _ = control.dlqe(As, np.eye(n), Cs, Ws, Vs)
-    except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
-        raise ConvergenceError(f"dkalman: the discrete Riccati solver failed: {exc}") from exc
+    _, Ps, res = _solve_dare(control.dlqe, (As, np.eye(n), Cs, Ws, Vs),
+                             lambda P: dare_residual(As.T, Cs.T, Ws, Vs, P), "dkalman")
     Lfs = Ps @ Cs.T @ np.linalg.inv(Cs @ Ps @ Cs.T + Vs)
     Lf = Lfs * Tx[:, None] / Ty[None, :]
     P = Ps * np.outer(Tx, Tx)
@@ -513,7 +534,6 @@ def kalman_gains(A, G, C, W, V, *, scale=None, states: Sequence[str] = (),
     eigs = sort_eigs(np.linalg.eigvals(A - Lp @ C))
     if not np.abs(eigs).max() < 1:
         raise ConvergenceError(f"dkalman: error dynamics not stable: {fmt_eigs(eigs)}")
-    res = dare_residual(As.T, Cs.T, Ws, Vs, Ps)
     return DiscreteKalman(
         L_filter=Lf, L_predictor=Lp, P=P, P_filter=(np.eye(n) - Lf @ C) @ P, A=A, C=C,
         G=G, W=W, V=V, states=tuple(states), outputs=tuple(outputs), eigenvalues=eigs,
