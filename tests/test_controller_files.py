@@ -81,3 +81,28 @@ def test_not_a_controller_file(tmp_path):
         load_controller(p)
     with pytest.raises(TypeError, match="LinearController"):
         save_controller(object(), tmp_path / "y.json")
+
+
+def test_exact_output_controller_round_trip(lin, tmp_path):
+    from crane_lti.controllers.compensator import exact_output_controller
+
+    exo = combine(bias(("Fw1", "Fw2", "M", "F"), drift=1e5), harmonics(drift=1e5))
+    ex = exact_output_controller(design_compensator(lin, exo))
+    path = save_controller(ex, tmp_path / "exact.json", plant=lin)
+    with pytest.raises(ControllerFileError, match="plant="):
+        load_controller(path)
+    back = load_controller(path, plant=lin)
+    for k, v in ex.matrices.items():
+        assert np.array_equal(v, back.matrices[k]), k
+    assert back.recipe["exact_output"] is True and back.regulated == ("xP", "yP")
+    ex.reset()
+    back.reset()
+    rng = np.random.default_rng(0)
+    u = ex.u_op.copy()
+    for k in range(20):
+        y = ex.y_op + rng.standard_normal(4) * [0.5, 0.02, 0.05, 0.5]
+        u1, u2 = ex.update(k, y, u), back.update(k, y, u)
+        np.testing.assert_array_equal(u1, u2)
+        u = u1
+    with pytest.raises(ControllerFileError, match="operating point"):
+        load_controller(path, plant=_lin(0.25))

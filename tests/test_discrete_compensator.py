@@ -86,7 +86,8 @@ def test_exact_controller_with_a_linear_map_equals_the_linear_controller(lin, fo
     Cz = lin.output_matrix(["xP", "yP"])
     z_op = comp.z_op
     x_op = lin.x0()
-    ex = ExactOutputController(comp, lambda x: z_op + Cz @ (x - x_op), x_op)
+    ex = exact_output_controller(comp, lambda x: z_op + Cz @ (x - x_op))
+    assert isinstance(ex, ExactOutputController)
     lc = comp.controller
     rng = np.random.default_rng(3)
     lc.reset()
@@ -204,8 +205,8 @@ def test_exact_output_controller_uses_the_kinematics(comp, lin):
     xh = np.zeros(comp.model.n)
     xh[2] = 0.1
     du_exact = ex.command_deviation(xh)
-    lin_map = ExactOutputController(comp, lambda xt: comp.z_op + lin.output_matrix(
-        ["xP", "yP"]) @ (xt - lin.x0()), lin.x0())
+    lin_map = exact_output_controller(comp, lambda xt: comp.z_op + lin.output_matrix(
+        ["xP", "yP"]) @ (xt - lin.x0()))
     assert np.abs(du_exact - lin_map.command_deviation(xh)).max() > 1e3
 
 

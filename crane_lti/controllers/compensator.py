@@ -424,64 +424,70 @@ class ExactOutputController:
     """The compensator's estimator with the exact regulated output in the feedback.
 
     The estimator is that of the :class:`Compensator`. The plant-state part of the
-    feedback ``K x_hat`` is written in coordinates ``[z; N x]`` (``z = C_z x``, ``N``
-    unit rows completing an invertible transform), and the linear ``z = C_z x_hat`` is
-    replaced by ``output_map(x_op + x_hat) - z_op``: with the crane's model the exact
-    load point ``P(q_hat)`` of its kinematics. With a linear ``output_map`` it equals
-    the linear controller.
+    feedback ``F x_hat`` is written in coordinates ``[z; N x]`` (``z = C_z x``, ``N``
+    unit rows completing an invertible transform ``T``), and the linear
+    ``z = C_z x_hat`` is replaced by ``output_map(x_op + x_hat) - z_op``: with the
+    crane's model the exact load point ``P(q_hat)`` of its kinematics. With a linear
+    ``output_map`` it equals the linear controller. Build it with
+    :func:`exact_output_controller`.
 
     Parameters
     ----------
-    compensator : Compensator
-        From :func:`design_compensator`.
+    matrices : dict
+        ``A, B, C, L, Lu`` (estimator: model, command columns, measurement matrix,
+        filter gain, gain of the fed-back estimate), ``F`` (gain on the augmented
+        estimate), ``Cz`` (regulated outputs on the plant states); arrays.
     output_map : callable
         ``output_map(x_total) -> z_total`` for the plant state (totals), e.g.
         ``lambda x: model.outputs(x, ("xP", "yP"))``.
-    x_op : array_like
-        Operating plant state (totals).
+    x_op, z_op, y_op, u_op : array_like
+        Operating plant state, regulated outputs, measurements and commands (totals).
+    Ts : float
+        Sample period [s].
+    measured, commands, regulated, state_names : sequence of str
+        Names.
+    delay : int
+        Computation delay of the design model (0 or 1).
+    recipe : dict
+        Design recipe (``"exact_output": True`` is added).
 
     Attributes
     ----------
-    Ts : float
-        Sample period [s].
-    measured, commands, state_names : tuple of str
-        Names (protocol).
-    recipe : dict
-        The compensator's recipe with ``"exact_output": True``.
+    matrices : dict
+        The arrays above (written by :func:`save_controller`).
     """
 
-    def __init__(self, compensator: Compensator, output_map, x_op) -> None:
-        if not isinstance(compensator, Compensator):
-            raise TypeError("compensator must be a Compensator (from design_compensator)")
+    def __init__(self, matrices, output_map, x_op, z_op, y_op, u_op, Ts, measured, commands,
+                 regulated, state_names, delay, recipe) -> None:
         if not callable(output_map):
             raise TypeError("output_map must be callable: x_total -> z_total")
-        c = compensator
-        self.compensator = c
+        need = ("A", "B", "C", "L", "Lu", "F", "Cz")
+        missing = [k for k in need if k not in matrices]
+        if missing:
+            raise ValueError(f"matrices is missing {missing}")
+        self.matrices = {k: np.asarray(matrices[k], dtype=float) for k in need}
+        m = self.matrices
         self.output_map = output_map
-        self.Ts = c.Ts
-        self.measured = c.measured
-        self.commands = c.inputs
-        self.state_names = c.controller.state_names
-        self.recipe = dict(c.controller.recipe, exact_output=True)
-        self.y_op, self.u_op, self.z_op = c.y_op, c.u_op, c.z_op
-        n = c.plant.plant.n
-        self._n = n
+        self.Ts = as_float(Ts, "Ts", low=0.0, low_open=True)
+        self.measured, self.commands = tuple(measured), tuple(commands)
+        self.regulated, self.state_names = tuple(regulated), tuple(state_names)
+        self.recipe = dict(recipe, exact_output=True)
         self.x_op = np.asarray(x_op, dtype=float).reshape(-1)
-        if self.x_op.shape != (n,):
-            raise ValueError(f"x_op must have shape ({n},), got {self.x_op.shape}")
-        e = c.estimator_matrices()
-        self._A, self._B, self._C, self._L, self._Lu = e["A"], e["B"], e["C"], e["L"], e["Lu"]
-        pidx = c.plant_index
-        Kx = c.F[:, pidx[:n]]
-        Cz = c.model.C(c.regulated)[:, :n]
+        self.z_op = np.asarray(z_op, dtype=float).reshape(-1)
+        self.y_op = np.asarray(y_op, dtype=float).reshape(-1)
+        self.u_op = np.asarray(u_op, dtype=float).reshape(-1)
+        self.delay = int(delay)
+        n = self.x_op.size
+        Cz = m["Cz"]
+        if Cz.shape != (self.z_op.size, n):
+            raise ValueError(f"Cz must have shape ({self.z_op.size}, {n}), got {Cz.shape}")
         T, _ = _complement_transform(Cz, n)
-        self._Knew = Kx @ np.linalg.inv(T)
+        self._n, self._p = n, Cz.shape[0]
         self._T = T
-        self._p = Cz.shape[0]
-        self._Frest = c.F.copy()
-        self._Frest[:, pidx[:n]] = 0.0
-        self._delay = c.model.delay
-        self._s = np.zeros(c.model.n)
+        self._Knew = m["F"][:, :n] @ np.linalg.inv(T)
+        self._Frest = m["F"].copy()
+        self._Frest[:, :n] = 0.0
+        self._s = np.zeros(m["A"].shape[0])
 
     def reset(self, context: LoopContext | None = None) -> None:
         """Zero the estimator state; check the loop's names and sample period.
@@ -491,8 +497,14 @@ class ExactOutputController:
         context : LoopContext, optional
             The run.
         """
-        self.compensator.controller.reset(context)
-        self._s = np.zeros(self.compensator.model.n)
+        self._s = np.zeros(self.matrices["A"].shape[0])
+        if context is None:
+            return
+        if not np.isclose(context.Ts, self.Ts, rtol=1e-9, atol=0.0):
+            raise ValueError(f"the loop runs at Ts = {context.Ts:g} s but the controller was "
+                             f"designed for Ts = {self.Ts:g} s")
+        check_names(self.measured, context.measured, "measured signal")
+        check_names(self.commands, context.commands, "command")
 
     def command_deviation(self, xh: np.ndarray) -> np.ndarray:
         """``du = -F x_hat`` with the exact regulated output.
@@ -500,7 +512,7 @@ class ExactOutputController:
         Parameters
         ----------
         xh : numpy.ndarray
-            Augmented estimate (deviations).
+            Augmented estimate (deviations; the plant states first).
         """
         n, p = self._n, self._p
         x = xh[:n]
@@ -526,14 +538,14 @@ class ExactOutputController:
         numpy.ndarray
             Command totals.
         """
+        m = self.matrices
         dy = np.asarray(y, dtype=float) - self.y_op
         du_prev = np.asarray(u_applied, dtype=float) - self.u_op
-        xp = self._s + (self._B @ du_prev if self._delay == 0 else 0.0)
-        innov = dy - self._C @ xp
-        xh = xp + self._Lu @ innov
+        xp = self._s + (m["B"] @ du_prev if self.delay == 0 else 0.0)
+        innov = dy - m["C"] @ xp
+        xh = xp + m["Lu"] @ innov
         du = self.command_deviation(xh)
-        xf = xp + self._L @ innov
-        self._s = self._A @ xf + (self._B @ du if self._delay else 0.0)
+        self._s = m["A"] @ (xp + m["L"] @ innov) + (m["B"] @ du if self.delay else 0.0)
         return self.u_op + du
 
     @property
@@ -542,24 +554,50 @@ class ExactOutputController:
         return self._s.copy()
 
 
-def exact_output_controller(compensator: Compensator) -> ExactOutputController:
+def exact_output_controller(compensator: Compensator, output_map=None,
+                            x_op=None) -> ExactOutputController:
     """The compensator with the regulated outputs computed by the model's exact kinematics.
 
     Parameters
     ----------
     compensator : Compensator
-        Designed on a :class:`~crane_lti.linearize.LinearModel` of the crane.
+        From :func:`design_compensator`.
+    output_map : callable, optional
+        ``x_total -> z_total`` (default: the model's ``outputs(x, regulated)``, i.e. the
+        kinematics of :mod:`crane_lti.geometry`; needs a design on a LinearModel).
+    x_op : array_like, optional
+        Operating plant state (default the linearization's).
 
     Returns
     -------
     ExactOutputController
     """
-    src = compensator.source
-    if not isinstance(src, LinearModel):
-        raise TypeError("exact outputs need a Compensator designed on a LinearModel")
-    names = list(compensator.regulated)
-    model = src.model
-    return ExactOutputController(compensator, lambda x: model.outputs(x, names), src.x0())
+    if not isinstance(compensator, Compensator):
+        raise TypeError("compensator must be a Compensator (from design_compensator)")
+    c = compensator
+    src = c.source
+    names = list(c.regulated)
+    if output_map is None:
+        if not isinstance(src, LinearModel):
+            raise TypeError("exact outputs need a Compensator designed on a LinearModel "
+                            "(or an explicit output_map)")
+        model = src.model
+
+        def output_map(x):
+            return model.outputs(x, names)
+
+    if x_op is None:
+        x_op = src.x0() if isinstance(src, LinearModel) else np.zeros(c.plant.plant.n)
+    n = c.plant.plant.n
+    e = c.estimator_matrices()
+    # reorder the augmented model so that the plant states come first (they already do:
+    # plant_index starts with 0..n-1)
+    if not np.array_equal(c.plant_index[:n], np.arange(n)):
+        raise ValueError("unexpected state order of the design model")
+    mats = {**e, "F": c.F, "Cz": c.model.C(c.regulated)[:, :n]}
+    return ExactOutputController(mats, output_map, x_op, c.z_op, c.y_op, c.u_op, c.Ts,
+                                 c.measured, c.inputs, c.regulated,
+                                 c.controller.state_names, c.model.delay, c.controller.recipe)
 
 
 # ----------------------------------------------------------------------------- prediction

@@ -1,10 +1,15 @@
-"""Controller files: a :class:`LinearController` as JSON, and back, bit-exact.
+"""Controller files: a :class:`LinearController` (or the exact-output variant) as JSON.
 
 The file holds the matrices (shape and row-major data; Python's ``repr`` of a float
 round-trips exactly), the signal names, ``Ts``, the operating point, the state names,
 the design recipe and a description of the plant it was designed for (states, inputs,
 operating coordinates and inputs). :func:`load_controller` with ``plant=`` checks that
 the plant has the controller's signals and the same operating point.
+
+An :class:`~crane_lti.controllers.compensator.ExactOutputController` is written with
+its estimator matrices and names (kind ``"ExactOutputController"``); loading it needs
+``plant=`` (a :class:`LinearModel`), whose model's exact outputs (the kinematics) it
+uses for the regulated signals.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..linearize import LinearModel
+from ..validation import check_names
 from .protocol import LinearController
 
 __all__ = ["FORMAT", "ControllerFileError", "load_controller", "save_controller"]
@@ -62,12 +68,12 @@ def _plant_description(plant) -> dict:
     raise TypeError(f"plant must be a LinearModel, got {type(plant).__name__}")
 
 
-def save_controller(ctrl: LinearController, path, *, plant: LinearModel | None = None) -> Path:
-    """Write a linear controller to a JSON file.
+def save_controller(ctrl, path, *, plant: LinearModel | None = None) -> Path:
+    """Write a linear (or exact-output) controller to a JSON file.
 
     Parameters
     ----------
-    ctrl : LinearController
+    ctrl : LinearController or ExactOutputController
         The controller.
     path : str or pathlib.Path
         File to write (``.json``).
@@ -80,8 +86,26 @@ def save_controller(ctrl: LinearController, path, *, plant: LinearModel | None =
     pathlib.Path
         The path written.
     """
+    from .compensator import ExactOutputController
+
+    if isinstance(ctrl, ExactOutputController):
+        doc = {
+            "format": FORMAT, "version": VERSION, "kind": "ExactOutputController",
+            "Ts": float(ctrl.Ts), "measured": list(ctrl.measured),
+            "commands": list(ctrl.commands), "regulated": list(ctrl.regulated),
+            "state_names": list(ctrl.state_names), "delay": int(ctrl.delay),
+            "y_op": [float(v) for v in ctrl.y_op], "u_op": [float(v) for v in ctrl.u_op],
+            "x_op": [float(v) for v in ctrl.x_op], "z_op": [float(v) for v in ctrl.z_op],
+            "matrices": {k: _matrix(v) for k, v in ctrl.matrices.items()},
+            "recipe": _jsonable(ctrl.recipe),
+            "plant": None if plant is None else _plant_description(plant),
+        }
+        path = Path(path)
+        path.write_text(json.dumps(doc, indent=1, allow_nan=False))
+        return path
     if not isinstance(ctrl, LinearController):
-        raise TypeError(f"ctrl must be a LinearController, got {type(ctrl).__name__}")
+        raise TypeError(f"ctrl must be a LinearController or an ExactOutputController, got "
+                        f"{type(ctrl).__name__}")
     doc = {
         "format": FORMAT,
         "version": VERSION,
@@ -133,7 +157,28 @@ def _check_plant(doc: dict, plant: LinearModel, path) -> None:
                                   f"the plant's trim {u_op.tolist()}")
 
 
-def load_controller(path, *, plant: LinearModel | None = None) -> LinearController:
+def _load_exact(doc: dict, mats: dict, plant, path):
+    from .compensator import ExactOutputController
+
+    if plant is None:
+        raise ControllerFileError(f"{path}: an exact-output controller needs plant= (a "
+                                  "LinearModel whose model gives the exact outputs)")
+    if not np.allclose(plant.x0(), doc["x_op"], rtol=1e-9, atol=1e-12):
+        raise ControllerFileError(f"{path}: designed at x_op = {doc['x_op']}, the plant's "
+                                  f"operating state is {plant.x0().tolist()}")
+    names = check_names(doc["regulated"], plant.model.output_names(), "regulated output")
+    model = plant.model
+
+    def output_map(x):
+        return model.outputs(x, names)
+
+    return ExactOutputController(
+        mats, output_map, doc["x_op"], doc["z_op"], doc["y_op"], doc["u_op"], doc["Ts"],
+        doc["measured"], doc["commands"], doc["regulated"], doc["state_names"],
+        doc["delay"], doc["recipe"])
+
+
+def load_controller(path, *, plant: LinearModel | None = None):
     """Read a controller file written by :func:`save_controller`.
 
     Parameters
@@ -146,12 +191,13 @@ def load_controller(path, *, plant: LinearModel | None = None) -> LinearControll
 
     Returns
     -------
-    LinearController
+    LinearController or ExactOutputController
 
     Raises
     ------
     ControllerFileError
-        Not a controller file, an unknown version, or a plant that does not match.
+        Not a controller file, an unknown version, a plant that does not match, or an
+        exact-output controller without ``plant``.
     """
     path = Path(path)
     try:
@@ -161,16 +207,17 @@ def load_controller(path, *, plant: LinearModel | None = None) -> LinearControll
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ControllerFileError(f"{path}: not a crane_lti controller file (format tag "
                                   f"{doc.get('format') if isinstance(doc, dict) else None!r})")
-    if doc.get("version") != VERSION or doc.get("kind") != "LinearController":
+    kinds = ("LinearController", "ExactOutputController")
+    if doc.get("version") != VERSION or doc.get("kind") not in kinds:
         raise ControllerFileError(f"{path}: unsupported version {doc.get('version')!r} or kind "
                                   f"{doc.get('kind')!r} (this reads version {VERSION}, "
-                                  "LinearController)")
+                                  f"{' or '.join(kinds)})")
     if plant is not None:
         _check_plant(doc, plant, path)
-    mats = {}
-    for k in _MATRICES:
-        m = doc["matrices"][k]
-        mats[k] = np.array(m["data"], dtype=float).reshape(m["shape"])
+    mats = {k: np.array(m["data"], dtype=float).reshape(m["shape"])
+            for k, m in doc["matrices"].items()}
+    if doc["kind"] == "ExactOutputController":
+        return _load_exact(doc, mats, plant, path)
     return LinearController(
         A=mats["A"], By=mats["By"], Bu=mats["Bu"], C=mats["C"], Dy=mats["Dy"], Du=mats["Du"],
         Ts=doc["Ts"], measured=tuple(doc["measured"]), commands=tuple(doc["commands"]),
