@@ -6,10 +6,12 @@ th2, s (noise 1 cm, 3e-4 rad, 1e-4 rad, 1 mm); wave model: bias + 0.2 rad/s harm
 on each wave force, input-bias states on M and F; compensation weights (load point
 1 cm against the actuator headroom at the trim); regulator-equation feedforward.
 
-Writes the controller file and prints the H2 prediction and the attenuation of the
-linear load point on the sampled linear plant driven by the report's waves.
+Writes the controller file (linear ``C_P x`` regulation) and its exact-output variant
+(the load point ``P(q_hat)`` of the kinematics in the loop), and prints the H2
+prediction and the attenuation of the linear load point on the sampled linear plant
+driven by the report's waves.
 
-    python examples/design_lqg.py --out headline_lqg.json
+    python examples/design_lqg.py --out headline_lqg.json --out-exact headline_lqg_exact.json
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import crane_lti as cl
 from crane_lti.controllers.compensator import (
     ACTUATOR_LIMITS,
     design_compensator,
+    exact_output_controller,
     linear_loop,
     predicted_rms,
 )
@@ -64,14 +67,17 @@ def main(argv=None) -> dict:
     """Design, write the controller file, print the numbers; returns them."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="headline_lqg.json", help="controller file to write")
+    ap.add_argument("--out-exact", default="headline_lqg_exact.json",
+                    help="controller file of the exact-output variant")
     ap.add_argument("--Ts", type=float, default=0.1, help="sample period [s]")
     args = ap.parse_args(argv)
     comp, lin = design(args.Ts)
     path = save_controller(comp.controller, args.out, plant=lin)
+    path_exact = save_controller(exact_output_controller(comp), args.out_exact, plant=lin)
     pred = predicted_rms(comp)
     pred_noise = predicted_rms(comp, process=False)
     att = attenuation(comp, lin)
-    print(f"wrote {path}")
+    print(f"wrote {path} and {path_exact}")
     print(f"states {len(comp.controller.state_names)}, max |z| regulator "
           f"{np.abs(comp.regulator.eigenvalues).max():.4f}, estimator "
           f"{np.abs(comp.kalman.eigenvalues).max():.4f}")
@@ -80,7 +86,8 @@ def main(argv=None) -> dict:
     print(f"linear plant, report's waves: RMS open {att['rms_open']:.3f} m, closed "
           f"{att['rms_closed'] * 1e3:.2f} mm, attenuation {att['attenuation_db']:.1f} dB, "
           f"peak M {att['peak_M']:.3e} N m, peak F {att['peak_F']:.3e} N")
-    return {"path": str(path), "predicted": pred, "predicted_noise": pred_noise, **att}
+    return {"path": str(path), "path_exact": str(path_exact), "predicted": pred,
+            "predicted_noise": pred_noise, **att}
 
 
 if __name__ == "__main__":
