@@ -163,16 +163,41 @@ def test_input_bias_states_remove_the_offset_of_a_wrong_trim(lin):
     assert offsets[False] > 1e-3
 
 
+class OwnCommand:
+    """The same controller told its own (unsaturated) command instead of the applied one."""
+
+    def __init__(self, ctrl):
+        self.ctrl, self.Ts = ctrl, ctrl.Ts
+        self.measured, self.commands = ctrl.measured, ctrl.commands
+        self.state_names = ctrl.state_names
+        self.last = None
+
+    def reset(self, context=None):
+        self.ctrl.reset(context)
+        self.last = None
+
+    def update(self, k, y, u_applied):
+        self.last = self.ctrl.update(k, y, u_applied if self.last is None else self.last)
+        return self.last
+
+    @property
+    def state(self):
+        return self.ctrl.state
+
+
 def test_anti_windup_by_construction_under_tight_torque_limits(comp, lin):
     ol = linear_loop(lin, None, 600.0, waves)
     sel = ol.t >= 300
     rms_open = np.sqrt(np.mean(np.sum((ol.z[sel] - ol.z[sel].mean(0)) ** 2, axis=1)))
-    res = linear_loop(lin, comp.controller, 600.0, waves, noise=NOISE,
-                      limits={"M": 5e7, "F": 3e7})
+    limits = {"M": 5e7, "F": 3e7}
+    res = linear_loop(lin, comp.controller, 600.0, waves, noise=NOISE, limits=limits)
     sat = np.mean(np.abs(res.u[:, 0]) >= 5e7 - 1)
     assert sat > 0.05  # the limit is active
-    assert res.rms(300, 600) < 0.5 * rms_open
     assert res.rms(450, 600) < 1.5 * res.rms(300, 450)
+    own = linear_loop(lin, OwnCommand(comp.controller), 600.0, waves, noise=NOISE,
+                      limits=limits)
+    db, db_own = (20 * np.log10(rms_open / r.rms(300, 600)) for r in (res, own))
+    assert db > db_own + 10.0  # the estimator fed with u_applied does not wind up
 
 
 def test_delay_design_runs_with_a_delayed_loop(lin):
