@@ -3,8 +3,11 @@
 Design: discrete LQG at 10 Hz on the linearization at the trim th2 = 0.3 rad, s = 22 m
 with the report's waves at their mean force (Fw1 = Fw2 = 5e7 N); measured y1, th1,
 th2, s (noise 1 cm, 3e-4 rad, 1e-4 rad, 1 mm); wave model: bias + 0.2 rad/s harmonic
-on each wave force, input-bias states on M and F; compensation weights (load point
-1 cm against the actuator headroom at the trim); regulator-equation feedforward.
+on each wave force (the report's sin^2 forces), input-bias states on M and F, and by
+default a 0.4 rad/s harmonic on the wave forces and on M, F (``--omegas 0.2 0.4``):
+the second-order kinematics and dynamics of the nonlinear crane act at twice the wave
+frequency; compensation weights (load point 1 cm against the actuator headroom at the
+trim); regulator-equation feedforward.
 
 Writes the controller file (linear ``C_P x`` regulation) and its exact-output variant
 (the load point ``P(q_hat)`` of the kinematics in the loop), and prints the H2
@@ -39,15 +42,22 @@ def report_waves(t: float) -> dict[str, float]:
     return {"Fw1": 1e8 * np.sin(0.1 * t + np.pi / 4) ** 2, "Fw2": 1e8 * np.sin(0.1 * t) ** 2}
 
 
-def design(Ts: float = 0.1):
-    """The headline compensator and its linearization."""
+def design(Ts: float = 0.1, omegas=(0.2, 0.4)):
+    """The headline compensator and its linearization.
+
+    ``omegas``: wave-force harmonics [rad/s]; those above 0.2 rad/s are put on M and F
+    as well (second-order effects of the nonlinear crane enter everywhere).
+    """
     model = cl.CraneModel()
     trim = cl.trim(model, fixed={"th2": 0.3, "s": 22.0}, u=[5e7, 5e7, 0.0, 0.0])
     lin = cl.linearize(model, trim)
-    exo = combine(bias(("Fw1", "Fw2"), drift=1e5),
-                  harmonics(("Fw1", "Fw2"), (0.2,), drift=1e5),
-                  bias(("M", "F"), drift=(1e5, 1e4)))
-    return design_compensator(lin, exo, Ts=Ts, noise=NOISE), lin
+    parts = [bias(("Fw1", "Fw2"), drift=1e5),
+             harmonics(("Fw1", "Fw2"), tuple(omegas), drift=1e5),
+             bias(("M", "F"), drift=(1e5, 1e4))]
+    higher = tuple(w for w in omegas if w > 0.2)
+    if higher:
+        parts.append(harmonics(("M", "F"), higher, drift=(1e5, 1e4)))
+    return design_compensator(lin, combine(*parts), Ts=Ts, noise=NOISE), lin
 
 
 def attenuation(comp, lin, t_end: float = 600.0) -> dict[str, float]:
@@ -70,8 +80,10 @@ def main(argv=None) -> dict:
     ap.add_argument("--out-exact", default="headline_lqg_exact.json",
                     help="controller file of the exact-output variant")
     ap.add_argument("--Ts", type=float, default=0.1, help="sample period [s]")
+    ap.add_argument("--omegas", type=float, nargs="+", default=[0.2, 0.4],
+                    help="wave-force harmonics of the disturbance model [rad/s]")
     args = ap.parse_args(argv)
-    comp, lin = design(args.Ts)
+    comp, lin = design(args.Ts, tuple(args.omegas))
     path = save_controller(comp.controller, args.out, plant=lin)
     path_exact = save_controller(exact_output_controller(comp), args.out_exact, plant=lin)
     pred = predicted_rms(comp)
