@@ -264,3 +264,44 @@ def test_redesign_at_other_sample_periods(lin, Ts):
     assert comp.controller.Ts == Ts
     assert comp.info["dlqr_residual"] < 1e-8 and comp.info["kalman_residual"] < 1e-8
     assert predicted_rms(comp, process=False)["norm"] < 0.01
+
+
+def test_shaping_filter_design_prediction_equals_the_full_lyapunov_solution(lin):
+    """A stable (shaping-filter) wave model: the whole loop is stable, so the covariance
+    of the full loop (one discrete Lyapunov equation) must equal the Sylvester-reduced
+    prediction."""
+    import scipy.linalg
+
+    from crane_lti.controllers.disturbance import fit_spectrum, shaping_filter
+
+    om = np.linspace(0.2, 3.0, 200)
+    wp = 2 * np.pi / 10
+    S = om**-5.0 * np.exp(-1.25 * (wp / om) ** 4)  # a Pierson-Moskowitz shape
+    fit = fit_spectrum(om, S / S.max(), order=2)
+    exo = combine(shaping_filter(fit, ("Fw1", "Fw2"), scale=3e6), bias(("M", "F"),
+                                                                       drift=(1e5, 1e4)))
+    comp = design_compensator(lin, exo)
+    pred = predicted_rms(comp)
+    cl_ = closed_loop(comp)
+    T = cl_["scale"]
+    # keep the input-bias random walks out: they are marginal; only the filter is stable
+    W = cl_["W"].copy()
+    bias_states = [comp.exo_index[i] for i, s in enumerate(comp.exosystem.states)
+                   if s.endswith("_bias")]
+    W[np.ix_(bias_states, bias_states)] = 0.0
+    W[bias_states, :] = 0.0
+    W[:, bias_states] = 0.0
+    keep = np.setdiff1d(np.arange(cl_["A"].shape[0]), bias_states)
+    A = (cl_["A"] * T[None, :] / T[:, None])[np.ix_(keep, keep)]
+    G = (cl_["G"] / T[:, None])[keep]
+    Cz = (cl_["Cz"] * T[None, :])[:, keep]
+    assert np.abs(np.linalg.eigvals(A)).max() < 1
+    X = scipy.linalg.solve_discrete_lyapunov(A, G @ W @ G.T)
+    full = np.sqrt(np.diag(Cz @ X @ Cz.T))
+    comp_nb = dataclasses.replace(comp, Qd=comp.Qd.copy())
+    comp_nb.Qd[np.ix_(bias_states, bias_states)] = 0.0
+    comp_nb.Qd[bias_states, :] = 0.0
+    comp_nb.Qd[:, bias_states] = 0.0
+    red = predicted_rms(comp_nb)
+    np.testing.assert_allclose(full, [red["xP"], red["yP"]], rtol=1e-6)
+    assert pred["norm"] > red["norm"] > 0
