@@ -53,7 +53,10 @@ __all__ = [
     "asymptotes",
     "frequency_sensitivities",
     "MASS_PARAMS",
+    "MODE_BODIES",
     "STIFFNESS_PARAMS",
+    "body_mass_matrices",
+    "energy_shares",
     "LENGTH_PARAMS",
 ]
 
@@ -85,8 +88,79 @@ def _normalize_columns(V: np.ndarray) -> np.ndarray:
     return V
 
 
-def _dominant(shapes: np.ndarray, coords: Sequence[str]) -> tuple[str, ...]:
+#: Bodies by which a mode is labelled: the share of the mode's kinetic energy each one
+#: carries (the load point moves with the rod).
+MODE_BODIES: tuple[str, ...] = ("boat", "arm", "rod+load")
+
+
+def body_mass_matrices(model, q) -> np.ndarray | None:
+    """Mass matrix of each body of :data:`MODE_BODIES` at ``q``; they sum to ``M(q)``.
+
+    Parameters
+    ----------
+    model : CraneModel or other SecondOrderSystem
+        The model; a model without the crane's kinematics (e.g. a ``LinearPlant``)
+        gives None.
+    q : array_like, shape (n,)
+        Coordinates of the model.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, n, n), or None
+        ``T_b = 1/2 qd^T M_b qd`` is the kinetic energy of body b.
+    """
+    if not isinstance(model, CraneModel):
+        return None
+    p = model.params
+    qf = np.asarray(model.full_coordinates(np.asarray(q, dtype=float)), dtype=float)
+    J = model.kin.jacobians(qf, ["CM1", "CM2", "CM3", "P"])
+    free = [("y1", "th1", "th2", "s").index(c) for c in model.coords]
+
+    def point(k: int, m: float) -> np.ndarray:
+        return m * J[k].T @ J[k]
+
+    def rot(idx: int, inertia: float) -> np.ndarray:
+        out = np.zeros((4, 4))
+        out[idx, idx] = inertia
+        return out
+
+    full = np.array([
+        point(0, p.m1) + rot(1, p.J1),
+        point(1, p.m2) + rot(2, p.J2),
+        point(2, p.m3) + point(3, p.mL) + rot(2, p.J3),
+    ])
+    return full[:, free][:, :, free]
+
+
+def energy_shares(body_mass: np.ndarray, shapes: np.ndarray) -> np.ndarray:
+    """Share of each mode's kinetic energy carried by each body.
+
+    Parameters
+    ----------
+    body_mass : numpy.ndarray, shape (3, n, n)
+        From :func:`body_mass_matrices`.
+    shapes : numpy.ndarray, shape (n, n_modes)
+        Mode shapes as columns (complex allowed: ``Re(phi^H M_b phi)``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, n_modes)
+        Columns sum to 1.
+    """
+    t = np.real(np.einsum("ai,bac,ci->bi", np.conj(shapes), body_mass, shapes))
+    return t / t.sum(axis=0, keepdims=True)
+
+
+def _dominant(shapes: np.ndarray, coords: Sequence[str],
+              shares: np.ndarray | None = None) -> tuple[str, ...]:
+    if shares is not None:
+        return tuple(MODE_BODIES[i] for i in np.argmax(shares, axis=0))
     return tuple(coords[i] for i in np.argmax(np.abs(shapes), axis=0))
+
+
+def _shares_of(lin, shapes: np.ndarray) -> np.ndarray | None:
+    mb = body_mass_matrices(lin.model, lin.q0)
+    return None if mb is None else energy_shares(mb, shapes)
 
 
 def _check_frequencies(w) -> np.ndarray:
@@ -150,6 +224,10 @@ class EigenAnalysis:
         ``"unstable"``.
     tol : float
         Tolerance on ``Re(lambda)`` used for the verdict.
+    energy_shares : numpy.ndarray or None, shape (3, 2n)
+        Share of each mode's kinetic energy carried by the boat, the arm and the rod
+        with the load (:data:`MODE_BODIES`); None for a model without the crane's
+        kinematics.
     """
 
     eigenvalues: np.ndarray
@@ -160,6 +238,7 @@ class EigenAnalysis:
     stable: bool
     stability: str
     tol: float
+    energy_shares: np.ndarray | None = None
 
     def __iter__(self):
         return iter((self.eigenvalues, self.wn, self.zeta))
@@ -176,8 +255,9 @@ class EigenAnalysis:
 
     @property
     def dominant(self) -> tuple[str, ...]:
-        """Coordinate with the largest ``|shape|`` for each eigenvalue."""
-        return _dominant(self.shapes, self.coords)
+        """Body carrying the largest share of each mode's kinetic energy (the
+        coordinate with the largest ``|shape|`` if the shares are unknown)."""
+        return _dominant(self.shapes, self.coords, self.energy_shares)
 
     def table(self, digits: int = 4) -> str:
         """The eigenvalues as a text table (eigenvalue, wn, f, zeta, dominant).
@@ -263,6 +343,7 @@ def eigen_analysis(lin: LinearModel, *, tol: float | None = None) -> EigenAnalys
         stable=stable,
         stability=verdict,
         tol=float(tol),
+        energy_shares=_shares_of(lin, shapes),
     )
 
 
@@ -287,6 +368,10 @@ class UndampedModes:
         The same modes scaled to ``phi^T M phi = 1`` (same sign as ``shapes``).
     coords : tuple of str
         Coordinate names (rows of the shapes).
+    energy_shares : numpy.ndarray or None, shape (3, n)
+        Share of each mode's kinetic energy carried by the boat, the arm and the rod
+        with the load (:data:`MODE_BODIES`); None for a model without the crane's
+        kinematics.
     """
 
     omega_squared: np.ndarray
@@ -294,6 +379,7 @@ class UndampedModes:
     shapes: np.ndarray
     mass_normalized: np.ndarray
     coords: tuple[str, ...]
+    energy_shares: np.ndarray | None = None
 
     def __iter__(self):
         return iter((self.omega, self.shapes))
@@ -305,8 +391,9 @@ class UndampedModes:
 
     @property
     def dominant(self) -> tuple[str, ...]:
-        """Coordinate with the largest ``|phi|`` of each mode (``shapes`` is +1 there)."""
-        return _dominant(self.shapes, self.coords)
+        """Body carrying the largest share of each mode's kinetic energy (boat, arm,
+        rod+load); the coordinate with the largest ``|phi|`` if the shares are unknown."""
+        return _dominant(self.shapes, self.coords, self.energy_shares)
 
     def table(self, digits: int = 4) -> str:
         """The modes as a text table (omega, f, shape, dominant coordinate).
@@ -390,6 +477,7 @@ def undamped_modes(lin: LinearModel) -> UndampedModes:
         shapes=_normalize_columns(Phi),
         mass_normalized=Phi,
         coords=tuple(lin.coords),
+        energy_shares=_shares_of(lin, Phi),
     )
 
 
@@ -1030,7 +1118,7 @@ def frequency_sensitivities(
         params=tuple(params),
         values=values,
         omega=omega,
-        dominant=_dominant(Phi, model.coords),
+        dominant=_dominant(Phi, model.coords, energy_shares(body_mass_matrices(model, q0), Phi)),
         absolute=absolute,
         normalized=normalized,
         relative=bool(relative),

@@ -9,20 +9,41 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .equilibria import calibrate_kw, find_equilibria, nearest
+from .claims import Claim, clean_zero, compare, fmt, fmt_complex, half_unit, print_tolerance
+from .equilibria import calibrate_kw, find_equilibria
+from .errors import ConvergenceError, NotAnEquilibriumError, SimulationError
 from .linearize import equilibrium_residual
-from .modal import asymptotes, eigen_analysis, frequency_sensitivities, frf, undamped_modes
+from .modal import (
+    asymptotes,
+    eigen_analysis,
+    frequency_sensitivities,
+    frf,
+    undamped_modes,
+)
 from .nonlinear import CraneModel
 from .params import CraneParams
+from .validation import as_float
 
-__all__ = ["REPORT", "problem1_results", "problem2_results", "reproduce"]
+__all__ = [
+    "REPORT",
+    "COORD_SCALES",
+    "BRANCH_TOL",
+    "UNITS",
+    "OperatingPointError",
+    "operating_point",
+    "scaled_distance",
+    "problem1_results",
+    "problem2_results",
+    "reproduce",
+]
 
-#: Values as printed in the source report (the first reference; see ERRATA.md).
+#: Values as printed in the source report (see docs/errata.md).
 REPORT: dict[str, Any] = {
     "kw": 32e6,
     "equilibria": [(-0.008309, -0.057657, -0.028829), (0.0, 0.0, np.pi / 2)],
@@ -49,13 +70,106 @@ def _c(z) -> list[float]:
     return [float(np.real(z)), float(np.imag(z))]
 
 
-def problem2_results(params: CraneParams | None = None) -> tuple[dict, dict]:
-    """Everything of the report's Problem 2 (sections 2.1, 2.2) and the free-s check.
+#: Scale of each coordinate in the distance between two poses: half the width of the
+#: default search box of :func:`~crane_lti.equilibria.find_equilibria`.
+COORD_SCALES: dict[str, float] = {"y1": 40.0, "th1": np.pi / 2, "th2": np.pi, "s": 20.0}
+#: Largest scaled distance at which an equilibrium counts as the printed one's
+#: counterpart (the same branch): 0.05 is 2 m of y1, 4.5 deg of th1, 9 deg of th2.
+BRANCH_TOL = 0.05
+#: The rule by which the report picks the operating point it linearizes.
+OPERATING_POINT_RULE = (
+    "the asymptotically stable equilibrium nearest to the printed one, distance = max over "
+    "the coordinates of |difference| / scale (scales y1 40 m, th1 pi/2, th2 pi, s 20 m: "
+    "half the search box; angles compared modulo 2 pi)"
+)
+#: Errors after which a section of the report is not computed (the run goes on).
+SECTION_ERRORS = (ConvergenceError, NotAnEquilibriumError, SimulationError, ValueError)
+
+
+class OperatingPointError(ValueError):
+    """No stable equilibrium exists to linearize; the message is one line."""
+
+
+def scaled_distance(eq, reference: Mapping[str, float]) -> float:
+    """Distance of an equilibrium from a reference pose, scaled per coordinate.
+
+    Parameters
+    ----------
+    eq : Equilibrium
+        The equilibrium.
+    reference : mapping
+        ``{coordinate: value}``; only these coordinates are compared.
+
+    Returns
+    -------
+    float
+        ``max_c |eq[c] - ref[c]| / COORD_SCALES[c]`` (angle differences wrapped to
+        [-pi, pi)).
+    """
+    worst = 0.0
+    for c, v in reference.items():
+        d = float(eq[c]) - float(v)
+        if c.startswith("th"):
+            d = (d + np.pi) % (2 * np.pi) - np.pi
+        worst = max(worst, abs(d) / COORD_SCALES[c])
+    return worst
+
+
+def operating_point(equilibria: Sequence, reference: Mapping[str, float],
+                    what: str = "model") -> tuple[Any, float]:
+    """The report's operating point: stable, nearest by the scaled distance.
+
+    Local adapter of the rule in :data:`OPERATING_POINT_RULE`; to be replaced by
+    ``equilibria.nearest(..., tol, on_far="warn")`` once that lands.
+
+    Parameters
+    ----------
+    equilibria : sequence of Equilibrium
+        Candidates.
+    reference : mapping
+        ``{coordinate: value}`` of the pose to be near.
+    what : str, optional
+        Name of the model in the error message.
+
+    Returns
+    -------
+    equilibrium : Equilibrium
+    distance : float
+        Its :func:`scaled_distance` from ``reference``.
+
+    Raises
+    ------
+    OperatingPointError
+        If no equilibrium is asymptotically stable (one line).
+    """
+    stable = [e for e in equilibria if e.stable]
+    if not stable:
+        raise OperatingPointError(
+            f"no stable equilibrium of the {what} for these parameters "
+            f"({len(equilibria)} equilibria found, none asymptotically stable)"
+        )
+    best = min(stable, key=lambda e: scaled_distance(e, reference))
+    return best, scaled_distance(best, reference)
+
+
+def _not_computed(err: Exception) -> dict:
+    return {"not_computed": " ".join(str(err).split())}
+
+
+def problem2_results(params: CraneParams | None = None, *,
+                     wave_dt: float = 0.01) -> tuple[dict, dict]:
+    """Everything of the report's Problem 2 (sections 2.1, 2.2, 2.3) and the free-s check.
+
+    Sections that cannot be computed for the parameters (for instance no statically
+    stable pose for the frequency sensitivities) hold ``{"not_computed": message}``.
 
     Parameters
     ----------
     params : CraneParams, optional
-        Parameters (default: PARAMETERS.md).
+        Parameters (default: the defaults of docs/parameters.md).
+    wave_dt : float, optional
+        Time step [s] of the section 2.3 reconstruction (0.01 in the report; a coarser
+        step makes parameter sweeps fast).
 
     Returns
     -------
@@ -64,30 +178,73 @@ def problem2_results(params: CraneParams | None = None) -> tuple[dict, dict]:
     objects : dict
         The result objects (model, equilibria, linearization, modal results) for
         figures and the Markdown report.
+
+    Raises
+    ------
+    OperatingPointError
+        If the Problem 2 model has no stable equilibrium.
     """
     params = CraneParams() if params is None else params
     model = CraneModel(params, lock_s=params.s0)
     kw = calibrate_kw(model)
     eqs = find_equilibria(model)
-    first = nearest(eqs, REPORT["equilibria"][0])
+    printed_ref = [dict(zip(model.coords, r, strict=True)) for r in REPORT["equilibria"]]
+    first, first_distance = operating_point(eqs, printed_ref[0], "Problem 2 model (s locked)")
+    matches = []
+    for r, ref in zip(REPORT["equilibria"], printed_ref, strict=True):
+        near = min(eqs, key=lambda e, ref=ref: scaled_distance(e, ref))
+        d = scaled_distance(near, ref)
+        matches.append({"printed": [float(v) for v in r], "nearest": near.as_dict(),
+                        "scaled_distance": d, "counterpart": d <= BRANCH_TOL})
     lin = first.linear
     eig = eigen_analysis(lin)
     modes = undamped_modes(lin)
     damped = frf(lin, "M", "y1", FRF_GRID, damped=True)
     undamped = frf(lin, "M", "y1", FRF_GRID, damped=False)
     asym = asymptotes(lin, "M", "y1", damped=True)
-    sens = frequency_sensitivities(model, first, params=SENSITIVITY_PARAMS)
+    try:
+        sens = frequency_sensitivities(model, first, params=SENSITIVITY_PARAMS)
+        sens_res = {
+            "params": list(sens.params),
+            "omega": sens.omega.tolist(),
+            "normalized": sens.normalized.tolist(),
+            "absolute": sens.absolute.tolist(),
+            "equilibrium_resolved": sens.resolved,
+        }
+    except SECTION_ERRORS as err:
+        sens, sens_res = None, _not_computed(err)
     free = CraneModel(params)
     free_eqs = find_equilibria(free)
     ref = dict(zip(model.coords, first.q, strict=True))
-    free_first = nearest(free_eqs, ref, stable_only=True)
+    try:
+        free_first, free_distance = operating_point(free_eqs, ref, "4-DOF model (s free)")
+        free_res = {
+            "eigenvalues": [_c(z) for z in free_first.eigenvalues],
+            "reference_equilibrium": free_first.as_dict(),
+            "scaled_distance": free_distance,
+        }
+    except OperatingPointError as err:
+        free_first, free_res = None, _not_computed(err)
+    free_res["equilibria"] = [e.as_dict() for e in free_eqs]
     printed_res, _ = equilibrium_residual(model, REPORT["equilibria"][0])
     from .inverse import problem2_3_results
 
-    inverse = problem2_3_results(params)
+    try:
+        inverse = problem2_3_results(params, dt=wave_dt)
+    except SECTION_ERRORS as err:
+        inverse = _not_computed(err)
+    fitted = damped.fitted_slopes()
     results = {
         "kw": kw,
         "equilibria": [e.as_dict() for e in eqs],
+        "printed_equilibria": matches,
+        "operating_point": {
+            "rule": OPERATING_POINT_RULE,
+            "q": first.q.tolist(),
+            "scaled_distance": first_distance,
+            "branch_tol": BRANCH_TOL,
+            "moved": first_distance > BRANCH_TOL,
+        },
         "linearization": {
             "q0": first.q.tolist(),
             "M": lin.M.tolist(),
@@ -107,22 +264,13 @@ def problem2_results(params: CraneParams | None = None) -> tuple[dict, dict]:
             "abs_undamped": np.abs(undamped.H[0, 0]).tolist(),
             "abs_damped": np.abs(damped.H[0, 0]).tolist(),
             "slopes_db_per_decade": [float(asym.low_slope[0, 0]), float(asym.high_slope[0, 0])],
+            "fitted_slopes_db_per_decade": [float(fitted[0][0, 0]), float(fitted[1][0, 0])],
             "static_gain": float(asym.static_gain[0, 0]),
         },
         "residual_at_printed_point": printed_res,
-        "frequency_sensitivities": {
-            "params": list(sens.params),
-            "omega": sens.omega.tolist(),
-            "normalized": sens.normalized.tolist(),
-            "absolute": sens.absolute.tolist(),
-            "equilibrium_resolved": sens.resolved,
-        },
+        "frequency_sensitivities": sens_res,
         "wave_forces_2_3": inverse,
-        "free_s": {
-            "equilibria": [e.as_dict() for e in free_eqs],
-            "eigenvalues": [_c(z) for z in free_first.eigenvalues],
-            "reference_equilibrium": free_first.as_dict(),
-        },
+        "free_s": free_res,
     }
     objects = {
         "model": model,
@@ -142,56 +290,51 @@ def problem2_results(params: CraneParams | None = None) -> tuple[dict, dict]:
     return results, objects
 
 
-def problem1_results(params: CraneParams | None = None) -> tuple[dict, dict]:
+def problem1_results(params: CraneParams | None = None, *,
+                     t_final: float = 300.0) -> tuple[dict, dict]:
     """Problem 1: structure (1.1, 1.8, 1.9) and the seed scenario (1.7).
+
+    The seed scenario starts at rest at the 4-DOF operating point (the rule of
+    :data:`OPERATING_POINT_RULE` applied to the printed Problem 2 equilibrium). If
+    there is none, or the simulation fails, ``seed_scenario`` holds
+    ``{"not_computed": message}`` and the structure results are still returned.
 
     Parameters
     ----------
     params : CraneParams, optional
-        Parameters (default: PARAMETERS.md).
+        Parameters (default: the defaults of docs/parameters.md).
+    t_final : float, optional
+        End of the seed scenario [s] (300 in the report; shorter runs make parameter
+        sweeps fast).
 
     Returns
     -------
     results : dict
         JSON-able dictionary (key ``problem1`` of results.json).
     objects : dict
-        The result objects for figures and the Markdown report.
+        The result objects for figures and the Markdown report (``seed`` is None if
+        the scenario was not computed).
     """
     from .dependent import MULTIPLIER_MEANINGS, MULTIPLIER_UNITS, MULTIPLIERS, DependentModel
     from .scenarios import seed_inputs
-    from .simulate import compare_stabilizations, seed_initial_state, seed_scenario_results
+    from .simulate import compare_stabilizations, seed_scenario_results
     from .simulate import simulate as run
     from .structure import actuation_analysis, check_minimal_coordinates, degrees_of_freedom
 
     params = CraneParams() if params is None else params
+    t_final = as_float(t_final, "t_final", low=0.0, low_open=True)
     dm = DependentModel(params)
-    x0 = seed_initial_state(params)
-    t_eval = np.arange(0.0, 301.0, 1.0)
-    runs = compare_stabilizations(dm, (0.0, 300.0), x0, seed_inputs(), t_eval=t_eval)
-    seed = runs["baumgarte"]["result"]
-    reduced = run(CraneModel(params), (0.0, 300.0), x0, seed_inputs(), t_eval=t_eval,
-                  method="DOP853", rtol=1e-10, atol=1e-10)
-    agreement = {}
-    for c in ("y1", "th1", "th2", "s"):
-        span = float(np.ptp(reduced[c])) or 1.0
-        agreement[c] = float(np.max(np.abs(seed[c] - reduced[c])) / span)
     dof = degrees_of_freedom(dm)
     act = actuation_analysis(dm)
     checks = {
         "q_alt": check_minimal_coordinates(["y1", "th1", "y2", "th3"], dm),
         "q_red": check_minimal_coordinates(["y1", "th1", "th2", "s"], dm),
     }
-    results = {
-        "seed_scenario": seed_scenario_results(params, result=seed),
-        "initial_state": x0.tolist(),
+    results: dict[str, Any] = {
         "multipliers": [
             {"name": n, "unit": u, "meaning": m}
             for n, u, m in zip(MULTIPLIERS, MULTIPLIER_UNITS, MULTIPLIER_MEANINGS, strict=True)
         ],
-        "stabilization": {
-            k: {kk: v for kk, v in r.items() if kk != "result"} for k, r in runs.items()
-        },
-        "reduced_vs_dependent_max_rel_error": agreement,
         "dof": {"dof": dof.dof, "ranks": list(dof.ranks), "gruebler": dof.gruebler},
         "actuation": {
             "n": act.n, "p": act.p, "actuators": list(act.actuators),
@@ -203,8 +346,37 @@ def problem1_results(params: CraneParams | None = None) -> tuple[dict, dict]:
             for k, v in checks.items()
         },
     }
-    objects = {"seed": seed, "reduced": reduced, "runs": runs, "dof": dof, "actuation": act,
-               "checks": checks}
+    objects: dict[str, Any] = {"seed": None, "reduced": None, "runs": None, "dof": dof,
+                               "actuation": act, "checks": checks}
+    reference = dict(zip(("y1", "th1", "th2"), REPORT["equilibria"][0], strict=True))
+    t_eval = np.arange(0.0, np.floor(t_final) + 1.0, 1.0)
+    t_eval = t_eval[t_eval <= t_final]
+    try:
+        start, distance = operating_point(find_equilibria(CraneModel(params)), reference,
+                                          "4-DOF model (s free)")
+        x0 = np.concatenate([start.q, np.zeros(4)])
+        runs = compare_stabilizations(dm, (0.0, t_final), x0, seed_inputs(), t_eval=t_eval)
+        seed = runs["baumgarte"]["result"]
+        reduced = run(CraneModel(params), (0.0, t_final), x0, seed_inputs(), t_eval=t_eval,
+                      method="DOP853", rtol=1e-10, atol=1e-10)
+    except SECTION_ERRORS as err:
+        results["seed_scenario"] = _not_computed(err)
+        return results, objects
+    agreement = {}
+    for c in ("y1", "th1", "th2", "s"):
+        span = float(np.ptp(reduced[c])) or 1.0
+        agreement[c] = float(np.max(np.abs(seed[c] - reduced[c])) / span)
+    results.update({
+        "seed_scenario": seed_scenario_results(params, result=seed),
+        "t_final": t_final,
+        "initial_state": x0.tolist(),
+        "initial_state_scaled_distance": distance,
+        "stabilization": {
+            k: {kk: v for kk, v in r.items() if kk != "result"} for k, r in runs.items()
+        },
+        "reduced_vs_dependent_max_rel_error": agreement,
+    })
+    objects.update({"seed": seed, "reduced": reduced, "runs": runs})
     return results, objects
 
 
@@ -217,85 +389,209 @@ def _table(header: list[str], rows: list[list[Any]]) -> str:
     return "\n".join(lines)
 
 
-def _fmt(x: float, digits: int = 6) -> str:
-    return f"{x:.{digits}g}"
+def _fmt(x: float, digits: int = 6, scale: float | None = None) -> str:
+    return fmt(x, digits, scale)
 
 
 def _fmt_c(z: complex) -> str:
-    return f"{z.real:.4f} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.4f}i"
+    return fmt_complex(z, 4)
+
+
+def _tuple(values, digits: int = 6, scale: float | None = None) -> str:
+    return "(" + ", ".join(_fmt(v, digits, scale) for v in values) + ")"
 
 
 def _matrix_rows(ours: np.ndarray, printed: np.ndarray, scale: float) -> list[list[str]]:
-    rows = []
-    for i in range(ours.shape[0]):
-        rows.append(
-            [
-                " ".join(f"{np.round(v / scale, 4) + 0.0:8.4f}" for v in ours[i]),
-                " ".join(f"{np.round(v / scale, 4) + 0.0:8.4f}" for v in printed[i]),
-            ]
+    def row(values) -> str:
+        return " ".join(f"{np.round(v / scale, 4) + 0.0:8.4f}" for v in values)
+
+    return [[row(ours[i]), row(printed[i])] for i in range(ours.shape[0])]
+
+
+class _Context:
+    """What the Markdown writer needs to word every comparison: the claims so far,
+    and why the printed values may not be like for like."""
+
+    def __init__(self, params: CraneParams, p2: dict) -> None:
+        defaults = CraneParams().as_dict()
+        self.overrides = {k: v for k, v in params.as_dict().items() if defaults.get(k) != v}
+        self.defaults = defaults
+        self.claims: list[Claim] = []
+        self.moved = bool(p2["operating_point"]["moved"])
+        self.params_unlike = (
+            "the report's values are for the default parameters, this run has "
+            + ", ".join(f"{k} = {v:g}" for k, v in self.overrides.items())
+            if self.overrides else ""
         )
-    return rows
+
+    def unlike(self, at_operating_point: bool = False) -> str:
+        reasons = [self.params_unlike] if self.params_unlike else []
+        if at_operating_point and self.moved:
+            reasons.append("this run's operating point is on another branch than the "
+                           "printed equilibrium")
+        return "; ".join(reasons)
+
+    def say(self, claim: Claim) -> str:
+        self.claims.append(claim)
+        return claim.text
 
 
-def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
+def _header(ctx: _Context) -> list[str]:
+    out = ["# crane_lti: reproduction of the report", ""]
+    if ctx.overrides:
+        out += [
+            "**Parameters overridden:** "
+            + ", ".join(f"{k} = {v:g} (default {ctx.defaults[k]:g})"
+                        for k, v in ctx.overrides.items())
+            + ". The values printed in the report are for the default parameters: every "
+            "comparison below is between different parameter sets and says so.",
+            "",
+        ]
+    out += [
+        "Our values beside the values printed in the source report, *Assignment 1, "
+        "4DM10 Multibody and Nonlinear Dynamics, Q2 2025, Group 17* (the sections "
+        "are its sections). Parameters and their provenance: docs/parameters.md; the "
+        "report's errors: docs/errata.md. Every sentence comparing a value with the "
+        "report is computed: it agrees when the difference is at most half a unit of "
+        "the last printed digit (tolerance stated when it differs).",
+        "",
+    ]
+    return out
+
+
+def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str], ctx: _Context) -> str:
     model = obj["model"]
     lin = obj["linear"]
+    say = ctx.say
+    unlike = ctx.unlike()
+    unlike_op = ctx.unlike(at_operating_point=True)
     out = ["## Problem 2 (s locked at s0)", ""]
     out += [
         "### 2.1a Buoyancy stiffness",
         "",
         _table(["quantity", "ours", "report"], [["kw [N/m]", _fmt(res["kw"]), "3.2e+07"]]),
         "",
+        say(compare("2.1a kw", "problem2.kw", res["kw"], REPORT["kw"], half_unit(3.2e7),
+                    "N/m", "2.1a buoyancy stiffness kw", _fmt(res["kw"]), "3.2e7",
+                    unlike)),
+        "",
     ]
     out += ["### 2.1b All equilibria (M = 0, th1 in [-pi/2, pi/2], th2 in [-pi, pi])", ""]
     rows = []
+    scale_q = max(1.0, float(np.max(np.abs([e.q for e in obj["equilibria"]]))))
+    tol_q = print_tolerance(6)
     for e in obj["equilibria"]:
-        listed = [r for r in REPORT["equilibria"] if np.allclose(e.q, r, atol=1e-5)]
-        printed = (
-            "(" + ", ".join(f"{v:.6g}" for v in listed[0]) + ")" if listed else "**missed**"
-        )
-        rows.append(
-            [_fmt(e.q[0]), _fmt(e.q[1]), _fmt(e.q[2]), f"{e.residual:.2e}", e.verdict, printed]
-        )
+        listed = [r for r in REPORT["equilibria"]
+                  if np.max(np.abs(np.subtract(e.q, r))) <= tol_q]
+        printed = _tuple(listed[0]) if listed else "not listed"
+        rows.append([_fmt(e.q[0], 6, scale_q), _fmt(e.q[1], 6, scale_q),
+                     _fmt(e.q[2], 6, scale_q), f"{e.residual:.2e}", e.verdict, printed])
     out += [
-        _table(["y1 [m]", "th1 [rad]", "th2 [rad]", "residual [SI]", "stability",
+        _table(["y1 [m]", "th1 [rad]", "th2 [rad]", "residual [N, N m]", "stability",
                 "report (y1, th1, th2)"], rows),
         "",
-        f"The report lists 2 equilibria; the model has {len(obj['equilibria'])} in the box. "
-        "Residuals are the norm of the static force at the unrounded solution. "
-        f"At the report's rounded point the residual is {res['residual_at_printed_point']:.3g}"
-        " N m (the report prints 2.49e-8; ERRATA 9).",
+    ]
+    n_listed = sum(1 for r in rows if r[-1] != "not listed")
+    out += [
+        say(compare("2.1b count", "problem2.equilibria", [len(obj["equilibria"])],
+                    [len(REPORT["equilibria"])], 0.0, "",
+                    "2.1b number of equilibria in the box", str(len(obj["equilibria"])),
+                    str(len(REPORT["equilibria"])), unlike))
+        + f" {n_listed} of ours match a printed one to its 6 decimals, "
+        f"{len(obj['equilibria']) - n_listed} are not in the report's list.",
+        "",
+    ]
+    for i, m in enumerate(res["printed_equilibria"]):
+        near = [m["nearest"][c] for c in model.coords]
+        if m["counterpart"]:
+            kind = "stable" if m["nearest"]["stable"] else "unstable"
+            text = (f"The printed equilibrium {_tuple(m['printed'])} has a counterpart in "
+                    f"this run, {_tuple(near, 6, 1.0)} ({kind}), at scaled distance "
+                    f"{m['scaled_distance']:.3g} <= {BRANCH_TOL}.")
+        else:
+            text = (f"The printed equilibrium {_tuple(m['printed'])} has no counterpart for "
+                    f"these parameters (branch lost): the nearest equilibrium, "
+                    f"{_tuple(near, 6, 1.0)}, is at scaled distance {m['scaled_distance']:.3g} > "
+                    f"{BRANCH_TOL}.")
+        claim = compare(f"2.1b printed equilibrium {i + 1}",
+                        f"problem2.printed_equilibria.{i}.scaled_distance",
+                        [m["scaled_distance"]], [0.0], BRANCH_TOL, "", "", "", "")
+        ctx.claims.append(Claim(**{**claim.as_dict(), "text": text}))
+        out += [text, ""]
+    out += [
+        say(compare("2.2a residual", "problem2.residual_at_printed_point",
+                    res["residual_at_printed_point"], 2.49e-8, half_unit(2.49e-8), "N m",
+                    "2.2a residual norm of the static equations at the printed, rounded "
+                    "point", f"{res['residual_at_printed_point']:.3g}", "2.49e-8", unlike))
+        + " Residuals in the table are at the unrounded solutions.",
         "",
     ]
     if "fig2_1" in figs:
         out += [f"![Figure 2.1: equilibrium configurations]({figs['fig2_1']})", ""]
-    out += [f"### 2.2b Linearization at q_e = {np.array2string(lin.q0, precision=6)}", ""]
+    op = res["operating_point"]
+    out += [f"### 2.2b Linearization at q_e = {_tuple(lin.q0)}", "",
+            f"Operating point: {op['rule']}.", ""]
+    out += [
+        say(compare("2.2b operating point", "problem2.linearization.q0", lin.q0,
+                    REPORT["equilibria"][0], tol_q, "", "2.2b operating point (y1, th1, th2)",
+                    _tuple(lin.q0), _tuple(REPORT["equilibria"][0]), unlike)),
+        "",
+    ]
+    if op["moved"]:
+        out += [f"**The operating point moved to another branch:** it is at scaled distance "
+                f"{op['scaled_distance']:.3g} > {BRANCH_TOL} from the printed equilibrium, "
+                "so the matrices, eigenvalues and modes below describe another pose than "
+                "the printed ones.", ""]
     for name, scale, unit in (("M", 1e9, "1e9"), ("D", 1e10, "1e10"), ("K", 1e10, "1e10")):
-        out += [
-            f"{name}_l / {unit}:",
-            "",
-            _table(["ours", "report"], _matrix_rows(getattr(lin, name), REPORT[name], scale)),
-            "",
-        ]
-    out += [f"S_l for input M: {(np.round(lin.S[:, 2], 12) + 0.0).tolist()} (report [0, -1, 1])",
-            ""]
+        ours, printed = getattr(lin, name), REPORT[name]
+        out += [f"{name}_l / {unit}:", "",
+                _table(["ours", "report"], _matrix_rows(ours, printed, scale)), ""]
+        claim = compare(f"2.2b {name}_l", f"problem2.linearization.{name}", ours / scale,
+                        printed / scale, print_tolerance(4), "",
+                        f"2.2b {name}_l / {unit} to the printed 4 decimals", "(table)",
+                        "(table)", unlike_op, scale=scale)
+        text = claim.text
+        if not claim.agrees:
+            bad = np.argwhere(np.abs(ours / scale - printed / scale) > print_tolerance(4))
+            notes = []
+            for i, j in bad:
+                v, p = ours[i, j] / scale, printed[i, j] / scale
+                how = ("truncated, not rounded" if abs(np.trunc(v * 1e4) / 1e4 - p) < 1e-12
+                       else "not a rounding of ours")
+                notes.append(f"entry ({i + 1}, {j + 1}): ours {fmt(v, 6, 1.0)}, printed {p:.4f} "
+                             f"({how})")
+            text = text[:-1] + "; " + "; ".join(notes) + "."
+        ctx.claims.append(Claim(**{**claim.as_dict(), "text": text}))
+        out += [text, ""]
+    s_m = np.array([clean_zero(v, 1.0) for v in lin.S[:, model.inputs.index("M")]])
+    out += [
+        say(compare("2.2b S_l", "problem2.linearization.S", s_m, [0.0, -1.0, 1.0], 1e-9, "",
+                    "2.2b S_l for input M", str(s_m.tolist()), "[0, -1, 1]", unlike_op)),
+        "",
+    ]
     eig = obj["eig"]
-    ours = sorted(eig.eigenvalues, key=lambda z: (z.real, -z.imag))
+    order = sorted(range(len(eig.eigenvalues)),
+                   key=lambda k: (eig.eigenvalues[k].real, -eig.eigenvalues[k].imag))
     printed = sorted(REPORT["eigenvalues"], key=lambda z: (z.real, -z.imag))
     out += ["### 2.2c Eigenvalues", ""]
     out += [
         _table(
-            ["ours", "report", "wn [rad/s]", "zeta"],
-            [
-                [_fmt_c(z), _fmt_c(r), f"{abs(z):.4f}", f"{-z.real / abs(z):.4f}"]
-                for z, r in zip(ours, printed, strict=True)
-            ],
+            ["ours [1/s]", "report [1/s]", "wn [rad/s]", "zeta"],
+            [[_fmt_c(eig.eigenvalues[k]), _fmt_c(r), f"{eig.wn[k]:.4f}",
+              f"{eig.zeta[k] + 0.0:.4f}"] for k, r in zip(order, printed, strict=True)],
         ),
         "",
-        f"Verdict: {eig.stability}. The last pair is -0.0393 +/- 0.09715i; the report "
-        "prints 0.0972 (ERRATA 6).",
+        f"Verdict: {eig.stability}.",
         "",
     ]
+    for k, r in zip(order, printed, strict=True):
+        z = eig.eigenvalues[k]
+        if z.imag < 0:
+            continue
+        out += [say(compare(f"2.2c eigenvalue {k + 1}", f"problem2.eigenvalues.{k}", z, r,
+                            print_tolerance(4), "1/s", "2.2c eigenvalue", _fmt_c(z),
+                            _fmt_c(r), unlike_op))
+                + (f" (ours to 5 decimals: {fmt_complex(z, 5)})" if z.imag > 0 else ""), ""]
     modes = obj["modes"]
     out += ["### 2.2d Undamped modes", ""]
     rows = []
@@ -304,94 +600,162 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
         rows.append(
             [i + 1, f"{modes.omega[i]:.4f}", f"{REPORT['frequencies'][i]:.4f}",
              f"{modes.omega[i] / (2 * np.pi):.4f}", f"{REPORT['frequencies_hz'][i]:.4f}",
-             "[" + ", ".join(f"{v:.3f}" for v in shape) + "]",
+             "[" + ", ".join(f"{v + 0.0:.3f}" for v in np.round(shape, 3)) + "]",
              "[" + ", ".join(f"{v:.3f}" for v in REPORT["mode_shapes"][i]) + "]",
              modes.dominant[i]]
         )
     out += [
-        _table(["mode", "w ours", "w report", "f ours [Hz]", "f report", "shape ours",
-                "shape report", "dominant"], rows),
+        _table(["mode", "w ours [rad/s]", "w report [rad/s]", "f ours [Hz]", "f report [Hz]",
+                "shape ours [m, rad, rad]", "shape report", "dominant body (kinetic energy)"],
+               rows),
         "",
-        "Shapes are normalized to max |.| = 1 with the largest entry positive; the report's "
-        "mode 2 is the same mode with the opposite sign.",
+        "Shapes are normalized to max |.| = 1 with the largest entry +1. The dominant body "
+        "carries the largest share of the mode's kinetic energy (boat, arm, rod with "
+        "load), which compares like with like.",
         "",
     ]
+    for i in range(model.n):
+        out += [say(compare(f"2.2d frequency {i + 1}", f"problem2.undamped_frequencies.{i}",
+                            modes.omega[i], REPORT["frequencies"][i], print_tolerance(4),
+                            "rad/s", f"2.2d undamped frequency of mode {i + 1}",
+                            f"{modes.omega[i]:.4f}", f"{REPORT['frequencies'][i]:.4f}",
+                            unlike_op)), ""]
+        shape, printed_shape = modes.shapes[:, i], np.array(REPORT["mode_shapes"][i])
+        claim = compare(f"2.2d shape {i + 1}", f"problem2.mode_shapes.{i}", shape,
+                        printed_shape, print_tolerance(3), "", f"2.2d shape of mode {i + 1}",
+                        rows[i][5], rows[i][6], unlike_op)
+        text = claim.text
+        if not claim.agrees and np.max(np.abs(-shape - printed_shape)) <= print_tolerance(3):
+            text = text[:-1] + "; the printed shape is ours times -1 (a mode's sign is " \
+                "arbitrary: the same mode)."
+        ctx.claims.append(Claim(**{**claim.as_dict(), "text": text}))
+        out += [text, ""]
     if "fig2_2" in figs:
         out += [f"![Figure 2.2: undamped mode shapes]({figs['fig2_2']})", ""]
     asym = obj["asymptotes"]
     out += ["### 2.2e-g FRF from M to y1", ""]
     if "fig2_3" in figs:
         out += [f"![Figure 2.3: FRF M -> y1]({figs['fig2_3']})", ""]
+    low, high = res["frf"]["slopes_db_per_decade"]
+    fit_low, fit_high = res["frf"]["fitted_slopes_db_per_decade"]
     out += [
         _table(
-            ["asymptote", "ours [dB/dec]", "report [dB/dec]"],
-            [["low frequency", f"{asym.low_slope[0, 0]:.0f}", "0"],
-             ["high frequency", f"{asym.high_slope[0, 0]:.0f}", "-40"]],
+            ["asymptote", "ours [dB/decade]", "fitted on [0.01, 10] rad/s [dB/decade]",
+             "report [dB/decade]"],
+            [["low frequency", f"{low + 0.0:.0f}", f"{fit_low:.1f}", "0"],
+             ["high frequency", f"{high + 0.0:.0f}", f"{fit_high:.1f}", "-40"]],
         ),
+        "",
+        say(compare("2.2g low slope", "problem2.frf.slopes_db_per_decade.0", low, 0.0, 0.5,
+                    "dB/decade", "2.2g low-frequency asymptote", f"{low + 0.0:.0f}", "0",
+                    unlike_op)),
+        "",
+        say(compare("2.2g high slope", "problem2.frf.slopes_db_per_decade.1", high, -40.0,
+                    0.5, "dB/decade", "2.2g high-frequency asymptote", f"{high + 0.0:.0f}",
+                    "-40", unlike_op)),
+        "",
+        say(compare("2.2g fitted low slope", "problem2.frf.fitted_slopes_db_per_decade.0",
+                    fit_low, 0.0, 2.0, "dB/decade",
+                    "2.2g slope fitted at the low end of the report's grid (0.01 rad/s)",
+                    f"{fit_low:.1f}", "0", unlike_op)),
         "",
         f"Static gain |K^-1 S| = {abs(asym.static_gain[0, 0]):.4g} m/(N m).",
         "",
     ]
     sens = obj["sensitivities"]
-    out += [
-        "### 2.2h Sensitivity of the natural frequencies (p / w) dw/dp",
-        "",
-        _table(
-            ["parameter"] + [f"mode {i + 1} ({d}, {w:.4f} rad/s)" for i, (d, w) in
-                             enumerate(zip(sens.dominant, sens.omega, strict=True))],
-            [[p] + [f"{v:+.4f}" for v in sens.normalized[i]] for i, p in enumerate(sens.params)],
-        ),
-        "",
-        "Total derivatives: the equilibrium is re-solved for each perturbed parameter "
-        "(dampers do not enter undamped frequencies). With the default parameters a "
-        "stiffer buoyancy (kw) raises the pitch and heave frequencies, as section 2.2h "
-        "says, but *lowers* the arm mode; a wider hull (b) raises pitch and lowers the "
-        "arm mode; m1 and J1 lower the mode they dominate.",
-        "",
-    ]
-    table = res["wave_forces_2_3"]["table"]
-    rows = []
-    for sig, items in table.items():
-        for key, v in items.items():
-            rows.append([sig, key, f"{v['ours']:.5g}", f"{v['report']:.5g}"])
-    out += [
-        "### 2.3 Wave forces from the measured boat motion",
-        "",
-        "y1 = 1.55 + 1.16 sin(0.2 t - pi/4), th1 = -0.06 + 0.09 sin(0.2 t + pi/6) "
-        "(offsets reconstructed in PARAMETERS.md), th2(0) = -0.0623, th2'(0) = -0.0011, "
-        "M = 0, s locked. th2 is integrated from its own row of the model (not (2.34), "
-        "which has y1_dot for y1_ddot and drops M: ERRATA 3, 8); the boat rows then give "
-        "(Fw1, Fw2).",
-        "",
-        _table(["signal", "statistic", "ours", "report"], rows),
-        "",
-        "Means are time averages over [0, 300] s, amplitudes half peak-to-peak, periods "
-        "the spacing of upward zero crossings (the report's 31.41 s is 10 pi = 31.416 s "
-        "truncated). The amplitudes and the final th2 reproduce the report; its means do "
-        "not, under any plain average we tried.",
-        "",
-    ]
+    out += ["### 2.2h Sensitivity of the natural frequencies (p / w) dw/dp", ""]
+    if sens is None:
+        out += [f"Not computed for these parameters: "
+                f"{res['frequency_sensitivities']['not_computed']}.", ""]
+    else:
+        out += [
+            _table(
+                ["parameter"] + [f"mode {i + 1} ({d}, {w:.4f} rad/s)" for i, (d, w) in
+                                 enumerate(zip(sens.dominant, sens.omega, strict=True))],
+                [[p] + [f"{v + 0.0:+.4f}" for v in sens.normalized[i]]
+                 for i, p in enumerate(sens.params)],
+            ),
+            "",
+            "Total derivatives: the equilibrium is re-solved for each perturbed parameter. "
+            "Section 2.2.8 (part h) says that larger kw, k1 and smaller m1, m2, m3, J1, J2 "
+            "raise the resonance frequencies (sign +1 for kw, k1 and -1 for the masses, "
+            "for every mode):",
+            "",
+        ]
+        for i, p in enumerate(sens.params):
+            expected = {"kw": 1.0, "k1": 1.0, "m1": -1.0, "m2": -1.0, "m3": -1.0,
+                        "J1": -1.0, "J2": -1.0}.get(p)
+            if expected is None:
+                continue
+            ours = np.sign(sens.normalized[i])
+            words = ", ".join(
+                f"{'raises' if v > 0 else 'lowers'} mode {k + 1} ({sens.dominant[k]})"
+                for k, v in enumerate(sens.normalized[i]))
+            claim = compare(f"2.2h sign {p}", f"problem2.frequency_sensitivities.normalized.{i}",
+                            ours, np.full(ours.shape, expected), 0.0, "",
+                            f"2.2h sign of (p/w) dw/dp for {p}", str(ours.astype(int).tolist()),
+                            str(np.full(ours.shape, int(expected)).tolist()), unlike_op,
+                            transform="sign")
+            text = claim.text[:-1] + f": increasing {p} {words}."
+            ctx.claims.append(Claim(**{**claim.as_dict(), "text": text}))
+            out += [f"- {text}"]
+        out += [""]
+    inverse = res["wave_forces_2_3"]
+    out += ["### 2.3 Wave forces from the measured boat motion", ""]
+    if "not_computed" in inverse:
+        out += [f"Not computed for these parameters: {inverse['not_computed']}.", ""]
+    else:
+        rows = []
+        units = {"Fw1": "N", "Fw2": "N", "th2": "rad"}
+        claims = []
+        for sig, items in inverse["table"].items():
+            for key, v in items.items():
+                unit = {"period": "s", "frequency": "rad/s"}.get(key, units[sig])
+                rows.append([sig, key, unit, f"{v['ours']:.5g}", f"{v['report']:.5g}"])
+                tol = print_tolerance(3) if key == "frequency" else half_unit(v["report"])
+                claims.append(compare(f"2.3 {sig} {key}",
+                                      f"problem2.wave_forces_2_3.table.{sig}.{key}.ours",
+                                      v["ours"], v["report"], tol, unit, f"2.3 {sig} {key}",
+                                      f"{v['ours']:.5g}", f"{v['report']:.5g}", unlike))
+        out += [
+            "y1 = 1.55 + 1.16 sin(0.2 t - pi/4), th1 = -0.06 + 0.09 sin(0.2 t + pi/6) "
+            "(offsets reconstructed: docs/parameters.md), th2(0) = -0.0623, th2'(0) = "
+            "-0.0011, M = 0, s locked. th2 is integrated from its own row of the model, "
+            "not from (2.34) (docs/errata.md); the boat rows then give (Fw1, Fw2). Means "
+            "are time averages over [0, 300] s, amplitudes half peak-to-peak, periods the "
+            "spacing of upward zero crossings.",
+            "",
+            _table(["signal", "statistic", "unit", "ours", "report"], rows),
+            "",
+        ]
+        out += [f"- {say(c)}" for c in claims] + [""]
     if "fig2_4" in figs:
         out += [f"![Figure 2.4: wave forces and th2]({figs['fig2_4']})", ""]
     ff = obj["free_first"]
+    scale4 = max(1.0, float(np.max(np.abs([e.q for e in obj["free_equilibria"]]))))
     out += [
         "### The 4-DOF model (s free, all inputs zero)",
         "",
         _table(
-            ["y1 [m]", "th1 [rad]", "th2 [rad]", "s [m]", "residual", "stability"],
-            [[_fmt(e.q[0]), _fmt(e.q[1]), _fmt(e.q[2]), _fmt(e.q[3]), f"{e.residual:.2e}",
-              e.verdict] for e in obj["free_equilibria"]],
+            ["y1 [m]", "th1 [rad]", "th2 [rad]", "s [m]", "residual [N, N m]", "stability"],
+            [[_fmt(e.q[0], 6, scale4), _fmt(e.q[1], 6, scale4), _fmt(e.q[2], 6, scale4),
+              _fmt(e.q[3], 6, scale4), f"{e.residual:.2e}", e.verdict]
+             for e in obj["free_equilibria"]],
         ),
         "",
-        "Eigenvalues at the stable equilibrium nearest the first Problem 2 one: "
-        + ", ".join(_fmt_c(z) for z in ff.eigenvalues),
-        "",
     ]
+    if ff is None:
+        out += [f"No eigenvalues: {res['free_s']['not_computed']}.", ""]
+    else:
+        out += ["Eigenvalues [1/s] at the stable equilibrium nearest the Problem 2 operating "
+                f"point (scaled distance {res['free_s']['scaled_distance']:.3g}): "
+                + ", ".join(_fmt_c(z) for z in ff.eigenvalues), ""]
     return "\n".join(out)
 
 
-def _problem1_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
-    seed = res["seed_scenario"]
+def _problem1_markdown(res: dict, obj: dict, figs: dict[str, str], ctx: _Context) -> str:
+    say = ctx.say
+    unlike = ctx.unlike()
     out = ["## Problem 1 (s free, dependent coordinates)", ""]
     dof, act, checks = obj["dof"], obj["actuation"], obj["checks"]
     out += [
@@ -409,37 +773,54 @@ def _problem1_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
             ],
         ),
         "",
-        "### 1.7 Seed scenario (300 s, Baumgarte alpha = 10, beta = 1)",
+        say(compare("1.1 dof", "problem1.dof.dof", dof.dof, 4, 0.0, "", "1.1 degrees of "
+                    "freedom", str(dof.dof), "4")),
         "",
-        "Start at rest at the stable 4-DOF equilibrium "
-        f"{np.round(res['initial_state'][:4], 6).tolist()} (y1, th1, th2, s); wave forces "
-        "Fw1 = 1e8 sin^2(0.1 t + pi/4), Fw2 = 1e8 sin^2(0.1 t); M and F ramp to 8e7 N m and "
-        "1e7 N over [15, 50] s. The torque exceeds every restoring moment, so the arm keeps "
-        "turning (th2 unwrapped; PARAMETERS.md).",
+        say(compare("1.8 actuators", "problem1.actuation.p", act.p, 2, 0.0, "",
+                    "1.8 number of actuated inputs", str(act.p), "2")),
+        "",
+    ]
+    seed = res["seed_scenario"]
+    t_final = res.get("t_final", 300.0)
+    out += [f"### 1.7 Seed scenario ({t_final:g} s, Baumgarte alpha = 10, beta = 1)", ""]
+    if "not_computed" in seed:
+        out += [f"Not computed for these parameters: {seed['not_computed']}.", ""]
+        return "\n".join(out)
+    out += [
+        "Start at rest at the 4-DOF operating point "
+        f"{_tuple(res['initial_state'][:4])} (y1, th1, th2, s; scaled distance "
+        f"{res['initial_state_scaled_distance']:.3g} from the printed Problem 2 pose); wave "
+        "forces Fw1 = 1e8 sin^2(0.1 t + pi/4), Fw2 = 1e8 sin^2(0.1 t); M and F ramp to "
+        "8e7 N m and 1e7 N over [15, 50] s (th2 unwrapped; docs/parameters.md).",
         "",
         _table(
-            ["at t = 300 s", "y1 [m]", "th1 [rad]", "th2 [rad]", "s [m]", "xP [m]", "yP [m]"],
-            [["value"] + [f"{seed[k][-1]:.6g}" for k in ("y1", "th1", "th2", "s", "xP", "yP")]],
+            [f"at t = {t_final:g} s", "y1 [m]", "th1 [rad]", "th2 [rad]", "s [m]", "xP [m]",
+             "yP [m]"],
+            [["value"] + [_fmt(seed[k][-1]) for k in ("y1", "th1", "th2", "s", "xP", "yP")]],
         ),
         "",
         _table(
-            ["stabilization", "max abs(h)", "RHS evaluations", "wall time [s]", "report"],
-            [
-                [k, f"{r['max_abs_h']:.2e}", r["nfev"], f"{r['wall_time_s']:.3f}",
-                 "O(1e-5) in the caption of Fig. 1.3, O(1e-6) in the text (ERRATA 4)"
-                 if k == "baumgarte" else ""]
-                for k, r in res["stabilization"].items()
-            ],
+            ["stabilization", "max abs(h) [m, rad]", "RHS evaluations", "wall time [s]"],
+            [[k, f"{r['max_abs_h']:.2e}", r["nfev"], f"{r['wall_time_s']:.3f}"]
+             for k, r in res["stabilization"].items()],
         ),
+        "",
+        say(compare("1.7 drift caption", "problem1.stabilization.baumgarte.max_abs_h",
+                    np.log10(res["stabilization"]["baumgarte"]["max_abs_h"]), -5.0, 0.5, "",
+                    "1.7 order of magnitude (log10) of max |h| with Baumgarte (10, 1), "
+                    "against the caption of Fig. 1.3",
+                    f"{np.log10(res['stabilization']['baumgarte']['max_abs_h']):.1f}", "-5",
+                    unlike, transform="log10"))
+        + " The text of 1.7 says O(1e-6) instead.",
         "",
         "Reduced (y1, th1, th2, s) against dependent (9 coordinates) simulation, max error "
         "relative to the range of each coordinate: "
         + ", ".join(f"{k} {v:.1e}" for k, v in res["reduced_vs_dependent_max_rel_error"].items()),
         "",
-        "Multipliers (sign convention of (1.85), W^T = dh/dq; ERRATA 2 swaps the report's "
-        "lambda4, lambda5):",
+        "Multipliers (sign convention of (1.85), W^T = dh/dq; the report swaps lambda4 "
+        "and lambda5):",
         "",
-        _table(["multiplier", "unit", "meaning", "at t = 300 s"],
+        _table(["multiplier", "unit", "meaning", f"at t = {t_final:g} s"],
                [[m["name"], m["unit"], m["meaning"], f"{seed['lambda'][i][-1]:.4g}"]
                 for i, m in enumerate(res["multipliers"])]),
         "",
@@ -451,61 +832,31 @@ def _problem1_markdown(res: dict, obj: dict, figs: dict[str, str]) -> str:
     return "\n".join(out)
 
 
-def _differences_markdown(p1: dict, p2: dict, obj2: dict) -> str:
-    """Where our results differ from what the report prints, with our numbers."""
-    missed = sum(
-        1 for e in p2["equilibria"]
-        if not any(np.allclose([e["y1"], e["th1"], e["th2"]], r, atol=1e-5)
-                   for r in REPORT["equilibria"])
-    )
-    w_max = max(p2["undamped_frequencies"])
-    free_lin = obj2["free_first"].linear
-    from .modal import undamped_modes
-
-    w_free = float(np.nanmax(undamped_modes(free_lin).omega))
-    baum = p1["stabilization"]["baumgarte"]["max_abs_h"]
-    proj = p1["stabilization"]["projection"]["max_abs_h"]
-    lam5 = sorted(REPORT["eigenvalues"], key=lambda z: abs(z))[0]
-    ours5 = sorted((complex(*z) for z in p2["eigenvalues"]), key=abs)[0]
-    inv = p2["wave_forces_2_3"]["table"]
-    low_fit = obj2["frf_damped"].fitted_slopes()[0][0, 0]
-    items = [
-        f"2.1b (ERRATA 7): the model has {len(p2['equilibria'])} equilibria in the stated "
-        f"ranges; the report lists 2 and misses {missed}, among them a second stable one "
-        "with the arm pointing aft.",
-        "2.2a (ERRATA 9): the residual at the printed, rounded point is "
-        f"{p2['residual_at_printed_point']:.3g} N m, not 2.49e-8; at the unrounded "
-        f"solution it is {p2['equilibria'][0]['residual']:.2g} (SI: N and N m).",
-        f"(2.23): K22 = {obj2['linear'].K[1, 1]:.6g} is printed truncated as 1.2533e10 "
-        "(rounding gives 1.2534e10).",
-        f"2.2c (ERRATA 6): the slowest pair is {ours5.real:.4f} +/- {abs(ours5.imag):.5f}i; "
-        f"the report prints {abs(lam5.imag):.4f}.",
-        "2.2d: mode 2 is printed with the opposite sign (a mode's sign is arbitrary; we "
-        "make the largest entry +1).",
-        f"2.2g: on the report's grid the damped FRF M -> y1 has a fitted low-frequency slope "
-        f"of {low_fit:.1f} dB/decade, not 0: a lightly damped zero pair near 0.02 rad/s "
-        "(non-minimum phase) sits there; the 0 dB/decade asymptote holds below ~1e-3 rad/s.",
-        "2.2h: with the equilibrium re-solved, more mass *raises* the arm frequency and a "
-        "stiffer buoyancy lowers it (sensitivity table above).",
-        f"1.7 (ERRATA 5): alpha = 10 is not omega0/5: the largest undamped frequency is "
-        f"{w_max:.4f} rad/s (Problem 2) and {w_free:.4f} rad/s (s free).",
-        f"1.7 (ERRATA 4): max |h| with Baumgarte (10, 1) is {baum:.1e} at our default "
-        f"tolerances (1e-8), {proj:.1e} with projection; the report says O(1e-5) and "
-        "O(1e-6) in two places.",
-        "1.7 (ERRATA 2): lambda4 belongs to h4 = th3 - th2 (a torque), lambda5 to h5 (a "
-        "force normal to the sliding axis); the report swaps them. (1.104) prints the "
-        "block [M W; W^T 0], which flips every multiplier's sign against (1.85); we solve "
+def _differences_markdown(p1: dict, p2: dict, ctx: _Context) -> str:
+    """Where our results differ from what the report prints: the claims that differ,
+    then the report's equation errors, which do not depend on the numbers."""
+    w_max = float(np.nanmax(p2["undamped_frequencies"]))
+    ctx.claims.append(compare(
+        "1.7 alpha", "problem2.undamped_frequencies", w_max, 50.0, half_unit(50.0), "rad/s",
+        "1.7 alpha = 10 is called omega0/5, omega0 the largest system frequency (so "
+        "omega0 = 50 rad/s); the largest undamped frequency of the Problem 2 model",
+        f"{w_max:.4f}", "50", ctx.unlike(at_operating_point=True)))
+    differing = [c for c in ctx.claims if not c.agrees]
+    items = [c.text for c in differing]
+    items += [
+        "1.7: lambda4 belongs to h4 = th3 - th2 (a torque), lambda5 to h5 (a force normal "
+        "to the sliding axis); the report swaps them. (1.104) prints the block "
+        "[M W; W^T 0], which flips every multiplier's sign against (1.85); we solve "
         "[M -W; W^T 0].",
-        "1.9 (ERRATA 1): q_alt = (y1, th1, y2, th3) is invalid because s cannot be "
-        f"recovered ({p1['minimal_coordinates']['q_alt']['message']}); the report's "
-        "(1.108)-(1.109) use l2 for l1 and drop a sign.",
-        "2.3 (ERRATA 3, 8): (2.34) multiplies y1_dot where y1_ddot belongs and drops M; we "
-        "integrate th2 from the model's own row. The means are not reproduced: ours "
-        f"{inv['Fw1']['mean']['ours']:.4g}, {inv['Fw2']['mean']['ours']:.4g} N and "
-        f"{inv['th2']['mean']['ours']:.4g} rad against 5.34e7, 4.99e7 N and -0.05768 rad; "
-        "the amplitudes and the final th2 are. The period 31.41 s is 10 pi truncated.",
+        "1.9: (1.108)-(1.109) use l2 for l1 and drop a sign; our check of q_alt = (y1, "
+        f"th1, y2, th3): {p1['minimal_coordinates']['q_alt']['message']}.",
+        "2.3: (2.34) multiplies y1_dot where y1_ddot belongs and drops M; we integrate th2 "
+        "from the model's own row.",
     ]
-    return "\n".join(["## Where we differ from the printed report", ""]
+    return "\n".join(["## Where we differ from the printed report", "",
+                      f"{len(differing)} of the {len(ctx.claims)} computed comparisons "
+                      "above differ from the printed values; the report's equation errors "
+                      "follow.", ""]
                      + [f"- {it}" for it in items]) + "\n"
 
 
@@ -527,23 +878,96 @@ def _problem2_figures(obj: dict, out: Path) -> dict[str, str]:
     figs["fig2_2"] = _save(plots.plot_mode_shapes(obj["modes"]), out, "fig2_2")
     figs["fig2_3"] = _save(
         plots.plot_frf(
-            obj["frf_damped"], obj["frf_undamped"], labels=["damped", "undamped"],
+            obj["frf_damped"], obj["frf_undamped"], labels=["damped", "undamped (D = 0)"],
             resonances=obj["modes"].omega, asymptotes=obj["asymptotes"],
         ),
         out,
         "fig2_3",
     )
-    from .plotting.inverse import plot_wave_forces
+    if "not_computed" not in obj["inverse"]:
+        from .plotting.inverse import plot_wave_forces
 
-    figs["fig2_4"] = _save(plot_wave_forces(obj["inverse"]), out, "fig2_4")
+        figs["fig2_4"] = _save(plot_wave_forces(obj["inverse"]), out, "fig2_4")
     return figs
 
 
 def _problem1_figures(obj: dict, out: Path) -> dict[str, str]:
+    if obj["seed"] is None:
+        return {}
     from .plotting.simulation import plot_seed_figures
 
     figs = plot_seed_figures(obj["seed"])
     return {f"fig1_{i + 1}": _save(f, out, f"fig1_{i + 1}") for i, f in enumerate(figs)}
+
+
+#: Units of the entries of results.json, by dotted path (``*`` for every list item or
+#: key). Entries not listed are dimensionless (counts, flags, names, ratios).
+UNITS: dict[str, str] = {
+    "params": "SI (see docs/parameters.md: kg, kg m^2, m, N/m, N s/m, N m s/rad, m/s^2)",
+    "wall_time_s": "s",
+    "problem1.initial_state": "m, rad, rad, m, m/s, rad/s, rad/s, m/s",
+    "problem1.t_final": "s",
+    "problem1.seed_scenario.t": "s",
+    "problem1.seed_scenario.y1": "m",
+    "problem1.seed_scenario.th1": "rad",
+    "problem1.seed_scenario.th2": "rad",
+    "problem1.seed_scenario.s": "m",
+    "problem1.seed_scenario.xP": "m",
+    "problem1.seed_scenario.yP": "m",
+    "problem1.seed_scenario.lambda": "N, N, N, N m, N (lambda_x1, lambda_Ax, lambda_Ay, "
+                                     "lambda_th, lambda_n)",
+    "problem1.seed_scenario.h_norm_max": "m (h4 in rad)",
+    "problem1.seed_scenario.wall_time_s": "s",
+    "problem1.stabilization.*.max_abs_h": "m (h4 in rad)",
+    "problem1.stabilization.*.max_abs_hdot": "m/s (h4 in rad/s)",
+    "problem1.stabilization.*.wall_time_s": "s",
+    "problem2.kw": "N/m",
+    "problem2.equilibria.*.y1": "m",
+    "problem2.equilibria.*.th1": "rad",
+    "problem2.equilibria.*.th2": "rad",
+    "problem2.equilibria.*.residual": "N, N m (norm of the static force)",
+    "problem2.operating_point.q": "m, rad, rad",
+    "problem2.linearization.q0": "m, rad, rad",
+    "problem2.linearization.M": "kg, kg m, kg m^2 (rows/columns y1, th1, th2)",
+    "problem2.linearization.D": "N s/m, N s, N m s/rad",
+    "problem2.linearization.K": "N/m, N, N m/rad",
+    "problem2.linearization.S": "m/m = 1, rad (generalized force per N m of M)",
+    "problem2.eigenvalues": "1/s ([re, im] pairs)",
+    "problem2.natural_frequencies": "rad/s",
+    "problem2.undamped_frequencies": "rad/s",
+    "problem2.mode_shapes": "m, rad, rad (normalized to max |.| = 1)",
+    "problem2.frf.w": "rad/s",
+    "problem2.frf.abs_undamped": "m/(N m)",
+    "problem2.frf.abs_damped": "m/(N m)",
+    "problem2.frf.slopes_db_per_decade": "dB/decade",
+    "problem2.frf.fitted_slopes_db_per_decade": "dB/decade",
+    "problem2.frf.static_gain": "m/(N m)",
+    "problem2.residual_at_printed_point": "N, N m",
+    "problem2.frequency_sensitivities.omega": "rad/s",
+    "problem2.frequency_sensitivities.absolute": "rad/s per unit of the parameter",
+    "problem2.wave_forces_2_3.table.Fw1": "N (period s, frequency rad/s)",
+    "problem2.wave_forces_2_3.table.Fw2": "N (period s, frequency rad/s)",
+    "problem2.wave_forces_2_3.table.th2": "rad",
+    "problem2.free_s.equilibria.*.s": "m",
+    "problem2.free_s.eigenvalues": "1/s ([re, im] pairs)",
+}
+
+
+def _json_clean(value):
+    """Plain JSON types with every ``-0.0`` written as ``0.0``."""
+    if isinstance(value, dict):
+        return {k: _json_clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_clean(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _json_clean(value.tolist())
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value) + 0.0
+    return value
 
 
 def reproduce(
@@ -551,49 +975,67 @@ def reproduce(
     params: CraneParams | None = None,
     *,
     figures: bool = True,
+    animate: bool = False,
+    t_final: float = 300.0,
 ) -> dict:
     """Reproduce the report's results into ``out_dir``.
 
-    Writes ``results.json`` and ``report.md`` (with ``figures/*.png``).
+    Writes ``results.json`` (with a ``units`` map and the ``claims``: every comparison
+    with the printed report, its tolerance, verdict and sentence) and ``report.md``
+    (with ``figures/*.png``).
 
     Parameters
     ----------
     out_dir : str or Path
         Output folder (created if needed).
     params : CraneParams, optional
-        Parameters (default: PARAMETERS.md).
+        Parameters (default: the defaults of docs/parameters.md); overrides are named
+        in the first lines of report.md.
     figures : bool, optional
         Also draw the figures.
+    animate : bool, optional
+        Also write ``seed_scenario.gif``, the animated seed scenario.
+    t_final : float, optional
+        End of the seed scenario [s].
 
     Returns
     -------
     dict
         The content of results.json.
+
+    Raises
+    ------
+    OperatingPointError
+        If the Problem 2 model has no stable equilibrium (one-line message).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     params = CraneParams() if params is None else params
     t0 = time.perf_counter()
-    p1, obj1 = problem1_results(params)
+    p1, obj1 = problem1_results(params, t_final=t_final)
     p2, obj2 = problem2_results(params)
     results: dict[str, Any] = {"params": params.as_dict(), "problem1": p1, "problem2": p2}
     figs = {}
     if figures:
         figs.update(_problem1_figures(obj1, out))
         figs.update(_problem2_figures(obj2, out))
-    md = [
-        "# crane_lti: reproduction of the report",
+    if animate and obj1["seed"] is not None:
+        from .plotting.animation import animate as draw
+
+        draw(obj1["seed"], out / "seed_scenario.gif", fps=10, speed=10.0)
+    ctx = _Context(params, p2)
+    md = _header(ctx)
+    md += [
+        _problem1_markdown(p1, obj1, figs, ctx),
         "",
-        "Our values beside the values printed in the report "
-        "(`shared/seed/000_5cd69c0b3e84197c.txt`). Parameters: `shared/PARAMETERS.md`.",
+        _problem2_markdown(p2, obj2, figs, ctx),
         "",
-        _problem1_markdown(p1, obj1, figs),
-        "",
-        _problem2_markdown(p2, obj2, figs),
-        "",
-        _differences_markdown(p1, p2, obj2),
+        _differences_markdown(p1, p2, ctx),
     ]
+    results["overrides"] = ctx.overrides
+    results["claims"] = [c.as_dict() for c in ctx.claims]
+    results["units"] = UNITS
     results["wall_time_s"] = time.perf_counter() - t0
-    (out / "results.json").write_text(json.dumps(results, indent=1))
+    (out / "results.json").write_text(json.dumps(_json_clean(results), indent=1))
     (out / "report.md").write_text("\n".join(md) + "\n")
     return results

@@ -115,7 +115,7 @@ def test_damped_mode_shapes_are_eigenvectors(lin):
         np.testing.assert_allclose(A @ v, lam * v, atol=1e-10 * np.abs(lam))
         assert np.max(np.abs(phi)) == pytest.approx(1.0, abs=1e-15)
         assert phi[np.argmax(np.abs(phi))] == 1.0
-    assert ea.dominant == ("th2", "th2", "th1", "th1", "y1", "y1")
+    assert ea.dominant == ("rod+load", "rod+load", "boat", "boat", "boat", "boat")
 
 
 def test_stability_verdicts(model, lin):
@@ -144,7 +144,7 @@ def test_eigen_result_is_quiet_data(lin, capsys):
 def test_undamped_frequencies_match_report(modes):
     np.testing.assert_array_equal(np.round(modes.omega, 4), [0.1047, 1.1324, 1.4464])
     np.testing.assert_array_equal(np.round(modes.frequency_hz, 4), [0.0167, 0.1802, 0.2302])
-    assert modes.dominant == ("th2", "th1", "y1")
+    assert modes.dominant == ("rod+load", "boat", "boat")
 
 
 def test_mode_shapes_match_report_up_to_sign(modes):
@@ -464,7 +464,7 @@ def test_plot_mode_shapes(modes):
     for ax in fig.axes:
         assert len(ax.patches) == 3
         assert [t.get_text() for t in ax.get_xticklabels()] == ["y1", "th1", "th2"]
-    assert "th2 dominant" in fig.axes[0].get_title()
+    assert "rod+load" in fig.axes[0].get_title()
 
 
 def test_plot_bode_and_frf(lin, modes):
@@ -520,3 +520,26 @@ def test_every_argument_is_documented(qualname, func):
         assert any(
             line.split(" : ")[0].strip().split(", ").count(token) for line in doc.splitlines()
         ), f"{qualname}: argument {token!r} not documented"
+
+
+def test_mode_labels_compare_kinetic_energy_of_bodies():
+    """Body mass matrices sum to M(q); shares sum to 1 and label each mode by a body."""
+    from crane_lti.modal import MODE_BODIES, body_mass_matrices
+
+    for lock in (20.0, None):
+        model = CraneModel(lock_s=lock)
+        eq = cl_nearest_stable(model)
+        mb = body_mass_matrices(model, eq.q)
+        np.testing.assert_allclose(mb.sum(axis=0), model.mass_matrix(eq.q), rtol=1e-12,
+                                   atol=1e-12 * np.abs(model.mass_matrix(eq.q)).max())
+        modes = undamped_modes(linearize(model, eq))
+        np.testing.assert_allclose(modes.energy_shares.sum(axis=0), 1.0, atol=1e-12)
+        assert set(modes.dominant) <= set(MODE_BODIES)
+        # the arm-swing mode (lowest) is carried by the rod with its load, not by "s"
+        assert modes.dominant[0] == "rod+load"
+
+
+def cl_nearest_stable(model):
+    from crane_lti import find_equilibria, nearest
+
+    return nearest(find_equilibria(model), {"th2": -0.03}, stable_only=True)
