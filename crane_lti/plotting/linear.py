@@ -22,6 +22,8 @@ __all__ = [
     "plot_bode",
     "plot_frf",
     "plot_eigenvalues",
+    "signal_unit",
+    "channel_unit",
 ]
 
 
@@ -29,14 +31,65 @@ def _q_of(eq) -> np.ndarray:
     return np.asarray(eq.q if hasattr(eq, "q") else eq, dtype=float)
 
 
+def _nz(v: float, decimals: int) -> float:
+    """``v`` rounded, with ``-0`` made ``0`` (no negative zeros in labels)."""
+    return float(np.round(v, decimals)) + 0.0
+
+
 def _q_label(coords: Sequence[str], q: np.ndarray) -> str:
     parts = []
     for name, v in zip(coords, q, strict=True):
         if name.startswith("th"):
-            parts.append(f"{name} = {v:.4f} rad ({np.degrees(v):.2f} deg)")
+            parts.append(f"{name} = {_nz(v, 4):.4f} rad ({_nz(np.degrees(v), 2):.2f} deg)")
         else:
-            parts.append(f"{name} = {v:.4f} m")
+            parts.append(f"{name} = {_nz(v, 4):.4f} m")
     return "\n".join(parts)
+
+
+_SIGNAL_UNITS = {"y1": "m", "th1": "rad", "th2": "rad", "s": "m", "Fw1": "N", "Fw2": "N",
+                 "M": "N m", "F": "N"}
+
+
+def signal_unit(name: str) -> str:
+    """SI unit of a coordinate, rate, point coordinate or input name.
+
+    Parameters
+    ----------
+    name : str
+        E.g. ``"y1"``, ``"th2_dot"``, ``"yP"``, ``"M"``.
+
+    Returns
+    -------
+    str
+    """
+    if name in _SIGNAL_UNITS:
+        return _SIGNAL_UNITS[name]
+    if name.endswith("_dot"):
+        return _SIGNAL_UNITS.get(name[:-4], "m") + "/s"
+    return "m"  # point coordinates xP, yH1, ...
+
+
+def channel_unit(output: str, input: str) -> str:
+    """Unit of a frequency response from ``input`` to ``output``, e.g. ``m/(N m)``.
+
+    Parameters
+    ----------
+    output : str
+        Output name.
+    input : str
+        Input name.
+
+    Returns
+    -------
+    str
+    """
+    den = signal_unit(input)
+    den = f"({den})" if " " in den else den
+    return f"{signal_unit(output)}/{den}"
+
+
+_LABEL_OFFSETS = {"H1": (-14, -10), "H2": (4, -10), "A": (-12, -2), "B": (-12, 4),
+                  "CM2": (5, -11), "P": (5, 5)}
 
 
 def plot_equilibria(
@@ -93,8 +146,8 @@ def plot_equilibria(
         ax.plot(*P["P"], "s", color="C3", ms=9, label="load")
         cms = np.array([P["CM1"], P["CM2"], P["CM3"]])
         ax.plot(cms[:, 0], cms[:, 1], "o", mfc="w", mec="k", ms=5, label="CM")
-        for name in ("H1", "H2", "A", "B", "CM2", "P"):
-            ax.annotate(name, P[name], textcoords="offset points", xytext=(4, 4), fontsize=8)
+        for name, offset in _LABEL_OFFSETS.items():
+            ax.annotate(name, P[name], textcoords="offset points", xytext=offset, fontsize=8)
         ax.axhline(0.0, color="C9", lw=1.0, label="sea level")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [m]")
@@ -102,7 +155,8 @@ def plot_equilibria(
         head = titles[k] if titles is not None else f"equilibrium {k + 1}"
         ax.set_title(f"{head}\n{_q_label(model.coords, q)}", fontsize=9)
         ax.grid(True, lw=0.3)
-    axes[0].legend(fontsize=7, loc="best")
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside right upper", fontsize=8, frameon=False)
     return fig
 
 
@@ -128,14 +182,14 @@ def plot_mode_shapes(modes, *, fig: Figure | None = None) -> Figure:
     for i, ax in enumerate(axes):
         ax.bar(x, modes.shapes[:, i], color=[f"C{j}" for j in x])
         ax.axhline(0.0, color="k", lw=0.6)
-        ax.set_xticks(x, modes.coords)
+        ax.set_xticks(x, [f"{c} [{signal_unit(c)}]" for c in modes.coords])
         ax.set_ylim(-1.1, 1.1)
         ax.set_title(
             f"mode {i + 1}: {modes.omega[i]:.4f} rad/s\n({modes.dominant[i]} dominant)",
             fontsize=9,
         )
         ax.grid(True, axis="y", lw=0.3)
-    axes[0].set_ylabel("normalized amplitude [m or rad]")
+    axes[0].set_ylabel("amplitude, max |.| = 1 [unit of each bar]")
     return fig
 
 
@@ -147,8 +201,10 @@ def _as_list(responses) -> list:
     return list(responses)
 
 
-def _label(r, label: str | None) -> str:
-    return label if label is not None else ("damped" if r.damped else "undamped")
+def _label(r, label: str | None, several: bool) -> str | None:
+    if label is not None:
+        return label
+    return ("damped" if r.damped else "undamped (D = 0)") if several else None
 
 
 def _mark(ax, resonances) -> None:
@@ -174,7 +230,8 @@ def plot_bode(
     *responses : FrequencyResponse
         One or more responses (or a single list of them), overlaid.
     labels : sequence of str, optional
-        Legend entries (default ``"damped"`` / ``"undamped"``).
+        Legend entries (default ``"damped"`` / ``"undamped (D = 0)"`` when several
+        responses are drawn; a single response has no legend).
     resonances : array_like, optional
         Frequencies [rad/s] marked by dotted vertical lines (e.g. ``modes.omega``).
     deg : bool, optional
@@ -197,9 +254,10 @@ def plot_bode(
     fig = fig or plt.figure(figsize=(4.5 * n_in, 3.6 * n_out), layout="constrained")
     axes = fig.subplots(2 * n_out, n_in, squeeze=False, sharex=True)
     for k, r in enumerate(rs):
-        mag, ph = r.magnitude_db, r.phase
+        mag = r.magnitude_db
+        ph = np.angle(r.H)  # wrapped to (-pi, pi]: no drift to -540 deg
         ph = np.degrees(ph) if deg else ph
-        lab = _label(r, None if labels is None else labels[k])
+        lab = _label(r, None if labels is None else labels[k], len(rs) > 1)
         for i in range(n_out):
             for j in range(n_in):
                 axes[2 * i, j].semilogx(r.w, mag[i, j], label=lab)
@@ -208,14 +266,21 @@ def plot_bode(
         for j, inp in enumerate(first.inputs):
             am, ap = axes[2 * i, j], axes[2 * i + 1, j]
             am.set_title(f"{inp} -> {out}", fontsize=9)
-            am.set_ylabel("|H| [dB]")
+            am.set_ylabel(f"|H| [dB re 1 {channel_unit(out, inp)}]")
             ap.set_ylabel("phase [deg]" if deg else "phase [rad]")
+            if deg:
+                ap.set_ylim(-190, 190)
+                ap.set_yticks([-180, -90, 0, 90, 180])
+            else:
+                ap.set_ylim(-3.3, 3.3)
             for ax in (am, ap):
                 _mark(ax, resonances)
                 ax.grid(True, which="both", lw=0.3)
     for j in range(n_in):
         axes[-1, j].set_xlabel("w [rad/s]")
-    axes[0, 0].legend(fontsize=8)
+    if len(rs) > 1 or labels is not None:
+        handles, names = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, names, loc="outside right upper", fontsize=8, frameon=False)
     return fig
 
 
@@ -237,7 +302,8 @@ def plot_frf(
     output, input : str, optional
         The channel (may be omitted if the responses have only one).
     labels : sequence of str, optional
-        Legend entries (default ``"damped"`` / ``"undamped"``).
+        Legend entries (default ``"damped"`` / ``"undamped (D = 0)"`` when several
+        responses are drawn; a single response has no legend).
     resonances : array_like, optional
         Frequencies [rad/s] marked by dotted vertical lines.
     asymptotes : Asymptotes, optional
@@ -258,7 +324,7 @@ def plot_frf(
     ax = fig.subplots()
     for k, r in enumerate(rs):
         ax.loglog(r.w, np.abs(r.response(output, input)),
-                  label=_label(r, None if labels is None else labels[k]))
+                  label=_label(r, None if labels is None else labels[k], len(rs) > 1))
     out = output or rs[0].outputs[0]
     inp = input or rs[0].inputs[0]
     if asymptotes is not None:
@@ -273,10 +339,11 @@ def plot_frf(
         ax.set_ylim(mags.min() / 3, mags.max() * 3)
     _mark(ax, resonances)
     ax.set_xlabel("w [rad/s]")
-    ax.set_ylabel(f"|H| ({inp} -> {out})")
+    ax.set_ylabel(f"|H| [{channel_unit(out, inp)}]")
     ax.set_title(f"FRF {inp} -> {out}", fontsize=10)
     ax.grid(True, which="both", lw=0.3)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
     return fig
 
 
@@ -312,5 +379,5 @@ def plot_eigenvalues(*analyses, labels: Sequence[str] | None = None,
     ax.set_ylabel("Im [rad/s]")
     ax.grid(True, lw=0.3)
     if labels is not None:
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
     return fig

@@ -15,7 +15,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["plot_coordinates", "plot_multipliers", "plot_constraints", "plot_seed_figures"]
+__all__ = [
+    "DRIFT_FLOOR",
+    "plot_coordinates",
+    "plot_multipliers",
+    "plot_constraints",
+    "plot_seed_figures",
+]
 
 _BODY_COLORS = ("tab:blue", "tab:red", "tab:green")
 _UNITS = {"y1": "m", "th1": "rad", "th2": "rad", "s": "m"}
@@ -67,9 +73,11 @@ def plot_coordinates(result, overlay: Sequence | object | None = None, labels=No
                         linestyle=("-", "--", ":")[k])
                 ax.set_ylabel(f"{sym} [{unit}]")
         for ax in axes:
-            ax.legend(loc="best", fontsize="small", ncol=3)
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small",
+                      frameon=False)
             ax.grid(True, alpha=0.3)
         axes[-1].set_xlabel("t [s]")
+        fig.tight_layout()
         return fig
     others = [] if overlay is None else (list(overlay) if isinstance(overlay, Sequence)
                                          else [overlay])
@@ -83,8 +91,10 @@ def plot_coordinates(result, overlay: Sequence | object | None = None, labels=No
             ax.set_ylabel(f"{name} [{_UNITS[name]}]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best", fontsize="small")
+    axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small",
+                   frameon=False)
     axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
     return fig
 
 
@@ -114,11 +124,23 @@ def plot_multipliers(result):
         ax.set_ylabel(f"{name}\n[{unit}]")
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
     return fig
+
+
+#: Floor of the logarithmic axis of figure 1.3: values below it (exact zeros
+#: included) are drawn on the floor and said so in the legend.
+DRIFT_FLOOR = float(np.finfo(float).eps)
 
 
 def plot_constraints(result, log: bool = True):
     """Figure 1.3: constraint violations ``h(q(t))``.
+
+    On the logarithmic axis (default) ``|h_i|`` is drawn with a floor at machine
+    precision (2.2e-16, dotted line): samples below it, exact zeros included, sit on
+    the floor as markers, and each legend entry gives the number of exact zeros. One
+    panel per constraint, so all five histories stay legible; the legend is outside
+    the data.
 
     Parameters
     ----------
@@ -137,22 +159,36 @@ def plot_constraints(result, log: bool = True):
         For a reduced-model result (it has no constraints).
     """
     _need_dependent(result, "constraint violations")
-    fig, axes = _figure(1, "Constraint violations h(q(t)) (figure 1.3)", height=3.5)
-    ax = axes[0]
-    units = ("m", "m", "m", "rad", "m")
-    for i in range(result.h.shape[1]):
-        y = np.abs(result.h[:, i]) if log else result.h[:, i]
-        if log:
-            y = np.maximum(y, 1e-300)
-        ax.plot(result.t, y, label=f"h{i + 1} [{units[i]}]")
-    if log:
-        ax.set_yscale("log")
-    ax.set_ylabel("|h_i|" if log else "h_i")
     stab = result.stats.get("stabilization")
-    ax.set_title(f"{stab}: max |h| = {result.max_abs_h:.2e}", fontsize="small")
-    ax.legend(loc="best", fontsize="small", ncol=5)
-    ax.grid(True, alpha=0.3)
-    ax.set_xlabel("t [s]")
+    n = result.h.shape[1]
+    fig, axes = _figure(n, f"Constraint violations h(q(t)) (figure 1.3), {stab}: "
+                           f"max |h| = {result.max_abs_h:.2e}", height=1.3)
+    units = ("m", "m", "m", "rad", "m")
+    top = max(float(np.max(np.abs(result.h))), DRIFT_FLOOR) * 10
+    for i, ax in enumerate(axes):
+        h = result.h[:, i]
+        name = f"h{i + 1}"
+        if log:
+            a = np.abs(h)
+            zeros = int(np.count_nonzero(a == 0.0))
+            low = a < DRIFT_FLOOR
+            ax.semilogy(result.t, np.maximum(a, DRIFT_FLOOR), color=f"C{i}", lw=0.9,
+                        label=f"|{name}|")
+            if np.any(low):
+                ax.semilogy(result.t[low], np.full(int(low.sum()), DRIFT_FLOOR), "v",
+                            color=f"C{i}", ms=3,
+                            label=f"below 2.2e-16 ({zeros} exact zeros)")
+            ax.axhline(DRIFT_FLOOR, color="0.4", ls=":", lw=0.8)
+            ax.set_ylim(DRIFT_FLOOR / 3, top)
+            ax.set_ylabel(f"|{name}| [{units[i]}]")
+        else:
+            ax.plot(result.t, h, color=f"C{i}", label=name)
+            ax.set_ylabel(f"{name} [{units[i]}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small",
+                  frameon=False)
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
     return fig
 
 
