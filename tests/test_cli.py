@@ -78,8 +78,12 @@ def test_problem1_keys_and_values(reproduced):
 def test_markdown_report_and_figures(reproduced):
     out, _ = reproduced
     md = (out / "report.md").read_text()
-    assert "| ours | report |" in md and "**missed**" in md
-    assert "## Where we differ from the printed report" in md and "misses 6" in md
+    assert "| ours | report |" in md and "not listed" in md
+    assert "## Where we differ from the printed report" in md
+    assert "2.1b number of equilibria in the box: ours 8 differs from the printed 2" in md
+    res = json.loads((out / "results.json").read_text())
+    assert res["units"]["problem2.kw"] == "N/m" and res["units"]["problem2.frf.w"] == "rad/s"
+    assert "-0.0000" not in md and "e-16 |" not in md
     for fig in ("fig1_1", "fig1_2", "fig1_3", "fig2_1", "fig2_2", "fig2_3", "fig2_4"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
         assert f"figures/{fig}.png" in md

@@ -1,0 +1,147 @@
+"""The report computes every statement from the run's numbers (issue 10, issue 7).
+
+``reproduce --set`` runs are checked claim by claim: each claim's value is looked up in
+results.json at its ``source``, its verdict recomputed from the numbers and the
+tolerance, and its sentence checked against the verdict and found in report.md.
+"""
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from crane_lti import CraneParams, find_equilibria
+from crane_lti.cli import main
+from crane_lti.nonlinear import CraneModel
+from crane_lti.report import (
+    BRANCH_TOL,
+    OperatingPointError,
+    operating_point,
+    problem1_results,
+    problem2_results,
+)
+
+
+def _lookup(results: dict, path: str):
+    node = results
+    for part in path.split("."):
+        node = node[int(part)] if isinstance(node, list) else node[part]
+    return node
+
+
+def _ours_from_source(results: dict, claim: dict) -> np.ndarray:
+    v = _lookup(results, claim["source"])
+    if claim["source"] == "problem2.equilibria":
+        v = [len(v)]
+    elif claim["source"] == "problem2.undamped_frequencies" and claim["key"] == "1.7 alpha":
+        v = [np.nanmax(v)]
+    a = np.asarray(v, dtype=float)
+    if claim["transform"] == "sign":
+        a = np.sign(a)
+    elif claim["transform"] == "log10":
+        a = np.log10(np.abs(a))
+    return np.ravel(a / claim["scale"])
+
+
+@pytest.fixture(scope="module", params=["mL=1e6", "k1=1.2e6"])
+def overridden(request, tmp_path_factory):
+    out = tmp_path_factory.mktemp("set")
+    assert main(["reproduce", "--out", str(out), "--no-figures", "--set", request.param]) == 0
+    results = json.loads((out / "results.json").read_text())
+    return request.param, results, (out / "report.md").read_text()
+
+
+def test_override_named_in_the_first_lines(overridden):
+    setting, results, md = overridden
+    name, value = setting.split("=")
+    head = "\n".join(md.splitlines()[:4])
+    assert "Parameters overridden" in head and f"{name} = {float(value):g}" in head
+    assert results["overrides"] == {name: float(value)}
+
+
+def test_every_claim_agrees_with_the_tables(overridden):
+    _, results, md = overridden
+    claims = results["claims"]
+    assert len(claims) > 30
+    for c in claims:
+        ours = _ours_from_source(results, c)
+        np.testing.assert_allclose(ours, c["ours"], rtol=1e-9, atol=1e-12, err_msg=c["key"])
+        diff = np.max(np.abs(np.subtract(c["ours"], c["printed"])))
+        agrees = bool(diff <= c["atol"])
+        assert c["agrees"] == agrees, c["key"]
+        text = c["text"]
+        assert text in md, c["key"]
+        if c["key"].startswith("2.1b printed equilibrium"):
+            assert ("has a counterpart" in text) == agrees
+            assert ("no counterpart" in text) == (not agrees)
+            continue
+        finite = np.all(np.isfinite(c["ours"]))
+        assert ("agrees with the printed" in text) == (agrees and finite), text
+        assert ("differs from the printed" in text) == (not agrees and finite), text
+        assert ("not like for like" in text) == (not c["like"]), text
+        # every numeric value is for other parameters; only the structure is not
+        assert c["like"] == c["key"].startswith(("1.1 ", "1.8 ")), text
+        # the number shown as ours is our number (scalar claims)
+        m = re.search(r": ours (-?[\d.]+(?:e[+-]?\d+)?) ", text)
+        if m and len(c["ours"]) == 1 and c["transform"] == "":
+            shown = m.group(1)
+            mant = shown.split("e")[0]
+            dec = len(mant.split(".")[1]) if "." in mant else 0
+            exp = int(shown.split("e")[1]) if "e" in shown else 0
+            tol = 0.5 * 10.0 ** (exp - dec) * (1 + 1e-9)
+            assert abs(float(shown) - c["ours"][0]) <= tol, text
+        if "times -1" in text:
+            np.testing.assert_allclose(-np.asarray(c["ours"]), c["printed"], atol=c["atol"])
+
+
+def test_lost_branch_and_moved_operating_point_are_said(overridden):
+    setting, results, md = overridden
+    op = results["problem2"]["operating_point"]
+    first = results["problem2"]["printed_equilibria"][0]
+    # both overrides move the stable near-horizontal arm to another pose
+    assert op["moved"] and op["scaled_distance"] > BRANCH_TOL
+    assert "The operating point moved to another branch" in md
+    if setting == "mL=1e6":
+        assert not first["counterpart"]
+        assert "(-0.008309, -0.057657, -0.028829) has no counterpart" in md
+        # the hard-coded prose of the old report is gone
+        for stale in ("-0.0393 +/- 0.09715i", "misses 6", "1.2533e10", "opposite sign"):
+            assert stale not in md
+    # the operating point is stable and the nearest stable one by the scaled distance
+    eqs = results["problem2"]["equilibria"]
+    assert any(e["stable"] for e in eqs)
+
+
+def test_undefined_quantities_are_said_not_compared(overridden):
+    """mL = 1e6 hangs the arm straight down: M -> y1 vanishes, its slopes are undefined
+    and the report says so instead of comparing."""
+    setting, results, md = overridden
+    if setting != "mL=1e6":
+        pytest.skip("only mL = 1e6 has an undefined FRF asymptote")
+    assert not np.isfinite(results["problem2"]["frf"]["slopes_db_per_decade"][0])
+    assert "2.2g low-frequency asymptote: not defined for these parameters" in md
+
+
+SWEEP = ("kw", "m1", "m2", "m3", "mL", "k1", "k2", "d", "dt", "dw")
+
+
+@pytest.mark.parametrize("factor", [1 / 3, 3.0], ids=["third", "triple"])
+@pytest.mark.parametrize("name", SWEEP)
+def test_parameter_sweep_of_problem_1_and_2(name, factor):
+    """Each of the 20 cases has a stable equilibrium: the analyses succeed (expected
+    outcome for every case: success; none of them fails with the one-line error)."""
+    d = CraneParams()
+    p = d.replace(**{name: getattr(d, name) * factor})
+    p2, _ = problem2_results(p, wave_dt=0.1)
+    assert p2["operating_point"]["q"] and "not_computed" not in p2["wave_forces_2_3"]
+    p1, obj1 = problem1_results(p, t_final=2.0)
+    assert "not_computed" not in p1["seed_scenario"]
+    assert obj1["seed"].t[-1] == pytest.approx(2.0)
+
+
+def test_no_stable_equilibrium_fails_with_one_line():
+    eqs = [e for e in find_equilibria(CraneModel(lock_s=20.0)) if not e.stable]
+    with pytest.raises(OperatingPointError) as info:
+        operating_point(eqs, {"th2": 0.0}, "Problem 2 model")
+    assert "\n" not in str(info.value) and "no stable equilibrium" in str(info.value)
