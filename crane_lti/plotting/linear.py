@@ -189,7 +189,7 @@ def plot_mode_shapes(modes, *, fig: Figure | None = None) -> Figure:
             fontsize=9,
         )
         ax.grid(True, axis="y", lw=0.3)
-    axes[0].set_ylabel("amplitude, max |.| = 1 [unit of each bar]")
+        ax.set_ylabel("amplitude, max |.| = 1 [unit of each bar]", fontsize=8)
     return fig
 
 
