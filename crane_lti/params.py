@@ -1,6 +1,6 @@
 """Physical parameters of the floating telescopic crane.
 
-The defaults are those of ``shared/PARAMETERS.md``: every value that the report's
+The defaults are those of ``docs/parameters.md``: every value that the report's
 Problem 2 equations (7a)-(7c) pin down exactly, plus plausible chosen values for the
 rest. They are defaults, never constants: every field can be overridden with
 :meth:`CraneParams.replace` or at construction.

@@ -1,5 +1,5 @@
 """The load cases of the report: the seed scenario (section 1.7) and the measured
-boat motion of section 2.3 (``shared/PARAMETERS.md``).
+boat motion of section 2.3 (``docs/parameters.md``).
 
 Every function returns plain callables of time that accept scalars or arrays, so they
 serve the simulators, the inverse dynamics and the plots alike.
