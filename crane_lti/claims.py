@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-__all__ = ["Claim", "compare", "fmt", "fmt_complex", "clean_zero", "print_tolerance",
+__all__ = ["Claim", "compare", "fmt", "fmt_complex", "clean_zero", "fixed", "print_tolerance",
            "half_unit"]
 
 
@@ -61,6 +61,26 @@ def fmt(x: float, digits: int = 6, scale: float | None = None) -> str:
     v = clean_zero(x, abs(x) if scale is None else scale)
     text = f"{v:.{digits}g}"
     return "0" if text in ("-0", "0") else text
+
+
+def fixed(x: float, decimals: int, plus: bool = False) -> str:
+    """``x`` with ``decimals`` decimals, rounded first so that no ``-0.00`` is printed.
+
+    Parameters
+    ----------
+    x : float
+        Value (NaN prints as ``nan``).
+    decimals : int
+        Decimals.
+    plus : bool, optional
+        Print a ``+`` for non-negative values.
+
+    Returns
+    -------
+    str
+    """
+    v = float(np.round(float(x), decimals)) + 0.0
+    return f"{v:{'+' if plus else ''}.{decimals}f}"
 
 
 def fmt_complex(z: complex, decimals: int = 4) -> str:

@@ -46,6 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep = sub.add_parser("reproduce", help="reproduce the report's results into a folder")
     rep.add_argument("--out", required=True, help="output folder")
     rep.add_argument("--no-figures", action="store_true", help="skip the figures")
+    rep.add_argument("--animate", action="store_true", help="also write seed_scenario.gif")
     eq = sub.add_parser("equilibria", help="list all equilibria (JSON)")
     eq.add_argument("--free-s", action="store_true", help="telescope free (4 DOF)")
     for p in (rep, eq):
@@ -56,9 +57,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     params = _params(args.set)
     if args.command == "reproduce":
-        from .report import reproduce
+        from .report import OperatingPointError, reproduce
 
-        results = reproduce(args.out, params, figures=not args.no_figures)
+        try:
+            results = reproduce(args.out, params, figures=not args.no_figures,
+                                animate=args.animate)
+        except OperatingPointError as err:
+            raise SystemExit(f"crane-lti reproduce: {err}") from None
         print(f"wrote {args.out}/results.json and {args.out}/report.md "
               f"in {results['wall_time_s']:.1f} s")
         return 0

@@ -15,7 +15,16 @@ from typing import Any
 
 import numpy as np
 
-from .claims import Claim, clean_zero, compare, fmt, fmt_complex, half_unit, print_tolerance
+from .claims import (
+    Claim,
+    clean_zero,
+    compare,
+    fixed,
+    fmt,
+    fmt_complex,
+    half_unit,
+    print_tolerance,
+)
 from .equilibria import calibrate_kw, find_equilibria
 from .errors import ConvergenceError, NotAnEquilibriumError, SimulationError
 from .linearize import equilibrium_residual
@@ -403,7 +412,7 @@ def _tuple(values, digits: int = 6, scale: float | None = None) -> str:
 
 def _matrix_rows(ours: np.ndarray, printed: np.ndarray, scale: float) -> list[list[str]]:
     def row(values) -> str:
-        return " ".join(f"{np.round(v / scale, 4) + 0.0:8.4f}" for v in values)
+        return " ".join(f"{fixed(v / scale, 4):>8}" for v in values)
 
     return [[row(ours[i]), row(printed[i])] for i in range(ours.shape[0])]
 
@@ -578,7 +587,7 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str], ctx: _Context
         _table(
             ["ours [1/s]", "report [1/s]", "wn [rad/s]", "zeta"],
             [[_fmt_c(eig.eigenvalues[k]), _fmt_c(r), f"{eig.wn[k]:.4f}",
-              f"{eig.zeta[k] + 0.0:.4f}"] for k, r in zip(order, printed, strict=True)],
+              fixed(eig.zeta[k], 4)] for k, r in zip(order, printed, strict=True)],
         ),
         "",
         f"Verdict: {eig.stability}.",
@@ -600,7 +609,7 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str], ctx: _Context
         rows.append(
             [i + 1, f"{modes.omega[i]:.4f}", f"{REPORT['frequencies'][i]:.4f}",
              f"{modes.omega[i] / (2 * np.pi):.4f}", f"{REPORT['frequencies_hz'][i]:.4f}",
-             "[" + ", ".join(f"{v + 0.0:.3f}" for v in np.round(shape, 3)) + "]",
+             "[" + ", ".join(fixed(v, 3) for v in shape) + "]",
              "[" + ", ".join(f"{v:.3f}" for v in REPORT["mode_shapes"][i]) + "]",
              modes.dominant[i]]
         )
@@ -642,22 +651,22 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str], ctx: _Context
         _table(
             ["asymptote", "ours [dB/decade]", "fitted on [0.01, 10] rad/s [dB/decade]",
              "report [dB/decade]"],
-            [["low frequency", f"{low + 0.0:.0f}", f"{fit_low:.1f}", "0"],
-             ["high frequency", f"{high + 0.0:.0f}", f"{fit_high:.1f}", "-40"]],
+            [["low frequency", fixed(low, 0), fixed(fit_low, 1), "0"],
+             ["high frequency", fixed(high, 0), fixed(fit_high, 1), "-40"]],
         ),
         "",
         say(compare("2.2g low slope", "problem2.frf.slopes_db_per_decade.0", low, 0.0, 0.5,
-                    "dB/decade", "2.2g low-frequency asymptote", f"{low + 0.0:.0f}", "0",
+                    "dB/decade", "2.2g low-frequency asymptote", fixed(low, 0), "0",
                     unlike_op)),
         "",
         say(compare("2.2g high slope", "problem2.frf.slopes_db_per_decade.1", high, -40.0,
-                    0.5, "dB/decade", "2.2g high-frequency asymptote", f"{high + 0.0:.0f}",
+                    0.5, "dB/decade", "2.2g high-frequency asymptote", fixed(high, 0),
                     "-40", unlike_op)),
         "",
         say(compare("2.2g fitted low slope", "problem2.frf.fitted_slopes_db_per_decade.0",
                     fit_low, 0.0, 2.0, "dB/decade",
                     "2.2g slope fitted at the low end of the report's grid (0.01 rad/s)",
-                    f"{fit_low:.1f}", "0", unlike_op)),
+                    fixed(fit_low, 1), "0", unlike_op)),
         "",
         f"Static gain |K^-1 S| = {abs(asym.static_gain[0, 0]):.4g} m/(N m).",
         "",
@@ -672,7 +681,7 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str], ctx: _Context
             _table(
                 ["parameter"] + [f"mode {i + 1} ({d}, {w:.4f} rad/s)" for i, (d, w) in
                                  enumerate(zip(sens.dominant, sens.omega, strict=True))],
-                [[p] + [f"{v + 0.0:+.4f}" for v in sens.normalized[i]]
+                [[p] + [fixed(v, 4, plus=True) for v in sens.normalized[i]]
                  for i, p in enumerate(sens.params)],
             ),
             "",
@@ -1019,12 +1028,14 @@ def reproduce(
     if figures:
         figs.update(_problem1_figures(obj1, out))
         figs.update(_problem2_figures(obj2, out))
+    ctx = _Context(params, p2)
+    md = _header(ctx)
     if animate and obj1["seed"] is not None:
         from .plotting.animation import animate as draw
 
         draw(obj1["seed"], out / "seed_scenario.gif", fps=10, speed=10.0)
-    ctx = _Context(params, p2)
-    md = _header(ctx)
+        md += ["Animation of the seed scenario (10 s of simulated time per second): "
+               "[seed_scenario.gif](seed_scenario.gif).", ""]
     md += [
         _problem1_markdown(p1, obj1, figs, ctx),
         "",

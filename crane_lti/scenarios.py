@@ -141,7 +141,7 @@ class MeasuredMotion:
 
 
 def measured_motion_2_3() -> MeasuredMotion:
-    """The measured motion of section 2.3 (offsets as reconstructed in PARAMETERS.md).
+    """The measured motion of section 2.3 (offsets reconstructed: docs/parameters.md).
 
     ``y1 = 1.55 + 1.16 sin(0.2 t - pi/4)``, ``th1 = -0.06 + 0.09 sin(0.2 t + pi/6)``.
     """

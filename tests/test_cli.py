@@ -100,3 +100,17 @@ def test_parameter_override_and_bad_values(tmp_path, capsys):
         main(["equilibria", "--set", "m1=-3"])
     with pytest.raises(SystemExit, match="unknown CraneParams field"):
         main(["equilibria", "--set", "mass=3"])
+
+
+def test_no_stable_equilibrium_is_one_line_and_quick(tmp_path):
+    """kw = 1e5 (1/320 of the default) leaves no stable pose: one clear line."""
+    with pytest.raises(SystemExit) as info:
+        main(["reproduce", "--out", str(tmp_path), "--no-figures", "--set", "kw=1e5"])
+    msg = str(info.value)
+    assert "\n" not in msg and "no stable equilibrium" in msg
+
+
+def test_results_json_has_no_negative_zero(reproduced):
+    out, _ = reproduced
+    text = (out / "results.json").read_text()
+    assert "-0.0," not in text and "-0.0]" not in text and "-0.0\n" not in text

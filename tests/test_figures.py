@@ -10,8 +10,12 @@ import pytest
 matplotlib.use("Agg")
 
 from crane_lti import CraneParams  # noqa: E402
-from crane_lti.report import _problem1_figures, _problem2_figures  # noqa: E402
-from crane_lti.report import problem1_results, problem2_results  # noqa: E402
+from crane_lti.report import (  # noqa: E402  # noqa: E402
+    _problem1_figures,
+    _problem2_figures,
+    problem1_results,
+    problem2_results,
+)
 
 UNIT = re.compile(r"\[[^\]]+\]")
 
