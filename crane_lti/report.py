@@ -428,16 +428,14 @@ class _Context:
         self.claims: list[Claim] = []
         self.moved = bool(p2["operating_point"]["moved"])
         self.params_unlike = (
-            "the report's values are for the default parameters, this run has "
-            + ", ".join(f"{k} = {v:g}" for k, v in self.overrides.items())
+            "other parameters, " + ", ".join(f"{k} = {v:g}" for k, v in self.overrides.items())
             if self.overrides else ""
         )
 
     def unlike(self, at_operating_point: bool = False) -> str:
         reasons = [self.params_unlike] if self.params_unlike else []
         if at_operating_point and self.moved:
-            reasons.append("this run's operating point is on another branch than the "
-                           "printed equilibrium")
+            reasons.append("another equilibrium branch")
         return "; ".join(reasons)
 
     def say(self, claim: Claim) -> str:
@@ -668,7 +666,8 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str], ctx: _Context
                     "2.2g slope fitted at the low end of the report's grid (0.01 rad/s)",
                     fixed(fit_low, 1), "0", unlike_op)),
         "",
-        f"Static gain |K^-1 S| = {abs(asym.static_gain[0, 0]):.4g} m/(N m).",
+        f"Static gain |K^-1 S| = {abs(asym.static_gain[0, 0]):.4g} m/(N m); largest |H| on "
+        f"the grid {max(res['frf']['abs_damped']):.4g} m/(N m) (damped).",
         "",
     ]
     sens = obj["sensitivities"]

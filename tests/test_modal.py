@@ -463,7 +463,7 @@ def test_plot_mode_shapes(modes):
     assert len(fig.axes) == 3
     for ax in fig.axes:
         assert len(ax.patches) == 3
-        assert [t.get_text() for t in ax.get_xticklabels()] == ["y1", "th1", "th2"]
+        assert [t.get_text() for t in ax.get_xticklabels()] == ["y1 [m]", "th1 [rad]", "th2 [rad]"]
     assert "rod+load" in fig.axes[0].get_title()
 
 

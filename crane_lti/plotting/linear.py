@@ -330,10 +330,12 @@ def plot_frf(
     if asymptotes is not None:
         i, j = asymptotes.outputs.index(out), asymptotes.inputs.index(inp)
         w = rs[0].w
-        ax.loglog(w, np.abs(asymptotes.low(w)[i, j]), "k--", lw=0.8,
-                  label=f"low ({asymptotes.low_slope[i, j]:+.0f} dB/dec)")
-        ax.loglog(w, np.abs(asymptotes.high(w)[i, j]), "k-.", lw=0.8,
-                  label=f"high ({asymptotes.high_slope[i, j]:+.0f} dB/dec)")
+        for kind, slope, style in (("low", asymptotes.low_slope[i, j], "k--"),
+                                   ("high", asymptotes.high_slope[i, j], "k-.")):
+            if np.isfinite(slope):  # no asymptote where the channel vanishes
+                line = (asymptotes.low if kind == "low" else asymptotes.high)(w)[i, j]
+                ax.loglog(w, np.abs(line), style, lw=0.8,
+                          label=f"{kind} ({_nz(slope, 0):+.0f} dB/decade)")
         mags = np.concatenate([np.abs(r.response(output, input)) for r in rs])
         mags = mags[np.isfinite(mags) & (mags > 0)]
         ax.set_ylim(mags.min() / 3, mags.max() * 3)
