@@ -145,3 +145,22 @@ def test_no_stable_equilibrium_fails_with_one_line():
     with pytest.raises(OperatingPointError) as info:
         operating_point(eqs, {"th2": 0.0}, "Problem 2 model")
     assert "\n" not in str(info.value) and "no stable equilibrium" in str(info.value)
+
+
+def test_claim_wording_and_tolerances():
+    from crane_lti.claims import compare, fixed, fmt, half_unit, print_tolerance
+
+    assert half_unit(5.34e7) == pytest.approx(5e4) and half_unit(31.41) == pytest.approx(5e-3)
+    assert print_tolerance(4) == pytest.approx(5e-5)
+    assert fixed(-1e-9, 4) == "0.0000" and fixed(-1e-9, 4, plus=True) == "+0.0000"
+    assert fmt(-0.0) == "0" and fmt(-1.46e-16, 6, 1.0) == "0"
+    c = compare("k", "a.b", -0.03930 + 0.09714j, -0.0393 + 0.0972j, print_tolerance(4), "1/s",
+                "pair", "x", "y")
+    assert not c.agrees and "differs from the printed" in c.text and c.like
+    c = compare("k", "a.b", [1.0, 2.0], [1.0, 2.00004], print_tolerance(4), "", "v", "x", "y",
+                unlike="other parameters, mL = 1e+06")
+    assert c.agrees and "agrees with the printed" in c.text and "not like for like" in c.text
+    c = compare("k", "a.b", float("nan"), 0.0, 0.5, "dB/decade", "slope", "nan", "0")
+    assert not c.agrees and "not defined for these parameters" in c.text
+    with pytest.raises(ValueError, match="printed"):
+        compare("k", "a.b", [1.0], [1.0, 2.0], 0.1, "", "v", "x", "y")
