@@ -6,13 +6,25 @@ from pathlib import Path
 import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+GUIDE = README.parent / "docs" / "guide.md"
+BLOCKS = [(doc.name, i, block) for doc in (README, GUIDE)
+          for i, block in enumerate(re.findall(r"```python\n(.*?)```", doc.read_text(),
+                                               flags=re.S))]
 
 
-@pytest.mark.parametrize("index", range(len(BLOCKS)))
-def test_readme_python_block_runs(index, monkeypatch, tmp_path):
+@pytest.mark.parametrize("name,index,block", BLOCKS, ids=[f"{n}-{i}" for n, i, _ in BLOCKS])
+def test_readme_python_block_runs(name, index, block, monkeypatch, tmp_path):
+    """Every Python example of the README and of docs/guide.md runs as written.
+
+    Parameters
+    ----------
+    name, index, block : str, int, str
+        The document, the block's number in it and its code.
+    monkeypatch, tmp_path : pytest fixtures
+        The block runs in an empty folder.
+    """
     monkeypatch.chdir(tmp_path)
-    exec(compile(BLOCKS[index], f"README.md block {index}", "exec"), {"__name__": "readme"})
+    exec(compile(block, f"{name} block {index}", "exec"), {"__name__": "readme"})
 
 
 def test_readme_starts_with_the_two_commands():
