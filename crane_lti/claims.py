@@ -246,6 +246,7 @@ def compare(
                 f"cannot be compared with the printed {shown_printed}{u}")
     elif agrees:
         text = f"{what}: ours {shown_ours}{u} agrees with the printed {shown_printed}{u}"
+        text += f" (tolerance {atol:.2g})" if atol > 0 else " (exactly)"
     else:
         text = (f"{what}: ours {shown_ours}{u} differs from the printed {shown_printed}{u} "
                 f"(largest difference {diff:.3g}{u}")

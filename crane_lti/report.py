@@ -459,8 +459,8 @@ def _header(ctx: _Context) -> list[str]:
         "4DM10 Multibody and Nonlinear Dynamics, Q2 2025, Group 17* (the sections "
         "are its sections). Parameters and their provenance: docs/parameters.md; the "
         "report's errors: docs/errata.md. Every sentence comparing a value with the "
-        "report is computed: it agrees when the difference is at most half a unit of "
-        "the last printed digit (tolerance stated when it differs).",
+        "report is computed from the numbers of this run, with the tolerance it "
+        "states (mostly half a unit of the last printed digit).",
         "",
     ]
     return out

@@ -91,6 +91,11 @@ def test_every_claim_agrees_with_the_tables(overridden):
             exp = int(shown.split("e")[1]) if "e" in shown else 0
             tol = 0.5 * 10.0 ** (exp - dec) * (1 + 1e-9)
             assert abs(float(shown) - c["ours"][0]) <= tol, text
+        tol = re.search(r"tolerance (\d[\d.]*(?:e[+-]?\d+)?)\)", text)
+        if tol:  # the tolerance stated is the one used
+            assert float(tol.group(1)) == pytest.approx(c["atol"], rel=0.05), text
+        elif finite:
+            assert c["atol"] == 0.0 and agrees == ("(exactly)" in text), text
         if "times -1" in text:
             np.testing.assert_allclose(-np.asarray(c["ours"]), c["printed"], atol=c["atol"])
 
