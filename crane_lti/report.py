@@ -862,9 +862,9 @@ def _differences_markdown(p1: dict, p2: dict, ctx: _Context) -> str:
         "from the model's own row.",
     ]
     return "\n".join(["## Where we differ from the printed report", "",
-                      f"{len(differing)} of the {len(ctx.claims)} computed comparisons of this report "
-                      "differ from the printed values (listed here); the report's equation errors "
-                      "follow.", ""]
+                      f"{len(differing)} of the {len(ctx.claims)} computed comparisons of this "
+                      "report differ from the printed values (listed here); the report's "
+                      "equation errors follow.", ""]
                      + [f"- {it}" for it in items]) + "\n"
 
 
