@@ -89,7 +89,8 @@ def _run(args) -> int:
         _check_out(args.out)
         from .report import reproduce
 
-        results = reproduce(args.out, params, figures=not args.no_figures)
+        results = reproduce(args.out, params, figures=not args.no_figures,
+                            animate=args.animate)
         print(f"wrote {args.out}/results.json and {args.out}/report.md "
               f"in {results['wall_time_s']:.1f} s")
         return 0
@@ -128,6 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep = sub.add_parser("reproduce", help="reproduce the report's results into a folder")
     rep.add_argument("--out", required=True, help="output folder (created if missing)")
     rep.add_argument("--no-figures", action="store_true", help="skip the figures")
+    rep.add_argument("--animate", action="store_true", help="also write seed_scenario.gif")
     eq = sub.add_parser("equilibria", help="list all equilibria (JSON)")
     eq.add_argument("--free-s", action="store_true", help="telescope free (4 DOF)")
     for p in (rep, eq):
