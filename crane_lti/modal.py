@@ -337,6 +337,8 @@ class DiscreteEigenAnalysis(EigenAnalysis):
         Verdict on ``|z|`` (see :class:`EigenAnalysis`), tolerance on ``|z| - 1``.
     dt : float
         Sample period [s].
+    energy_shares : None
+        Not defined for a state space (no body kinematics).
     """
 
     dt: float = 1.0
