@@ -55,15 +55,10 @@ from .modal import (
 )
 from .nonlinear import CraneModel
 from .params import CraneParams
-from .simulate import (
-    SimulationError,
-    SimulationResult,
-    compare_stabilizations,
-    seed_initial_state,
-    seed_scenario_results,
-    seed_scenario_simulation,
-    simulate,
-)
+from .errors import SimulationError
+from .report import seed_scenario_results
+from .scenarios import compare_stabilizations, seed_initial_state, seed_scenario_simulation
+from .simulation import SimulationResult, SolverStats, simulate
 from .structure import actuation_analysis, check_minimal_coordinates, degrees_of_freedom
 
 __all__ = [
@@ -130,6 +125,7 @@ __all__ = [
     "seed_scenario_simulation",
     "signal_statistics",
     "simulate",
+    "SolverStats",
     "simulate_closed_loop",
     "solve_equilibrium",
     "trim",

@@ -50,6 +50,8 @@ face: batches, names, consistent initial conditions, maps to and from
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 import numpy as np
 from numba import njit
 
@@ -84,16 +86,45 @@ MULTIPLIER_MEANINGS: tuple[str, ...] = (
 )
 
 # ---------------------------------------------------------------------------------
-# Parameter vector of the compiled kernels
+# Parameter vector of the compiled kernels: one table, named slots
 # ---------------------------------------------------------------------------------
-_NP = 24
-(
-    _M1, _J1, _M2, _J2, _M3, _J3, _ML, _G, _KW, _DW, _K1, _DT, _K2, _D, _SREST,
-    _H1X, _H1Y, _H2X, _H2Y, _AX, _AY, _BX, _BY, _A2X,
-) = range(_NP)
-# A2y, Px, Py do not fit in the first block; append them
-_A2Y, _PX, _PY = _NP, _NP + 1, _NP + 2
-_NPARAM = _NP + 3
+#: Layout of :func:`kernel_parameters`: ``(slot, CraneParams field or point offset,
+#: meaning)`` in order. The compiled kernels read ``P[Slot.NAME]``.
+PARAM_LAYOUT: tuple[tuple[str, str, str], ...] = (
+    ("M1", "m1", "vessel mass [kg]"),
+    ("J1", "J1", "vessel inertia [kg m^2]"),
+    ("M2", "m2", "arm mass [kg]"),
+    ("J2", "J2", "arm inertia [kg m^2]"),
+    ("M3", "m3", "rod mass [kg]"),
+    ("J3", "J3", "rod inertia [kg m^2]"),
+    ("ML", "mL", "load mass at P [kg]"),
+    ("G", "g", "gravity [m/s^2]"),
+    ("KW", "kw", "buoyancy stiffness at H1 and H2 [N/m]"),
+    ("DW", "dw", "buoyancy damping at H1 and H2 [N s/m]"),
+    ("K1", "k1", "cable stiffness B-CM2 [N/m]"),
+    ("DT", "dt", "rotational damper boat-arm [N m s]"),
+    ("K2", "k2", "telescope spring [N/m]"),
+    ("D", "d", "telescope damper [N s/m]"),
+    ("SREST", "l2 + l4", "telescope spring rest extension [m]"),
+    ("H1X", "H1", "offset of H1 on body 1, x [m]"),
+    ("H1Y", "H1", "offset of H1 on body 1, y [m]"),
+    ("H2X", "H2", "offset of H2 on body 1, x [m]"),
+    ("H2Y", "H2", "offset of H2 on body 1, y [m]"),
+    ("AX", "A", "offset of A on body 1, x [m]"),
+    ("AY", "A", "offset of A on body 1, y [m]"),
+    ("BX", "B", "offset of B on body 1, x [m]"),
+    ("BY", "B", "offset of B on body 1, y [m]"),
+    ("A2X", "A2", "offset of A on body 2, x [m]"),
+    ("A2Y", "A2", "offset of A on body 2, y [m]"),
+    ("PX", "P", "offset of P on body 3, x [m]"),
+    ("PY", "P", "offset of P on body 3, y [m]"),
+)
+#: Named slots of the kernel parameter vector, generated from :data:`PARAM_LAYOUT`.
+Slot = IntEnum("Slot", [(row[0], i) for i, row in enumerate(PARAM_LAYOUT)])
+_S = Slot
+#: Length of the kernel parameter vector.
+N_KERNEL_PARAMS = len(PARAM_LAYOUT)
+_POINT_BODY = {"H1": 1, "H2": 1, "A": 1, "B": 1, "A2": 2, "P": 3}
 
 
 def kernel_parameters(params: CraneParams) -> np.ndarray:
@@ -106,30 +137,27 @@ def kernel_parameters(params: CraneParams) -> np.ndarray:
 
     Returns
     -------
-    numpy.ndarray, shape (27,)
-        Masses, inertias, stiffnesses, dampers, the telescope spring's rest extension
+    numpy.ndarray, shape (N_KERNEL_PARAMS,)
+        In the order of :data:`PARAM_LAYOUT` (read by :class:`Slot`): masses,
+        inertias, stiffnesses, dampers, the telescope spring's rest extension
         ``l2 + l4``, and the body-frame offsets of H1, H2, A, B (body 1), A2 (body 2)
         and P (body 3) taken from :func:`crane_lti.geometry.body_offsets`.
     """
     off = body_offsets(params)
-    expect = {"H1": 1, "H2": 1, "A": 1, "B": 1, "A2": 2, "P": 3, "CM1": 1, "CM2": 2, "CM3": 3}
-    for name, body in expect.items():
+    for name, body in {**_POINT_BODY, "CM1": 1, "CM2": 2, "CM3": 3}.items():
         if off[name][0] != body:
             raise ValueError(f"point {name} must be on body {body}, geometry says {off[name][0]}")
     for name in ("CM1", "CM2", "CM3"):
         if off[name][1] != (0.0, 0.0):
             raise ValueError(f"{name} must be the origin of its body frame")
-    p = params
-    v = np.zeros(_NPARAM)
-    v[[_M1, _J1, _M2, _J2, _M3, _J3, _ML, _G]] = [p.m1, p.J1, p.m2, p.J2, p.m3, p.J3, p.mL, p.g]
-    v[[_KW, _DW, _K1, _DT, _K2, _D]] = [p.kw, p.dw, p.k1, p.dt, p.k2, p.d]
-    v[_SREST] = p.l2 + p.l4
-    v[[_H1X, _H1Y]] = off["H1"][1]
-    v[[_H2X, _H2Y]] = off["H2"][1]
-    v[[_AX, _AY]] = off["A"][1]
-    v[[_BX, _BY]] = off["B"][1]
-    v[[_A2X, _A2Y]] = off["A2"][1]
-    v[[_PX, _PY]] = off["P"][1]
+    v = np.zeros(N_KERNEL_PARAMS)
+    for i, (slot, source, _) in enumerate(PARAM_LAYOUT):
+        if source in _POINT_BODY:
+            v[i] = off[source][1]["XY".index(slot[-1])]
+        elif source == "l2 + l4":
+            v[i] = params.l2 + params.l4
+        else:
+            v[i] = getattr(params, source)
     return v
 
 
@@ -154,25 +182,38 @@ def _add_force(Q, body, rx, ry, fx, fy):
 
 
 @njit(cache=True)
+def _rod(q):
+    """The sliding axis and the rod's offset: ``(cos th2, sin th2, dx, dy)``, with
+    ``(dx, dy) = r_CM3 - r_CM2``."""
+    return np.cos(q[5]), np.sin(q[5]), q[6] - q[3], q[7] - q[4]
+
+
+@njit(cache=True)
+def _slide(q):
+    """The one formula of the extension: ``s = e(th2) . (r_CM3 - r_CM2)`` and the normal
+    offset ``n(th2) . (r_CM3 - r_CM2)`` (= h5 and ``ds/dth2``)."""
+    c2, s2, dx, dy = _rod(q)
+    return c2 * dx + s2 * dy, -s2 * dx + c2 * dy
+
+
+@njit(cache=True)
 def _constraints(q, P, h):
     """h(q), shape (5,)."""
-    ax, ay = _arm(q, 0, P[_AX], P[_AY])
-    bx, by = _arm(q, 1, P[_A2X], P[_A2Y])
+    ax, ay = _arm(q, 0, P[_S.AX], P[_S.AY])
+    bx, by = _arm(q, 1, P[_S.A2X], P[_S.A2Y])
     h[0] = q[0]
     h[1] = q[0] + ax - q[3] - bx
     h[2] = q[1] + ay - q[4] - by
     h[3] = q[8] - q[5]
-    c2 = np.cos(q[5])
-    s2 = np.sin(q[5])
-    h[4] = -s2 * (q[6] - q[3]) + c2 * (q[7] - q[4])
+    h[4] = _slide(q)[1]
 
 
 @njit(cache=True)
 def _jacobian(q, P, Wt):
     """W^T = dh/dq, shape (5, 9)."""
     Wt[:, :] = 0.0
-    ax, ay = _arm(q, 0, P[_AX], P[_AY])
-    bx, by = _arm(q, 1, P[_A2X], P[_A2Y])
+    ax, ay = _arm(q, 0, P[_S.AX], P[_S.AY])
+    bx, by = _arm(q, 1, P[_S.A2X], P[_S.A2Y])
     Wt[0, 0] = 1.0
     # revolute joint: point A on body 1 minus point A2 on body 2
     Wt[1, 0] = 1.0
@@ -185,13 +226,10 @@ def _jacobian(q, P, Wt):
     Wt[2, 5] = -bx
     Wt[3, 8] = 1.0
     Wt[3, 5] = -1.0
-    c2 = np.cos(q[5])
-    s2 = np.sin(q[5])
-    dx = q[6] - q[3]
-    dy = q[7] - q[4]
+    c2, s2, _, _ = _rod(q)
     Wt[4, 3] = s2
     Wt[4, 4] = -c2
-    Wt[4, 5] = -c2 * dx - s2 * dy
+    Wt[4, 5] = -_slide(q)[0]
     Wt[4, 6] = -s2
     Wt[4, 7] = c2
 
@@ -199,38 +237,35 @@ def _jacobian(q, P, Wt):
 @njit(cache=True)
 def _convective(q, qd, P, w):
     """w_bar = (d W^T / dt) qd, exact, shape (5,)."""
-    ax, ay = _arm(q, 0, P[_AX], P[_AY])
-    bx, by = _arm(q, 1, P[_A2X], P[_A2Y])
+    ax, ay = _arm(q, 0, P[_S.AX], P[_S.AY])
+    bx, by = _arm(q, 1, P[_S.A2X], P[_S.A2Y])
     w1 = qd[2]
     w2 = qd[5]
     w[0] = 0.0
     w[1] = -ax * w1 * w1 + bx * w2 * w2
     w[2] = -ay * w1 * w1 + by * w2 * w2
     w[3] = 0.0
-    c2 = np.cos(q[5])
-    s2 = np.sin(q[5])
-    dx = q[6] - q[3]
-    dy = q[7] - q[4]
+    c2, s2, _, _ = _rod(q)
     dvx = qd[6] - qd[3]
     dvy = qd[7] - qd[4]
-    w[4] = -2.0 * w2 * (c2 * dvx + s2 * dvy) - w2 * w2 * (-s2 * dx + c2 * dy)
+    w[4] = -2.0 * w2 * (c2 * dvx + s2 * dvy) - w2 * w2 * _slide(q)[1]
 
 
 @njit(cache=True)
 def _mass_matrix(q, P, M):
     """M(q), shape (9, 9): bodies plus the point load at P, (1.22)-(1.27)."""
     M[:, :] = 0.0
-    M[0, 0] = P[_M1]
-    M[1, 1] = P[_M1]
-    M[2, 2] = P[_J1]
-    M[3, 3] = P[_M2]
-    M[4, 4] = P[_M2]
-    M[5, 5] = P[_J2]
-    mL = P[_ML]
-    rx, ry = _arm(q, 2, P[_PX], P[_PY])
-    M[6, 6] = P[_M3] + mL
-    M[7, 7] = P[_M3] + mL
-    M[8, 8] = P[_J3] + mL * (rx * rx + ry * ry)
+    M[0, 0] = P[_S.M1]
+    M[1, 1] = P[_S.M1]
+    M[2, 2] = P[_S.J1]
+    M[3, 3] = P[_S.M2]
+    M[4, 4] = P[_S.M2]
+    M[5, 5] = P[_S.J2]
+    mL = P[_S.ML]
+    rx, ry = _arm(q, 2, P[_S.PX], P[_S.PY])
+    M[6, 6] = P[_S.M3] + mL
+    M[7, 7] = P[_S.M3] + mL
+    M[8, 8] = P[_S.J3] + mL * (rx * rx + ry * ry)
     M[6, 8] = -mL * ry
     M[8, 6] = -mL * ry
     M[7, 8] = mL * rx
@@ -241,8 +276,8 @@ def _mass_matrix(q, P, M):
 def _input_matrix(q, P, S):
     """S(q), shape (9, 4), columns (Fw1, Fw2, M, F), (1.88)-(1.91)."""
     S[:, :] = 0.0
-    r1x, r1y = _arm(q, 0, P[_H1X], P[_H1Y])
-    r2x, r2y = _arm(q, 0, P[_H2X], P[_H2Y])
+    r1x, r1y = _arm(q, 0, P[_S.H1X], P[_S.H1Y])
+    r2x, r2y = _arm(q, 0, P[_S.H2X], P[_S.H2Y])
     # unit vertical forces at H1 and H2
     S[1, 0] = 1.0
     S[2, 0] = r1x
@@ -267,55 +302,52 @@ def _forces(q, qd, P, H, parts):
     Each part is minus the generalized force of its elements.
     """
     parts[:, :] = 0.0
-    g = P[_G]
-    mL = P[_ML]
+    g = P[_S.G]
+    mL = P[_S.ML]
     # --- inertial: only the load at P has a convective acceleration (CMs are origins)
-    rx, ry = _arm(q, 2, P[_PX], P[_PY])
+    rx, ry = _arm(q, 2, P[_S.PX], P[_S.PY])
     w3 = qd[8]
     # H_inertial = mL J_P^T (dJ_P/dt qd) = generalized force of mL * (-R c w^2)
     Qi = parts[0]
     _add_force(Qi, 2, rx, ry, -mL * rx * w3 * w3, -mL * ry * w3 * w3)
     # --- gravity: -m g e_y on every mass
     Qg = parts[1]
-    Qg[1] += P[_M1] * g
-    Qg[4] += P[_M2] * g
-    Qg[7] += P[_M3] * g
+    Qg[1] += P[_S.M1] * g
+    Qg[4] += P[_S.M2] * g
+    Qg[7] += P[_S.M3] * g
     _add_force(Qg, 2, rx, ry, 0.0, mL * g)
     # --- springs (H part = dV/dq)
     Qs = parts[2]
-    for hx, hy in ((P[_H1X], P[_H1Y]), (P[_H2X], P[_H2Y])):
+    for hx, hy in ((P[_S.H1X], P[_S.H1Y]), (P[_S.H2X], P[_S.H2Y])):
         ax, ay = _arm(q, 0, hx, hy)
         yh = q[1] + ay
-        _add_force(Qs, 0, ax, ay, 0.0, P[_KW] * yh)
-    bx, by = _arm(q, 0, P[_BX], P[_BY])
+        _add_force(Qs, 0, ax, ay, 0.0, P[_S.KW] * yh)
+    bx, by = _arm(q, 0, P[_S.BX], P[_S.BY])
     cx = q[3] - (q[0] + bx)
     cy = q[4] - (q[1] + by)
-    k1 = P[_K1]
+    k1 = P[_S.K1]
     _add_force(Qs, 1, 0.0, 0.0, k1 * cx, k1 * cy)  # dV/d r_CM2
     _add_force(Qs, 0, bx, by, -k1 * cx, -k1 * cy)  # dV/d r_B
-    c2 = np.cos(q[5])
-    s2 = np.sin(q[5])
-    dx = q[6] - q[3]
-    dy = q[7] - q[4]
-    s = c2 * dx + s2 * dy
-    fk = P[_K2] * (s - P[_SREST])
+    c2, s2, _, _ = _rod(q)
+    s, nd = _slide(q)
+    fk = P[_S.K2] * (s - P[_S.SREST])
     # ds/dq: -e2 on CM2, +e2 on CM3, n2 . (r3 - r2) on th2
     Qs[3] -= fk * c2
     Qs[4] -= fk * s2
     Qs[6] += fk * c2
     Qs[7] += fk * s2
-    Qs[5] += fk * (-s2 * dx + c2 * dy)
+    Qs[5] += fk * nd
     # --- dampers (H part = -Q_diss)
     Qd = parts[3]
-    for hx, hy in ((P[_H1X], P[_H1Y]), (P[_H2X], P[_H2Y])):
+    for hx, hy in ((P[_S.H1X], P[_S.H1Y]), (P[_S.H2X], P[_S.H2Y])):
         ax, ay = _arm(q, 0, hx, hy)
         ydh = qd[1] + ax * qd[2]
-        _add_force(Qd, 0, ax, ay, 0.0, P[_DW] * ydh)
+        _add_force(Qd, 0, ax, ay, 0.0, P[_S.DW] * ydh)
     rel = qd[5] - qd[2]
-    Qd[5] += P[_DT] * rel
-    Qd[2] -= P[_DT] * rel
+    Qd[5] += P[_S.DT] * rel
+    Qd[2] -= P[_S.DT] * rel
     sdot = c2 * (qd[6] - qd[3]) + s2 * (qd[7] - qd[4])
-    fd = P[_D] * sdot
+    fd = P[_S.D] * sdot
     Qd[3] -= fd * c2
     Qd[4] -= fd * s2
     Qd[6] += fd * c2
@@ -362,8 +394,8 @@ def _kkt(q, qd, u, P, alpha, beta, A, b):
 
 
 @njit(cache=True)
-def _solve_state(q, qd, u, P, alpha, beta, qdd, lam):
-    """Accelerations and multipliers of one state; returns False if singular."""
+def _solve_state_dense(q, qd, u, P, alpha, beta, qdd, lam):
+    """:func:`_solve_state` by a dense LU of the 14 x 14 system (reference)."""
     A = np.empty((14, 14))
     b = np.empty(14)
     _kkt(q, qd, u, P, alpha, beta, A, b)
@@ -378,14 +410,133 @@ def _solve_state(q, qd, u, P, alpha, beta, qdd, lam):
 
 
 @njit(cache=True)
-def _rhs(y, u, P, alpha, beta, dy):
-    """State derivative of y = (q, qd), shape (18,)."""
+def _solve_state(q, qd, u, P, alpha, beta, qdd, lam):
+    """Accelerations and multipliers of one state; returns False if singular.
+
+    The system (1.104) by its block structure: M is block diagonal (bodies 1 and 2
+    diagonal, body 3 a 3 x 3 block with the load), so ``M^-1`` is explicit and the
+    multipliers solve the 5 x 5 Schur complement ``W^T M^-1 W lam = r - W^T M^-1 f``
+    (Cholesky), then ``qdd = M^-1 (f + W lam)``; ``f = S u - H``,
+    ``r = -(w_bar + 2 alpha beta hdot + alpha^2 h)``.
+    """
+    M = np.empty((9, 9))
+    Wt = np.empty((5, 9))
+    S = np.empty((9, 4))
+    H = np.empty(9)
+    parts = np.empty((4, 9))
+    h = np.empty(5)
+    w = np.empty(5)
+    _mass_matrix(q, P, M)
+    _jacobian(q, P, Wt)
+    _input_matrix(q, P, S)
+    _forces(q, qd, P, H, parts)
+    _constraints(q, P, h)
+    _convective(q, qd, P, w)
+    f = np.empty(9)
+    for i in range(9):
+        acc = -H[i]
+        for j in range(4):
+            acc += S[i, j] * u[j]
+        f[i] = acc
+    # M^-1: diagonal of bodies 1, 2; the 3 x 3 block of body 3 by cofactors
+    Mi = np.zeros((9, 9))
+    for i in range(6):
+        Mi[i, i] = 1.0 / M[i, i]
+    a, b, c = M[6, 6], M[6, 7], M[6, 8]
+    d, e, g = M[7, 7], M[7, 8], M[8, 8]
+    c00 = d * g - e * e
+    c01 = c * e - b * g
+    c02 = b * e - c * d
+    det = a * c00 + b * c01 + c * c02
+    if not (det > 0.0):
+        return False
+    Mi[6, 6] = c00 / det
+    Mi[6, 7] = c01 / det
+    Mi[6, 8] = c02 / det
+    Mi[7, 7] = (a * g - c * c) / det
+    Mi[7, 8] = (b * c - a * e) / det
+    Mi[8, 8] = (a * d - b * b) / det
+    Mi[7, 6] = Mi[6, 7]
+    Mi[8, 6] = Mi[6, 8]
+    Mi[8, 7] = Mi[7, 8]
+    X = np.empty((9, 5))  # M^-1 W
+    z = np.empty(9)  # M^-1 f
+    for i in range(9):
+        lo, hi = (6, 9) if i >= 6 else (i, i + 1)  # the block of row i
+        acc = 0.0
+        for k in range(lo, hi):
+            acc += Mi[i, k] * f[k]
+        z[i] = acc
+        for j in range(5):
+            acc = 0.0
+            for k in range(lo, hi):
+                acc += Mi[i, k] * Wt[j, k]
+            X[i, j] = acc
+    G = np.empty((5, 5))
+    r = np.empty(5)
+    for i in range(5):
+        hd = 0.0
+        wz = 0.0
+        for k in range(9):
+            hd += Wt[i, k] * qd[k]
+            wz += Wt[i, k] * z[k]
+        r[i] = -(w[i] + 2.0 * alpha * beta * hd + alpha * alpha * h[i]) - wz
+        for j in range(5):
+            acc = 0.0
+            for k in range(9):
+                acc += Wt[i, k] * X[k, j]
+            G[i, j] = acc
+    # Cholesky G = L L^T, in place in the lower triangle
+    for j in range(5):
+        acc = G[j, j]
+        for k in range(j):
+            acc -= G[j, k] * G[j, k]
+        if not (acc > 0.0):
+            return False
+        G[j, j] = np.sqrt(acc)
+        for i in range(j + 1, 5):
+            acc = G[i, j]
+            for k in range(j):
+                acc -= G[i, k] * G[j, k]
+            G[i, j] = acc / G[j, j]
+    for i in range(5):
+        acc = r[i]
+        for k in range(i):
+            acc -= G[i, k] * lam[k]
+        lam[i] = acc / G[i, i]
+    for i in range(4, -1, -1):
+        acc = lam[i]
+        for k in range(i + 1, 5):
+            acc -= G[k, i] * lam[k]
+        lam[i] = acc / G[i, i]
+    ok = True
+    for i in range(9):
+        acc = z[i]
+        for j in range(5):
+            acc += X[i, j] * lam[j]
+        qdd[i] = acc
+        ok = ok and np.isfinite(acc)
+    return ok
+
+
+@njit(cache=True)
+def state_rhs(y, u, P, alpha, beta, dy):
+    """The compiled right-hand side of the dependent model (one state).
+
+    Writes ``(qd, qdd)`` of ``y = (q, qd)`` (18,) under inputs ``u`` (4,) into ``dy``
+    (18,), with Baumgarte parameters ``alpha, beta`` and the kernel parameters ``P``
+    (:func:`kernel_parameters`); returns False if the system was singular or not
+    finite. :mod:`crane_lti.simulation` integrates it.
+    """
     qdd = np.empty(9)
     lam = np.empty(5)
     ok = _solve_state(y[:9], y[9:], u, P, alpha, beta, qdd, lam)
     dy[:9] = y[9:]
     dy[9:] = qdd
     return ok
+
+
+_rhs = state_rhs
 
 
 @njit(cache=True)
@@ -456,20 +607,48 @@ def _batch_eval(Q, QD, U, P, alpha, beta):
 @njit(cache=True)
 def _to_reduced(y, out):
     """(q, qd) dependent (18,) -> reduced state (y1, th1, th2, s, rates) (8,)."""
-    c2 = np.cos(y[5])
-    s2 = np.sin(y[5])
-    dx = y[6] - y[3]
-    dy = y[7] - y[4]
-    dvx = y[15] - y[12]
-    dvy = y[16] - y[13]
+    c2, s2, _, _ = _rod(y[:9])
+    s, nd = _slide(y[:9])
     out[0] = y[1]
     out[1] = y[2]
     out[2] = y[5]
-    out[3] = c2 * dx + s2 * dy
+    out[3] = s
     out[4] = y[10]
     out[5] = y[11]
     out[6] = y[14]
-    out[7] = c2 * dvx + s2 * dvy + y[14] * (-s2 * dx + c2 * dy)
+    out[7] = c2 * (y[15] - y[12]) + s2 * (y[16] - y[13]) + y[14] * nd
+
+
+@njit(cache=True)
+def _reduced_jacobian(q, R):
+    """d(y1, th1, th2, s)/dq, (4, 9)."""
+    c2, s2, _, _ = _rod(q)
+    R[:, :] = 0.0
+    R[0, 1] = 1.0
+    R[1, 2] = 1.0
+    R[2, 5] = 1.0
+    R[3, 3] = -c2
+    R[3, 4] = -s2
+    R[3, 6] = c2
+    R[3, 7] = s2
+    R[3, 5] = _slide(q)[1]
+
+
+@njit(cache=True)
+def _potential(q, P, out):
+    """Gravity and spring energy of one state (sea level, zero-length springs)."""
+    g = P[_S.G]
+    V = g * (P[_S.M1] * q[1] + P[_S.M2] * q[4] + P[_S.M3] * q[7])
+    rx, ry = _arm(q, 2, P[_S.PX], P[_S.PY])
+    V += g * P[_S.ML] * (q[7] + ry)
+    for hx, hy in ((P[_S.H1X], P[_S.H1Y]), (P[_S.H2X], P[_S.H2Y])):
+        _, ay = _arm(q, 0, hx, hy)
+        V += 0.5 * P[_S.KW] * (q[1] + ay) ** 2
+    bx, by = _arm(q, 0, P[_S.BX], P[_S.BY])
+    V += 0.5 * P[_S.K1] * ((q[3] - q[0] - bx) ** 2 + (q[4] - q[1] - by) ** 2)
+    s = _slide(q)[0]
+    V += 0.5 * P[_S.K2] * (s - P[_S.SREST]) ** 2
+    out[0] = V
 
 
 # ---------------------------------------------------------------------------------
@@ -721,26 +900,7 @@ class DependentModel:
             Dependent coordinates.
         """
         q = as_array(q, "q", 9, real=True)
-        P = self._P
-        th1, th3 = q[..., 2], q[..., 8]
-        c1, s1 = np.cos(th1), np.sin(th1)
-
-        def on_boat(c):
-            return c1 * c[0] - s1 * c[1], s1 * c[0] + c1 * c[1]
-
-        p = self.params
-        off = body_offsets(p)
-        V = p.g * (p.m1 * q[..., 1] + p.m2 * q[..., 4] + p.m3 * q[..., 7])
-        px, py = off["P"][1]
-        V = V + p.g * p.mL * (q[..., 7] + np.sin(th3) * px + np.cos(th3) * py)
-        for name in ("H1", "H2"):
-            _, ay = on_boat(off[name][1])
-            V = V + 0.5 * p.kw * (q[..., 1] + ay) ** 2
-        bx, by = on_boat(off["B"][1])
-        V = V + 0.5 * p.k1 * ((q[..., 3] - q[..., 0] - bx) ** 2 + (q[..., 4] - q[..., 1] - by) ** 2)
-        s = self.extension(q)
-        V = V + 0.5 * p.k2 * (s - P[_SREST]) ** 2
-        return V
+        return self._map(_potential, (1,), q)[..., 0]
 
     def energy(self, x) -> np.ndarray:
         """Total mechanical energy ``T + V`` [J], shape (...).
@@ -764,8 +924,9 @@ class DependentModel:
             Dependent coordinates.
         """
         q = as_array(q, "q", 9, real=True)
-        th2 = q[..., 5]
-        return np.cos(th2) * (q[..., 6] - q[..., 3]) + np.sin(th2) * (q[..., 7] - q[..., 4])
+        flat = np.ascontiguousarray(q.reshape(-1, 9))
+        out = np.array([_slide(flat[k])[0] for k in range(flat.shape[0])])
+        return out.reshape(q.shape[:-1])
 
     def to_reduced(self, x) -> np.ndarray:
         """Dependent state (..., 18) -> reduced state ``(y1, th1, th2, s, rates)`` (..., 8).
@@ -853,20 +1014,7 @@ class DependentModel:
             Dependent coordinates.
         """
         q = as_array(q, "q", 9, real=True)
-        th2 = q[..., 5]
-        c2, s2 = np.cos(th2), np.sin(th2)
-        dx = q[..., 6] - q[..., 3]
-        dy = q[..., 7] - q[..., 4]
-        R = np.zeros(q.shape[:-1] + (4, 9))
-        R[..., 0, 1] = 1.0
-        R[..., 1, 2] = 1.0
-        R[..., 2, 5] = 1.0
-        R[..., 3, 3] = -c2
-        R[..., 3, 4] = -s2
-        R[..., 3, 6] = c2
-        R[..., 3, 7] = s2
-        R[..., 3, 5] = -s2 * dx + c2 * dy
-        return R
+        return self._map(lambda qk, P, out: _reduced_jacobian(qk, out), (4, 9), q)
 
 
 def _check_baumgarte(alpha, beta) -> tuple[float, float]:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ConvergenceError", "NotAnEquilibriumError", "SimulationError"]
+__all__ = ["ConvergenceError", "InputError", "NotAnEquilibriumError", "SimulationError"]
 
 
 class ConvergenceError(RuntimeError):
@@ -26,9 +26,17 @@ class SimulationError(ConvergenceError):
         Time reached [s] when the solver stopped.
     solver_message : str
         The solver's own message.
+    partial : object or None
+        The result up to ``t_reached`` (a ``SimulationResult``), when available.
     """
 
-    def __init__(self, message: str, t_reached: float, solver_message: str) -> None:
+    def __init__(self, message: str, t_reached: float, solver_message: str,
+                 partial: object | None = None) -> None:
         super().__init__(message)
         self.t_reached = t_reached
         self.solver_message = solver_message
+        self.partial = partial
+
+
+class InputError(ValueError):
+    """User-supplied inputs returned a wrong shape or non-finite values."""

@@ -20,7 +20,7 @@ from .modal import asymptotes, eigen_analysis, frequency_sensitivities, frf, und
 from .nonlinear import CraneModel
 from .params import CraneParams
 
-__all__ = ["REPORT", "problem1_results", "problem2_results", "reproduce"]
+__all__ = ["REPORT", "problem1_results", "problem2_results", "reproduce", "seed_scenario_results"]
 
 #: Values as printed in the source report (the first reference; see ERRATA.md).
 REPORT: dict[str, Any] = {
@@ -158,9 +158,8 @@ def problem1_results(params: CraneParams | None = None) -> tuple[dict, dict]:
         The result objects for figures and the Markdown report.
     """
     from .dependent import MULTIPLIER_MEANINGS, MULTIPLIER_UNITS, MULTIPLIERS, DependentModel
-    from .scenarios import seed_inputs
-    from .simulate import compare_stabilizations, seed_initial_state, seed_scenario_results
-    from .simulate import simulate as run
+    from .scenarios import compare_stabilizations, seed_initial_state, seed_inputs
+    from .simulation import simulate as run
     from .structure import actuation_analysis, check_minimal_coordinates, degrees_of_freedom
 
     params = CraneParams() if params is None else params
@@ -597,3 +596,36 @@ def reproduce(
     (out / "results.json").write_text(json.dumps(results, indent=1))
     (out / "report.md").write_text("\n".join(md) + "\n")
     return results
+
+
+def seed_scenario_results(params=None, result=None) -> dict:
+    """The seed scenario of section 1.7 as plain JSON-able data (``problem1.seed_scenario``).
+
+    Parameters
+    ----------
+    params : CraneParams, optional
+        Parameters (defaults if omitted).
+    result : SimulationResult, optional
+        An existing :func:`crane_lti.scenarios.seed_scenario_simulation` result to
+        convert (default: run it).
+
+    Returns
+    -------
+    dict
+        ``t`` (0 to 300 s every 1 s), ``y1``, ``th1``, ``th2`` (unwrapped), ``s``,
+        ``xP``, ``yP``, ``lambda`` (5 lists, order of ``MULTIPLIERS``),
+        ``h_norm_max`` (max over time of the Euclidean norm of h), ``rhs_evals``,
+        ``wall_time_s``.
+    """
+    from .scenarios import seed_scenario_simulation
+
+    res = seed_scenario_simulation(params) if result is None else result
+    d = {k: res[k].tolist() for k in ("y1", "th1", "th2", "s", "xP", "yP")}
+    return {
+        "t": res.t.tolist(),
+        **d,
+        "lambda": [res.lam[:, i].tolist() for i in range(5)],
+        "h_norm_max": float(np.max(res.h_norm)),
+        "rhs_evals": int(res.stats.nfev),
+        "wall_time_s": float(res.stats.wall_time_s),
+    }

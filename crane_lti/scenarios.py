@@ -1,18 +1,28 @@
 """The load cases of the report: the seed scenario (section 1.7) and the measured
 boat motion of section 2.3 (``shared/PARAMETERS.md``).
 
-Every function returns plain callables of time that accept scalars or arrays, so they
-serve the simulators, the inverse dynamics and the plots alike.
+The input functions return plain callables of time that accept scalars or arrays, so
+they serve the simulators, the inverse dynamics and the plots alike.
+:func:`seed_initial_state`, :func:`seed_scenario_simulation` and
+:func:`compare_stabilizations` set up and run the seed scenario; the Problem 2
+equilibrium it starts from is written once, :data:`PROBLEM2_EQUILIBRIUM`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ramp", "seed_inputs", "MeasuredMotion", "measured_motion_2_3"]
+from .validation import check_names
+
+__all__ = ["ramp", "seed_inputs", "MeasuredMotion", "measured_motion_2_3",
+           "PROBLEM2_EQUILIBRIUM", "seed_initial_state", "seed_scenario_simulation",
+           "compare_stabilizations"]
+
+#: The first Problem 2 equilibrium (y1, th1, th2), as printed in the report.
+PROBLEM2_EQUILIBRIUM = (-0.008309, -0.057657, -0.028829)
 
 
 def ramp(t, t0: float, t1: float, final: float) -> np.ndarray:
@@ -146,3 +156,112 @@ def measured_motion_2_3() -> MeasuredMotion:
     ``y1 = 1.55 + 1.16 sin(0.2 t - pi/4)``, ``th1 = -0.06 + 0.09 sin(0.2 t + pi/6)``.
     """
     return MeasuredMotion(1.55, 1.16, -np.pi / 4, -0.06, 0.09, np.pi / 6, 0.2)
+
+
+def seed_initial_state(params=None) -> np.ndarray:
+    """Rest state at the static equilibrium of the 4-DOF model with zero inputs.
+
+    The equilibrium reached from ``(q_e, s = 20 - 2 sin th2)``, q_e the first Problem 2
+    equilibrium: the stable one nearest to it (checked against
+    :func:`crane_lti.equilibria.find_equilibria` in the tests).
+
+    Parameters
+    ----------
+    params : CraneParams, optional
+        Parameters (defaults if omitted).
+
+    Returns
+    -------
+    numpy.ndarray, shape (8,)
+        ``(y1, th1, th2, s, 0, 0, 0, 0)``.
+
+    Raises
+    ------
+    ConvergenceError
+        If the root finder fails.
+    """
+    from .equilibria import solve_equilibrium
+    from .nonlinear import CraneModel
+
+    y1, th1, th2 = PROBLEM2_EQUILIBRIUM
+    q = solve_equilibrium(CraneModel(params), [y1, th1, th2, 20.0 - 2.0 * np.sin(th2)])
+    return np.concatenate([q, np.zeros(4)])
+
+
+def seed_scenario_simulation(params=None, **options):
+    """Simulate the seed scenario (300 s, output every 1 s) on the dependent model.
+
+    300 s from rest at :func:`seed_initial_state`, inputs :func:`seed_inputs`,
+    Baumgarte ``alpha = 10, beta = 1`` and the default tolerances of
+    :func:`crane_lti.simulation.simulate`.
+
+    Parameters
+    ----------
+    params : CraneParams, optional
+        Parameters (defaults if omitted).
+    **options
+        Passed to :func:`crane_lti.simulation.simulate` (e.g. ``stabilization``,
+        ``rtol``, ``method``); an unknown keyword raises TypeError.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    from .dependent import DependentModel
+    from .simulation import simulate
+
+    options.setdefault("t_eval", np.arange(0.0, 301.0, 1.0))
+    return simulate(DependentModel(params), (0.0, 300.0), seed_initial_state(params),
+                    seed_inputs(), **options)
+
+
+def compare_stabilizations(
+    model,
+    t_span: tuple[float, float],
+    x0,
+    inputs=None,
+    stabilizations: Sequence[str] = ("baumgarte", "projection", "none"),
+    **options,
+) -> dict[str, dict]:
+    """Run the same simulation with several stabilizations and tabulate the drift.
+
+    Parameters
+    ----------
+    model : DependentModel
+        The dependent model.
+    t_span : (float, float)
+        Time span [s].
+    x0 : array_like
+        Initial state (see :func:`crane_lti.simulation.simulate`).
+    inputs : optional
+        Inputs (see :func:`crane_lti.simulation.simulate`).
+    stabilizations : sequence of str, optional
+        Values of ``stabilization`` to compare (from ``STABILIZATIONS``).
+    **options
+        Further keyword arguments of :func:`crane_lti.simulation.simulate` (``rtol``,
+        ``t_eval``, ...); an unknown keyword raises TypeError.
+
+    Returns
+    -------
+    dict
+        ``{stabilization: {"max_abs_h", "max_abs_hdot", "nfev", "nsteps",
+        "wall_time_s", "result"}}``.
+    """
+    from .dependent import DependentModel
+    from .simulation import STABILIZATIONS, simulate
+
+    if not isinstance(model, DependentModel):
+        raise TypeError(f"model must be a DependentModel, got {type(model).__name__}")
+    check_names(list(stabilizations), STABILIZATIONS, "stabilization")
+    out = {}
+    for stab in stabilizations:
+        r = simulate(model, t_span, x0, inputs, stabilization=stab, **options)
+        out[stab] = {
+            "max_abs_h": r.max_abs_h,
+            "max_abs_hdot": float(np.max(np.abs(r.hdot))),
+            "nfev": r.stats.nfev,
+            "nsteps": r.stats.nsteps,
+            "wall_time_s": r.stats.wall_time_s,
+            "result": r,
+        }
+    return out

@@ -1,0 +1,80 @@
+"""One simulation core for the dependent (9-coordinate) and the reduced models.
+
+Layout (one job per module):
+
+==================  =================================================================
+module              job
+==================  =================================================================
+``front``           :func:`simulate`: check everything into one :class:`SimOptions`,
+                    then dispatch (numerics: orchestration)
+``options``         :class:`SimOptions`, :func:`check_options`, ``METHODS``
+``inputs``          :class:`Inputs` (normal form of ``inputs``), :class:`InputGrid`
+                    (uniform sampling, compiled interpolation, midpoint check)
+``integrator``      the compiled Runge-Kutta integrator, generic over a compiled
+                    right-hand side: tableaus ``DOPRI5``, ``DOP853`` as data,
+                    :class:`Status`, :class:`IntegratorResult`
+``rhs``             the dependent model's compiled right-hand side and projection
+``runs``            run paths: compiled, and scipy's solvers stepped with bounded
+                    output and a step limit
+``feedback``        continuous controllers in the loop (static feedback, LQG)
+``result``          :class:`SimulationResult`, :class:`SolverStats`,
+                    :class:`SignalGroup` (results/IO)
+==================  =================================================================
+
+Methods
+-------
+``"dopri5"`` and ``"dop853"`` run the compiled integrator on the dependent model: the
+tableaus, error norms, step-size control and dense output of scipy's ``RK45`` and
+``DOP853``, step for step (tested), without Python in the time loop. Open-loop inputs
+are sampled once on a uniform grid (``input_dt``, default 2 ms) and interpolated
+linearly; the grid is checked at its midpoints (``INPUT_TOL`` = 1e-3 of the inputs'
+magnitude): if it does not resolve the inputs, ``"auto"`` runs scipy's RK45 with the
+exact inputs instead and a compiled method raises. ``"RK45"``, ``"DOP853"``,
+``"Radau"``, ``"BDF"``, ``"LSODA"`` step scipy's solvers with the compiled model
+kernels and the exact Python inputs (also the path of closed loops ``u(t, x)`` and of
+controllers). ``"auto"`` (default) is ``"dopri5"`` when it can, else ``"RK45"``.
+
+Sampled-data loops (the interface for them)
+-------------------------------------------
+"Integrate the dependent model from ``t_k`` to ``t_k+1`` with the input ``u_k`` held,
+continuing the step size, appending outputs at requested times" is one call::
+
+    grid = InputGrid.constant(u_k, t_k, t_k1)
+    args = dependent_args(model.kernel_params, alpha, beta, grid)
+    r = integrate(dependent_rhs, DOP853, y_k, t_k, t_k1, args, rtol=..., atol=...,
+                  t_eval=times_in_(t_k, t_k1], first_step=h_prev)
+    y_k1, h_prev = r.y_end, r.h_next       # r.t, r.y: the outputs; r.status: a Status
+
+(``post=dependent_project`` adds the projection.) The result of such a loop is a
+:class:`SimulationResult` whose ``signals`` hold the commands, the measured outputs and
+the controller's states at the sampling instants (:class:`SignalGroup`).
+"""
+
+from .front import simulate
+from .inputs import INPUT_TOL, InputGrid, Inputs
+from .integrator import DOP853, DOPRI5, IntegratorResult, Status, Tableau, integrate
+from .options import METHODS, STABILIZATIONS, SimOptions
+from .result import SignalGroup, SimulationResult, SolverStats
+from .rhs import dependent_args, dependent_project, dependent_rhs
+
+__all__ = [
+    "simulate",
+    "SimulationResult",
+    "SolverStats",
+    "SignalGroup",
+    "SimOptions",
+    "METHODS",
+    "STABILIZATIONS",
+    "INPUT_TOL",
+    "Inputs",
+    "InputGrid",
+    "integrate",
+    "Tableau",
+    "DOPRI5",
+    "DOP853",
+    "Status",
+    "IntegratorResult",
+    "dependent_rhs",
+    "dependent_project",
+    "dependent_args",
+]

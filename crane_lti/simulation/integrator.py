@@ -459,10 +459,10 @@ def integrate(rhs, tableau: Tableau, y0, t0: float, t1: float, args, *, rtol: fl
     IntegratorResult
     """
     y0 = np.ascontiguousarray(y0, dtype=float)
-    atol = np.broadcast_to(np.asarray(atol, dtype=float), y0.shape)
+    atol = np.array(np.broadcast_to(np.asarray(atol, dtype=float), y0.shape))  # writable
     te = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
     out = _integrate(rhs, _no_post if post is None else post, post is not None, tableau, y0,
-                     float(t0), float(t1), te, args, float(rtol), np.ascontiguousarray(atol),
+                     float(t0), float(t1), te, args, float(rtol), atol,
                      float(max_step), 0.0 if first_step is None else float(first_step),
                      int(max_steps))
     T, Y, status, t_end, y_end, h_next, nfev, nsteps, nrej, npost = out

@@ -1,0 +1,367 @@
+"""The front end: :func:`simulate` checks into one options object, then dispatches."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ..dependent import DEPENDENT_COORDS, DependentModel, _batch_eval, _to_reduced, state_rhs
+from ..errors import SimulationError
+from ..linearize import LinearPlant
+from ..nonlinear import CraneModel
+from .feedback import controller_loop
+from .inputs import INPUT_TOL, InputGrid, Inputs
+from .integrator import DOPRI5, Status, integrate
+from .options import COMPILED_METHODS, SCIPY_METHODS, SimOptions, check_options
+from .result import SimulationResult, SolverStats
+from .rhs import dependent_args, dependent_project, dependent_rhs
+from .runs import RHSFailure, Run, run_compiled, run_scipy
+
+__all__ = ["simulate"]
+
+_WARM: set = set()
+
+
+def _warmup(P: np.ndarray, project: bool) -> None:
+    """Compile (or load from cache) the compiled path once per process."""
+    if project in _WARM:
+        return
+    dm_y = DependentModel().from_reduced(np.array([0.0, 0.0, 0.0, 20.0]))
+    grid = InputGrid.constant(np.zeros(4), 0.0, 1e-3)
+    integrate(dependent_rhs, DOPRI5, dm_y, 0.0, 1e-3, dependent_args(P, 10.0, 1.0, grid),
+              rtol=1e-6, atol=1e-6, max_steps=100, post=dependent_project if project else None)
+    _WARM.add(project)
+
+
+def _initial_dependent(model: DependentModel, x0, opts: SimOptions) -> np.ndarray:
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape == (8,):
+        if not np.all(np.isfinite(x0)):
+            raise ValueError("x0 contains non-finite values")
+        return model.from_reduced(x0[:4], x0[4:])
+    if x0.shape != (18,):
+        raise ValueError(
+            "x0 must have shape (8,) (y1, th1, th2, s and rates) or (18,) (dependent q, "
+            f"qdot) for a DependentModel, got shape {x0.shape}"
+        )
+    if not np.all(np.isfinite(x0)):
+        raise ValueError("x0 contains non-finite values")
+    if opts.project_initial:
+        return model.project(x0)
+    h = model.constraints(x0[:9])
+    hd = model.constraint_jacobian(x0[:9]) @ x0[9:]
+    err = max(float(np.max(np.abs(h))), float(np.max(np.abs(hd))))
+    if err > opts.consistency_tol:
+        raise ValueError(
+            f"x0 is not consistent with the constraints: max |h| = {np.max(np.abs(h)):.3e}, "
+            f"max |W^T qdot| = {np.max(np.abs(hd)):.3e} > consistency_tol = "
+            f"{opts.consistency_tol:g}; pass project_initial=True to project it, or give "
+            "reduced coordinates (shape (8,))"
+        )
+    return x0.copy()
+
+
+def _stats(run: Run, method: str, opts: SimOptions, **extra) -> SolverStats:
+    return SolverStats(method=method, nfev=run.nfev, nsteps=run.nsteps,
+                       n_rejected=run.n_rejected, wall_time_s=run.wall_time_s,
+                       message=run.message, t_reached=run.t_reached, rtol=opts.rtol,
+                       atol=opts.atol_given, max_step=opts.max_step, njev=run.njev,
+                       nlu=run.nlu, **extra)
+
+
+def _finish(run: Run, result: SimulationResult | None, opts: SimOptions) -> SimulationResult:
+    if run.status is not Status.SUCCESS:
+        raise SimulationError(
+            f"simulation failed at t = {run.t_reached:.6g} s of ({opts.t0}, {opts.t1}): "
+            f"{run.message}", run.t_reached, run.message, result)
+    return result
+
+
+def simulate(
+    model: DependentModel | CraneModel | LinearPlant,
+    t_span: tuple[float, float],
+    x0,
+    inputs=None,
+    *,
+    controller=None,
+    saturation: Mapping | None = None,
+    method: str = "auto",
+    rtol: float = 1e-8,
+    atol: float | Sequence[float] = 1e-8,
+    max_step: float = np.inf,
+    first_step: float | None = None,
+    t_eval=None,
+    stabilization: str | None = None,
+    alpha: float = 10.0,
+    beta: float = 1.0,
+    project_initial: bool = False,
+    consistency_tol: float = 1e-8,
+    projection_tol: float = 1e-12,
+    input_dt: float = 2e-3,
+    feedback: bool | None = None,
+    max_steps: int = 10_000_000,
+) -> SimulationResult:
+    """Simulate the dependent or the reduced model, open or closed loop.
+
+    Parameters
+    ----------
+    model : DependentModel, CraneModel or LinearPlant
+        The 9-coordinate model, or the reduced model (any ``lock_s``).
+    t_span : (float, float)
+        Start and end time [s].
+    x0 : array_like
+        Initial state. For a :class:`CraneModel`: its state (q, qd), shape (2n,). For a
+        :class:`DependentModel`: either reduced ``(y1, th1, th2, s, rates)`` (shape
+        (8,), mapped to a consistent dependent state) or dependent ``(q, qdot)``
+        (shape (18,)), which must satisfy the constraints (see ``consistency_tol``)
+        unless ``project_initial`` is True.
+    inputs : None, callable, dict or array_like, optional
+        ``(Fw1, Fw2, M, F)``: zero (None), constants (shape (4,)), a callable ``u(t)``
+        (open loop; vectorized over t if possible), a callable ``u(t, x)`` (closed loop;
+        ``x`` is the reduced state ``(y1, th1, th2, s, rates)``, or the
+        :class:`CraneModel`'s own state), or a dict ``{name: number or u_name(t)}``
+        with the missing inputs zero. With a ``controller``: the open-loop inputs
+        added to its commands (e.g. wave forces).
+    controller : StateFeedback or LQGController, optional
+        A continuous controller in the loop (see :mod:`crane_lti.simulation.feedback`);
+        the result then has the signal groups ``commands`` (and for LQG ``measured``,
+        ``controller_states``).
+    saturation : mapping, optional
+        With a controller: ``{input: max |u|}`` or ``{input: (lo, hi)}`` limits on the
+        absolute feedback of actuated inputs (before the open-loop inputs are added).
+    method : str, optional
+        One of :data:`~crane_lti.simulation.options.METHODS`: ``"dopri5"`` /
+        ``"dop853"`` compiled (dependent model, open loop, gridded inputs), a scipy
+        method with the exact inputs, or ``"auto"`` (``"dopri5"`` when it can, else
+        ``"RK45"``). See :mod:`crane_lti.simulation`.
+    rtol : float, optional
+        Relative tolerance (>= 100 eps).
+    atol : float or array_like, optional
+        Absolute tolerance (> 0), scalar or one per state.
+    max_step : float, optional
+        Largest step [s] (> 0, inf allowed).
+    first_step : float, optional
+        First step [s]; chosen automatically if omitted.
+    t_eval : array_like, optional
+        Output times inside ``t_span``, increasing; default: every accepted step.
+    stabilization : str, optional
+        Dependent model only: ``"baumgarte"`` (default), ``"projection"`` (no Baumgarte
+        terms; positions and velocities projected onto the constraint manifold after
+        every step and at every output time), ``"both"`` or ``"none"``.
+    alpha, beta : float, optional
+        Baumgarte parameters of (1.101) (defaults 10 and 1; >= 0).
+    project_initial : bool, optional
+        Project an inconsistent dependent x0 onto the constraints instead of raising.
+    consistency_tol : float, optional
+        Largest ``|h|`` and ``|W^T qdot|`` accepted in a dependent x0.
+    projection_tol : float, optional
+        Position tolerance ``max |h|`` of the projection.
+    input_dt : float, optional
+        Sampling interval of open-loop inputs for the compiled methods [s] (linear
+        interpolation in between, checked at the midpoints against ``INPUT_TOL``).
+    feedback : bool, optional
+        Force the callable ``inputs`` to be treated as ``u(t, x)`` (True) or ``u(t)``
+        (False); default: from its number of required arguments.
+    max_steps : int, optional
+        Step limit (accepted plus rejected where the solver tells; accepted for the
+        implicit scipy methods).
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    SimulationError
+        If the solver fails; with its message, the time reached and the partial result.
+    ValueError, TypeError
+        For a bad argument; the message names it and the accepted values.
+
+    Examples
+    --------
+    >>> from crane_lti.dependent import DependentModel
+    >>> from crane_lti.scenarios import seed_inputs, seed_initial_state
+    >>> dm = DependentModel()
+    >>> x0 = seed_initial_state()
+    >>> res = simulate(dm, (0.0, 10.0), x0, seed_inputs(), t_eval=np.arange(0.0, 10.5, 1.0))
+    >>> res.q.shape, res.lam.shape
+    ((11, 9), (11, 5))
+    """
+    dependent = isinstance(model, DependentModel)
+    if not (dependent or isinstance(model, CraneModel | LinearPlant)):
+        raise TypeError(
+            "model must be a DependentModel, a CraneModel or a LinearPlant, got "
+            f"{type(model).__name__}"
+        )
+    inp = Inputs(inputs, feedback)
+    loop = None
+    if controller is not None:
+        if inp.feedback:
+            raise ValueError("with a controller, inputs are open-loop inputs u(t) added to "
+                             "its commands; got a closed-loop u(t, x)")
+        loop = controller_loop(controller, model, saturation, inp.value, dependent)
+    elif saturation is not None:
+        raise ValueError("saturation applies to a controller's commands; pass controller=")
+    n_plant = 18 if dependent else 2 * model.n
+    n_extra = 0 if loop is None else loop.n_extra
+    opts = check_options(n_plant + n_extra, t_span, method=method, rtol=rtol, atol=atol,
+                         max_step=max_step, first_step=first_step, t_eval=t_eval,
+                         stabilization=stabilization, alpha=alpha, beta=beta,
+                         project_initial=project_initial, consistency_tol=consistency_tol,
+                         projection_tol=projection_tol, input_dt=input_dt, feedback=feedback,
+                         max_steps=max_steps)
+    if loop is not None and loop.lqg is None:  # a static feedback is a closed-loop input
+        def u_static(t, x):
+            return loop.command(x) + loop.d(t)
+
+        inp = Inputs(u_static, True)
+    closed = inp.feedback or n_extra > 0
+    if opts.method in COMPILED_METHODS and closed:
+        raise ValueError(
+            "closed-loop inputs u(t, x) need a scipy method "
+            f"({', '.join(SCIPY_METHODS)}); method={opts.method!r} takes open-loop inputs u(t)"
+        )
+    if dependent:
+        return _simulate_dependent(model, x0, inp, loop, opts)
+    return _simulate_reduced(model, x0, inp, loop, opts)
+
+
+def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimOptions):
+    x0d = _initial_dependent(model, x0, opts)
+    stab = opts.stabilization or "baumgarte"
+    project = stab in ("projection", "both")
+    a, b = (opts.alpha, opts.beta) if stab in ("baumgarte", "both") else (0.0, 0.0)
+    closed = inp.feedback or loop is not None
+    method = opts.method
+    auto = method == "auto"
+    if auto:
+        method = "RK45" if closed else "dopri5"
+    if project and method not in COMPILED_METHODS:
+        raise ValueError(
+            f"stabilization={stab!r} needs method='dopri5' or 'dop853' (projection after "
+            f"each step); got method={method!r}"
+        )
+    extra = dict(stabilization=stab, alpha=opts.alpha, beta=opts.beta)
+    P = model.kernel_params
+    grid = None
+    if method in COMPILED_METHODS:
+        _warmup(P, project)
+        grid = InputGrid(inp, opts.t0, opts.t1, opts.input_dt)
+        if grid.error > INPUT_TOL:
+            msg = (f"the inputs are not resolved by linear interpolation on a {grid.dt:.3g} s "
+                   f"grid: relative error {grid.error:.2e} > {INPUT_TOL:g} at the midpoints "
+                   "(a step or kink off the grid?)")
+            if not auto or project:
+                raise ValueError(msg + "; pass a smaller input_dt or a scipy method, e.g. "
+                                 "method='RK45' with max_step below the input's time scale")
+            method = "RK45"
+            extra["input_check"] = msg + "; ran scipy RK45 with exact inputs"
+            grid = None
+    if grid is not None:
+        opts_m = _with_method(opts, method)
+        run = run_compiled(dependent_rhs, dependent_project if project else None,
+                           dependent_args(P, a, b, grid, opts.projection_tol), x0d, opts_m)
+        U = grid.at(run.t)
+        extra.update(input_dt=grid.dt, input_interp_error=grid.error,
+                     projection_iterations=run.n_post)
+        Y, Xh = run.y, None
+    else:
+        n_e = 0 if loop is None else loop.n_extra
+
+        def plant(t, x, xh):
+            model_red = None
+            if closed:
+                model_red = np.empty(8)
+                _to_reduced(np.ascontiguousarray(x), model_red)
+            if loop is not None and loop.lqg is not None:
+                u = loop.command(model_red, xh) + loop.d(t)
+            elif inp.feedback:
+                u = inp.value(t, model_red)
+            else:
+                u = inp.value(t)
+            return u, model_red
+
+        def fun(t, z):
+            z = np.ascontiguousarray(z)
+            x, xh = z[:18], z[18:]
+            u, xr = plant(t, x, xh)
+            dz = np.empty(18 + n_e)
+            if not state_rhs(x, u, P, a, b, dz[:18]):
+                raise RHSFailure(f"singular or non-finite right-hand side at t={t}")
+            if n_e:
+                dz[18:] = loop.estimator_rate(xr, xh)
+            return dz
+
+        z0 = np.concatenate([x0d, np.zeros(n_e)])
+        run = run_scipy(fun, z0, method, opts)
+        Y, Xh = run.y[:, :18], (run.y[:, 18:] if n_e else None)
+        U = np.array([plant(t, y, xh)[0] for t, y, xh in
+                      zip(run.t, Y, run.y[:, 18:], strict=True)]).reshape(-1, 4)
+    Y = np.ascontiguousarray(Y)
+    Q = np.ascontiguousarray(Y[:, :9])
+    QD = np.ascontiguousarray(Y[:, 9:])
+    QDD, LAM, Hc, HD = _batch_eval(Q, QD, np.ascontiguousarray(U), P, a, b)
+    red = model.to_reduced(Y) if Y.shape[0] else np.empty((0, 8))
+    signals = {} if loop is None else loop.signals(run.t, red, Xh)
+    result = SimulationResult(t=run.t, q=Q, qdot=QD, qddot=QDD, coords=DEPENDENT_COORDS, u=U,
+                              reduced=red, model="dependent",
+                              stats=_stats(run, method, opts, **extra), params=model.params,
+                              lam=LAM, h=Hc, hdot=HD, signals=signals)
+    return _finish(run, result, opts)
+
+
+def _with_method(opts: SimOptions, method: str) -> SimOptions:
+    from dataclasses import replace
+
+    return replace(opts, method=method)
+
+
+def _simulate_reduced(model: CraneModel | LinearPlant, x0, inp: Inputs, loop,
+                      opts: SimOptions) -> SimulationResult:
+    if opts.stabilization is not None:
+        raise ValueError(
+            "stabilization applies to the DependentModel only; leave it None for a "
+            "CraneModel"
+        )
+    if opts.method in COMPILED_METHODS:
+        raise ValueError(
+            f"method={opts.method!r} (compiled) is for the DependentModel; for a CraneModel "
+            f"use one of {', '.join(SCIPY_METHODS)} (or 'auto')"
+        )
+    method = "RK45" if opts.method == "auto" else opts.method
+    n = model.n
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape != (2 * n,):
+        raise ValueError(
+            f"x0 must have shape ({2 * n},) (the states {', '.join(model.states)}) for this "
+            f"CraneModel, got shape {x0.shape}"
+        )
+    if not np.all(np.isfinite(x0)):
+        raise ValueError("x0 contains non-finite values")
+    n_e = 0 if loop is None else loop.n_extra
+
+    def u_of(t, x, xh):
+        if n_e:
+            return loop.command(x, xh) + loop.d(t)
+        return inp.value(t, x) if inp.feedback else inp.value(t)
+
+    def fun(t, z):
+        x, xh = z[:2 * n], z[2 * n:]
+        dx = model.state_derivative(x, u_of(t, x, xh))
+        return np.concatenate([dx, loop.estimator_rate(x, xh)]) if n_e else dx
+
+    run = run_scipy(fun, np.concatenate([x0, np.zeros(n_e)]), method, opts)
+    X, Xh = run.y[:, :2 * n], (run.y[:, 2 * n:] if n_e else None)
+    U = np.array([u_of(t, x, xh) for t, x, xh in zip(run.t, X, run.y[:, 2 * n:], strict=True)])
+    U = U.reshape(-1, len(model.inputs))
+    Q, QD = X[:, :n], X[:, n:]
+    QDD = model.accelerations(Q, QD, U) if Q.shape[0] else np.empty((0, n))
+    qf = model.full_coordinates(Q) if Q.shape[0] else np.empty((0, 4))
+    qdf = np.concatenate([QD, np.zeros((QD.shape[0], 4 - n))], axis=1)
+    signals = {} if loop is None else loop.signals(run.t, X, Xh)
+    result = SimulationResult(t=run.t, q=Q, qdot=QD, qddot=QDD, coords=model.coords, u=U,
+                              reduced=np.concatenate([qf, qdf], axis=1), model="reduced",
+                              stats=_stats(run, method, opts), params=model.params,
+                              signals=signals)
+    return _finish(run, result, opts)

@@ -1,0 +1,154 @@
+"""The checked options of one simulation, in one frozen object.
+
+:func:`check_options` turns the keyword arguments of
+:func:`crane_lti.simulation.simulate` into :class:`SimOptions` through
+:mod:`crane_lti.validation` (one message format); the run paths read only this.
+
+Extension points (issue "No silent wrong results"): a divergence envelope (capsize
+angle ``|th1|``, a range of ``s``, non-finite states, energy growth) and a wall-time
+limit belong here as further fields; the compiled path checks them between
+integrator calls (one call per chunk of the span, continuing with ``h_next``) and
+raises :class:`~crane_lti.errors.SimulationError` with the partial result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..validation import as_bool, as_float, as_int, check_names, check_span
+
+__all__ = ["METHODS", "STABILIZATIONS", "SCIPY_METHODS", "COMPILED_METHODS", "SimOptions",
+           "check_options"]
+
+#: Accepted values of ``method``.
+METHODS: tuple[str, ...] = ("auto", "dopri5", "dop853", "RK45", "DOP853", "Radau", "BDF",
+                            "LSODA")
+#: The compiled integrator's tableaus.
+COMPILED_METHODS: tuple[str, ...] = ("dopri5", "dop853")
+#: Methods run by scipy's solvers with the exact (Python) inputs.
+SCIPY_METHODS: tuple[str, ...] = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
+#: Accepted values of ``stabilization`` (dependent model only).
+STABILIZATIONS: tuple[str, ...] = ("baumgarte", "projection", "both", "none")
+
+
+@dataclass(frozen=True, eq=False)
+class SimOptions:
+    """Checked options of one simulation (see :func:`crane_lti.simulation.simulate`).
+
+    Attributes
+    ----------
+    t0, t1 : float
+        Time span [s].
+    method : str
+        One of :data:`METHODS`.
+    rtol : float
+        Relative tolerance.
+    atol : numpy.ndarray, shape (n_state,)
+        Absolute tolerances.
+    atol_given : float or list of float
+        ``atol`` as given (for the statistics).
+    max_step : float
+        Largest step [s].
+    first_step : float or None
+        First step [s].
+    t_eval : numpy.ndarray or None
+        Output times.
+    stabilization : str or None
+        Dependent model: one of :data:`STABILIZATIONS`.
+    alpha, beta : float
+        Baumgarte parameters.
+    project_initial : bool
+        Project an inconsistent dependent x0.
+    consistency_tol, projection_tol : float
+        Tolerances of the initial state check and of the projection.
+    input_dt : float
+        Input grid spacing of the compiled path [s].
+    feedback : bool or None
+        How to read a callable ``inputs``.
+    max_steps : int
+        Step limit (accepted plus rejected, where the solver tells).
+    """
+
+    t0: float
+    t1: float
+    method: str
+    rtol: float
+    atol: np.ndarray
+    atol_given: float | list
+    max_step: float
+    first_step: float | None
+    t_eval: np.ndarray | None
+    stabilization: str | None
+    alpha: float
+    beta: float
+    project_initial: bool
+    consistency_tol: float
+    projection_tol: float
+    input_dt: float
+    feedback: bool | None
+    max_steps: int
+
+
+def check_options(n_state: int, t_span, *, method, rtol, atol, max_step, first_step, t_eval,
+                  stabilization, alpha, beta, project_initial, consistency_tol,
+                  projection_tol, input_dt, feedback, max_steps) -> SimOptions:
+    """Check every option of :func:`crane_lti.simulation.simulate` once.
+
+    Parameters
+    ----------
+    n_state : int
+        Number of states (for ``atol``).
+    t_span : (float, float)
+        Time span [s].
+    method, rtol, atol, max_step, first_step, t_eval, stabilization : optional
+        See :func:`crane_lti.simulation.simulate`.
+    alpha, beta, project_initial, consistency_tol, projection_tol : optional
+        See :func:`crane_lti.simulation.simulate`.
+    input_dt, feedback, max_steps : optional
+        See :func:`crane_lti.simulation.simulate`.
+
+    Returns
+    -------
+    SimOptions
+
+    Raises
+    ------
+    ValueError, TypeError
+        Naming the argument and the accepted range.
+    """
+    check_names(method, METHODS, "method")
+    if stabilization is not None:
+        check_names(stabilization, STABILIZATIONS, "stabilization")
+    t0, t1 = check_span(t_span)
+    eps100 = 100 * np.finfo(float).eps
+    rtol = as_float(rtol, "rtol", low=eps100)
+    atol_arr = np.asarray(atol, dtype=float)
+    if atol_arr.ndim == 0:
+        atol_arr = np.full(n_state, as_float(atol, "atol", low=0.0, low_open=True))
+    if atol_arr.shape != (n_state,) or not np.all(np.isfinite(atol_arr)) or np.any(atol_arr <= 0):
+        raise ValueError(f"atol must be a number > 0 or {n_state} of them, got {atol!r}")
+    if t_eval is not None:
+        t_eval = np.asarray(t_eval, dtype=float)
+        if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
+            raise ValueError("t_eval must be a non-empty 1-D array of finite times")
+        if np.any(np.diff(t_eval) <= 0):
+            raise ValueError("t_eval must be strictly increasing")
+        if t_eval[0] < t0 or t_eval[-1] > t1:
+            raise ValueError(f"t_eval must lie within t_span = ({t0}, {t1})")
+    return SimOptions(
+        t0=t0, t1=t1, method=method, rtol=rtol, atol=atol_arr,
+        atol_given=atol if np.ndim(atol) == 0 else list(atol_arr),
+        max_step=as_float(max_step, "max_step", low=0.0, low_open=True, allow_inf=True),
+        first_step=None if first_step is None else as_float(first_step, "first_step", low=0.0,
+                                                            low_open=True),
+        t_eval=t_eval, stabilization=stabilization,
+        alpha=as_float(alpha, "alpha", low=0.0), beta=as_float(beta, "beta", low=0.0),
+        project_initial=as_bool(project_initial, "project_initial"),
+        consistency_tol=as_float(consistency_tol, "consistency_tol", low=0.0, low_open=True),
+        projection_tol=as_float(projection_tol, "projection_tol", low=0.0, low_open=True),
+        input_dt=as_float(input_dt, "input_dt", low=0.0, low_open=True),
+        feedback=None if feedback is None else as_bool(feedback, "feedback"),
+        max_steps=as_int(max_steps, "max_steps", low=1),
+    )
