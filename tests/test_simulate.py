@@ -6,17 +6,12 @@ import numpy as np
 import pytest
 
 from crane_lti.dependent import DependentModel
+from crane_lti.errors import SimulationError
 from crane_lti.geometry import Kinematics
 from crane_lti.nonlinear import CraneModel
-from crane_lti.scenarios import seed_inputs
-from crane_lti.simulate import (
-    SimulationError,
-    SimulationResult,
-    seed_initial_state,
-    seed_scenario_results,
-    seed_scenario_simulation,
-    simulate,
-)
+from crane_lti.report import seed_scenario_results
+from crane_lti.scenarios import seed_initial_state, seed_inputs, seed_scenario_simulation
+from crane_lti.simulation import SimulationResult, simulate
 
 T_EVAL = np.arange(0.0, 301.0, 1.0)
 TIGHT = dict(rtol=1e-11, atol=1e-11)
@@ -124,7 +119,7 @@ def test_constraint_drift_baumgarte_and_projection(dep_default, dep_projection, 
 
 
 def test_compare_stabilizations(x0):
-    from crane_lti.simulate import compare_stabilizations
+    from crane_lti.scenarios import compare_stabilizations
 
     table = compare_stabilizations(DependentModel(), (0.0, 100.0), x0, seed_inputs(),
                                    t_eval=np.arange(0.0, 101.0))

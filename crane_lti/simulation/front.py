@@ -194,7 +194,7 @@ def simulate(
             "model must be a DependentModel, a CraneModel or a LinearPlant, got "
             f"{type(model).__name__}"
         )
-    inp = Inputs(inputs, feedback)
+    inp = Inputs(inputs, feedback, "input" if controller is None else "disturbance input")
     loop = None
     if controller is not None:
         if inp.feedback:

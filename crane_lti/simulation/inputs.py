@@ -53,6 +53,8 @@ class Inputs:
     feedback : bool, optional
         Treat a callable as ``u(t, x)`` (True) or ``u(t)`` (False); default: from its
         number of required arguments.
+    what : str, optional
+        What the inputs are, in error messages (e.g. ``"disturbance input"``).
 
     Raises
     ------
@@ -60,7 +62,7 @@ class Inputs:
         For inputs of none of the accepted forms.
     """
 
-    def __init__(self, inputs, feedback: bool | None = None) -> None:
+    def __init__(self, inputs, feedback: bool | None = None, what: str = "input") -> None:
         self.const: np.ndarray | None = None
         self.fn: Callable | None = None
         self.parts: dict[int, float | Callable] | None = None
@@ -79,7 +81,7 @@ class Inputs:
                 feedback = ar == 2
             self.feedback = bool(feedback)
         elif isinstance(inputs, Mapping):
-            check_names(list(inputs), INPUTS, "input")
+            check_names(list(inputs), INPUTS, what)
             self.parts = {}
             for name, v in inputs.items():
                 self.parts[INPUTS.index(name)] = (

@@ -124,9 +124,11 @@ def check_options(n_state: int, t_span, *, method, rtol, atol, max_step, first_s
     t0, t1 = check_span(t_span)
     eps100 = 100 * np.finfo(float).eps
     rtol = as_float(rtol, "rtol", low=eps100)
+    if isinstance(atol, bool | np.bool_):
+        raise TypeError(f"atol must be a number > 0 or {n_state} of them, got {atol!r}")
     atol_arr = np.asarray(atol, dtype=float)
     if atol_arr.ndim == 0:
-        atol_arr = np.full(n_state, as_float(atol, "atol", low=0.0, low_open=True))
+        atol_arr = np.full(n_state, float(atol_arr))
     if atol_arr.shape != (n_state,) or not np.all(np.isfinite(atol_arr)) or np.any(atol_arr <= 0):
         raise ValueError(f"atol must be a number > 0 or {n_state} of them, got {atol!r}")
     if t_eval is not None:
