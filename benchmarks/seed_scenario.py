@@ -1,9 +1,15 @@
 """Wall time of the seed scenario (section 1.7): our simulator against plain references.
 
-Three runs of the same 300 s scenario at the same tolerances:
+Runs of the same 300 s scenario (dependent model, Baumgarte alpha = 10, beta = 1):
 
-* ours: ``crane_lti.simulate.simulate`` on the dependent model (compiled
-  Dormand-Prince loop, Baumgarte alpha = 10, beta = 1);
+* today: the compiled Dormand-Prince 5(4) loop at rtol = atol = 1e-8 with the former
+  right-hand side (dense LU of the 14 x 14 system (1.104)), i.e. the method before
+  the simulation core was split (83,876 evaluations);
+* the two levers, measured separately and together: the cheaper right-hand side
+  (the 5 x 5 Schur complement of the block-diagonal mass matrix,
+  :func:`crane_lti.dependent.state_rhs`) and fewer evaluations (DOP853);
+* ours: ``crane_lti.simulation.simulate(..., method="dop853")`` at the loosest
+  tolerance of :data:`OURS_TOLS` whose error is at most 1e-6 (both levers);
 * plain: the same equations written out below, directly, as a
   ``scipy.integrate.solve_ivp`` right-hand side (RK45) with ``np.linalg.solve`` on the
   14 x 14 system and no precomputation - an independent transcription of the report's
@@ -11,9 +17,11 @@ Three runs of the same 300 s scenario at the same tolerances:
 * iosys: ``control.input_output_response`` on the reduced model
   (``CraneModel().to_iosys()``).
 
-Accuracy: ours and plain are compared with a tight-tolerance run (DOP853,
-rtol = atol = 1e-11, exact inputs). Wall times are of the simulation only, after any
-one-time compilation. The last line printed is one JSON object.
+Accuracy: every run is compared with a tight-tolerance run (compiled DOP853,
+rtol = atol = 1e-11): error = max over time of |difference| divided by the
+coordinate's range over the run, worst of y1, th1, th2 (unwrapped), s. Wall times are
+of the integration only, after one-time compilation, best of :data:`REPEAT` runs. The
+last line printed is one JSON object.
 
 Run: ``python benchmarks/seed_scenario.py``.
 """
@@ -24,19 +32,51 @@ import json
 import time
 
 import numpy as np
+from numba import njit
 from scipy.integrate import solve_ivp
 
-from crane_lti.dependent import DependentModel
+from crane_lti.dependent import DependentModel, _solve_state_dense
 from crane_lti.nonlinear import CraneModel
 from crane_lti.params import CraneParams
-from crane_lti.scenarios import seed_inputs
-from crane_lti.simulate import seed_initial_state, simulate
+from crane_lti.scenarios import seed_initial_state, seed_inputs
+from crane_lti.simulation import DOP853, DOPRI5, InputGrid, Inputs, integrate, simulate
+from crane_lti.simulation.inputs import interp_inputs
+from crane_lti.simulation.rhs import dependent_args, dependent_rhs
 
 T_END = 300.0
 T_EVAL = np.arange(0.0, T_END + 1.0, 1.0)
 RTOL = 1e-8
 ATOL = 1e-8
 ALPHA, BETA = 10.0, 1.0
+#: Tolerances tried for ours (DOP853), loosest first.
+OURS_TOLS = (1e-6, 1e-7, 1e-8)
+#: Timed repetitions (best of).
+REPEAT = 3
+
+
+@njit(cache=True)
+def rhs_dense_kkt(t, y, args, dy):
+    """The former right-hand side: a dense LU of the 14 x 14 system per evaluation."""
+    u = args[7]
+    interp_inputs(t, args[3], args[4], args[5], u)
+    qdd = np.empty(9)
+    lam = np.empty(5)
+    ok = _solve_state_dense(y[:9], y[9:], u, args[0], args[1], args[2], qdd, lam)
+    dy[:9] = y[9:]
+    dy[9:] = qdd
+    return ok
+
+
+def timed(rhs, tab, x0, args, tol):
+    """Best-of-REPEAT wall time of one compiled run, and the run."""
+    best, res = np.inf, None
+    for _ in range(REPEAT):
+        tic = time.perf_counter()
+        res = integrate(rhs, tab, x0, 0.0, T_END, args, rtol=tol, atol=tol, t_eval=T_EVAL)
+        best = min(best, time.perf_counter() - tic)
+        if res.status != 0:
+            raise RuntimeError(f"run failed: {res.status.message}")
+    return best, res
 
 
 # ------------------------------------------------------------------ plain reference
@@ -143,14 +183,54 @@ def main() -> dict:
     x0r = seed_initial_state(params)
     x0 = dm.from_reduced(x0r[:4], x0r[4:])
     u = seed_inputs()
+    grid = InputGrid(Inputs(u), 0.0, T_END, 2e-3)
+    args = dependent_args(dm.kernel_params, ALPHA, BETA, grid)
 
     # warm-up (compilation or cache load), not timed
-    simulate(dm, (0.0, 1.0), x0r, u)
+    for rhs in (dependent_rhs, rhs_dense_kkt):
+        for tab in (DOPRI5, DOP853):
+            integrate(rhs, tab, x0, 0.0, 1.0, args, rtol=1e-6, atol=1e-6, t_eval=[1.0])
 
-    ours = simulate(dm, (0.0, T_END), x0r, u, t_eval=T_EVAL, rtol=RTOL, atol=ATOL)
-    ours_wall = ours.stats["wall_time_s"]
-    print(f"ours  (compiled dopri5): {ours_wall:8.3f} s, {ours.stats['nfev']} RHS evaluations, "
-          f"{ours.stats['nsteps']} steps, max |h| = {ours.max_abs_h:.2e}")
+    tight = simulate(dm, (0.0, T_END), x0r, u, t_eval=T_EVAL, method="dop853", rtol=1e-11,
+                     atol=1e-11)
+    red_t = tight.reduced[:, :4]
+    scale = np.ptp(red_t, axis=0)
+
+    def error(Y):
+        return float(np.max(np.abs(dm.to_reduced(np.ascontiguousarray(Y))[:, :4] - red_t)
+                            / scale))
+
+    rows = {}
+    for label, rhs, tab, tol in (
+        ("today: DP5, dense KKT, 1e-8", rhs_dense_kkt, DOPRI5, 1e-8),
+        ("KKT lever: DP5, Schur, 1e-8", dependent_rhs, DOPRI5, 1e-8),
+        *[(f"order lever: DOP853, dense KKT, {t:g}", rhs_dense_kkt, DOP853, t)
+          for t in OURS_TOLS],
+        *[(f"both: DOP853, Schur, {t:g}", dependent_rhs, DOP853, t) for t in OURS_TOLS],
+    ):
+        wall, res = timed(rhs, tab, x0, args, tol)
+        rows[label] = dict(wall_s=wall, nfev=res.nfev, nsteps=res.nsteps,
+                           n_rejected=res.n_rejected, error=error(res.y), tol=tol)
+    today = rows["today: DP5, dense KKT, 1e-8"]
+    print(f"{'run':38s} {'wall [s]':>9s} {'x today':>8s} {'RHS evals':>10s} {'error':>9s}")
+    for label, r in rows.items():
+        print(f"{label:38s} {r['wall_s']:9.4f} {today['wall_s'] / r['wall_s']:8.2f} "
+              f"{r['nfev']:10d} {r['error']:9.2e}")
+    ok = [t for t in OURS_TOLS if rows[f"both: DOP853, Schur, {t:g}"]["error"] <= 1e-6]
+    tol = ok[0] if ok else OURS_TOLS[-1]
+    ours = simulate(dm, (0.0, T_END), x0r, u, t_eval=T_EVAL, method="dop853", rtol=tol,
+                    atol=tol)
+    ours_wall = rows[f"both: DOP853, Schur, {tol:g}"]["wall_s"]
+    err_ours = float(np.max(np.abs(ours.reduced[:, :4] - red_t) / scale))
+    equal = [t for t in OURS_TOLS
+             if rows[f"both: DOP853, Schur, {t:g}"]["error"] <= today["error"]]
+    print(f"ours: simulate(method='dop853', rtol=atol={tol:g}): {ours_wall:.4f} s, "
+          f"{ours.stats.nfev} RHS evaluations, error {err_ours:.2e}, max |h| = "
+          f"{ours.max_abs_h:.2e}; {today['wall_s'] / ours_wall:.2f}x faster than today")
+    if equal:
+        r = rows[f"both: DOP853, Schur, {equal[0]:g}"]
+        print(f"at today's error ({today['error']:.2e}): DOP853, Schur, {equal[0]:g}: "
+              f"{r['wall_s']:.4f} s, {today['wall_s'] / r['wall_s']:.2f}x faster than today")
 
     u_scalar = lambda t: u(t)  # noqa: E731  (the scenario's own callable, per call)
     rhs = plain_rhs_factory(params, u_scalar)
@@ -159,17 +239,9 @@ def main() -> dict:
     plain_wall = time.perf_counter() - tic
     if plain.status != 0:
         raise RuntimeError(f"plain reference failed: {plain.message}")
-    print(f"plain (solve_ivp RK45):  {plain_wall:8.3f} s, {plain.nfev} RHS evaluations")
-
-    tight = simulate(dm, (0.0, T_END), x0r, u, t_eval=T_EVAL, method="DOP853", rtol=1e-11,
-                     atol=1e-11)
-    red_t = tight.reduced[:, :4]
-    scale = np.ptp(red_t, axis=0)
-    err_ours = float(np.max(np.abs(ours.reduced[:, :4] - red_t) / scale))
-    plain_red = dm.to_reduced(np.ascontiguousarray(plain.y.T))[:, :4]
-    err_plain = float(np.max(np.abs(plain_red - red_t) / scale))
-    print(f"error against a tight run (DOP853, 1e-11), relative to range: ours {err_ours:.2e}, "
-          f"plain {err_plain:.2e}")
+    err_plain = error(plain.y.T)
+    print(f"plain (solve_ivp RK45, 1e-8): {plain_wall:8.3f} s, {plain.nfev} RHS evaluations, "
+          f"error {err_plain:.2e}")
 
     import control
 
@@ -186,17 +258,24 @@ def main() -> dict:
 
     ratio_plain = plain_wall / ours_wall
     ratio_iosys = iosys_wall / ours_wall
-    print(f"speed-up: {ratio_plain:.1f}x over plain, {ratio_iosys:.1f}x over iosys")
+    print(f"speed-up: {ratio_plain:.1f}x over plain, {ratio_iosys:.1f}x over iosys, "
+          f"{today['wall_s'] / ours_wall:.2f}x over today")
     out = {
         "ours_wall_s": ours_wall,
         "plain_wall_s": plain_wall,
         "iosys_wall_s": iosys_wall,
+        "today_wall_s": today["wall_s"],
         "ratio_plain": ratio_plain,
         "ratio_iosys": ratio_iosys,
-        "rhs_evals": int(ours.stats["nfev"]),
+        "ratio_today": today["wall_s"] / ours_wall,
+        "rhs_evals": int(ours.stats.nfev),
+        "today_rhs_evals": int(today["nfev"]),
         "max_abs_h": ours.max_abs_h,
-        "err_ours_vs_tight": err_ours,
+        "error_vs_tight": err_ours,
+        "today_error_vs_tight": today["error"],
         "err_plain_vs_tight": err_plain,
+        "method": f"dop853, Schur-complement KKT, rtol=atol={tol:g}",
+        "levers": {k: {kk: v for kk, v in r.items()} for k, r in rows.items()},
     }
     print(json.dumps(out))
     return out

@@ -30,7 +30,7 @@ from .equilibria import (
     solve_equilibrium,
     trim,
 )
-from .errors import ConvergenceError, NotAnEquilibriumError
+from .errors import ConvergenceError, NotAnEquilibriumError, SimulationError
 from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .inverse import (
     SampledMotion,
@@ -55,7 +55,6 @@ from .modal import (
 )
 from .nonlinear import CraneModel
 from .params import CraneParams
-from .errors import SimulationError
 from .report import seed_scenario_results
 from .scenarios import compare_stabilizations, seed_initial_state, seed_scenario_simulation
 from .simulation import SimulationResult, SolverStats, simulate

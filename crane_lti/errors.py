@@ -18,7 +18,14 @@ class NotAnEquilibriumError(ValueError):
 
 
 class SimulationError(ConvergenceError):
-    """The integrator failed; no (truncated) result is returned.
+    """The integrator failed; no (truncated) result is returned as a success.
+
+    Parameters
+    ----------
+    message : str
+        What failed, where (time) and why.
+    t_reached, solver_message, partial
+        As the attributes.
 
     Attributes
     ----------

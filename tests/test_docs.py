@@ -1,6 +1,7 @@
 """Every public function and method documents each of its parameters (numpydoc)."""
 
 import inspect
+import re
 
 import pytest
 
@@ -43,5 +44,22 @@ def test_every_parameter_is_documented(name, doc_owner, func):
         return
     section = "Attributes" if inspect.isclass(doc_owner) else "Parameters"
     assert section in doc or "Parameters" in doc, f"{name}: no {section} section"
-    missing = [p for p in params if p not in doc]
+    if inspect.isclass(doc_owner):  # inherited fields are documented by the base classes
+        doc = "\n".join(inspect.getdoc(k) or "" for k in doc_owner.__mro__
+                         if k.__module__.startswith("crane_lti"))
+    missing = [p for p in params if not documents(doc, p)]
     assert not missing, f"{name}: parameters not documented: {missing}"
+
+
+def documents(doc: str, name: str) -> bool:
+    """Whether a numpydoc line ``name : type`` (or ``a, name : type``) documents name."""
+    other = r"\*{0,2}\w+"
+    pat = (rf"^\s*(?:{other}\s*,\s*)*\*{{0,2}}{re.escape(name)}(?:\s*,\s*{other})*"
+           rf"\s*(?::|$)")
+    return re.search(pat, doc, flags=re.M) is not None
+
+
+def test_documents_matches_parameter_lines_only():
+    doc = "Parameters\n----------\nalpha, beta : float\n    The rtol of x.\n**options\n"
+    assert documents(doc, "alpha") and documents(doc, "beta") and documents(doc, "options")
+    assert not documents(doc, "rtol") and not documents(doc, "x") and not documents(doc, "al")
