@@ -1,0 +1,188 @@
+"""The simulation core: result and statistics types, limits, closed loops, kernels."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import crane_lti as cl
+import crane_lti.controllers as ct
+from crane_lti.dependent import (
+    PARAM_LAYOUT,
+    Slot,
+    _solve_state,
+    _solve_state_dense,
+    kernel_parameters,
+)
+from crane_lti.errors import SimulationError
+from crane_lti.scenarios import seed_initial_state, seed_inputs
+from crane_lti.simulation import (
+    DOP853,
+    InputGrid,
+    SolverStats,
+    Status,
+    dependent_args,
+    dependent_rhs,
+    integrate,
+    simulate,
+)
+
+DM = cl.DependentModel()
+
+
+@pytest.fixture(scope="module")
+def short():
+    return simulate(DM, (0.0, 2.0), seed_initial_state(), seed_inputs(), t_eval=[0.0, 1.0, 2.0])
+
+
+def test_result_is_frozen_compares_by_identity_and_unpacks(short):
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        short.t = None
+    assert short != dataclasses.replace(short) and short == short
+    t, q = short
+    assert t is short.t and q is short.q
+    st = short.stats
+    assert isinstance(st, SolverStats)
+    assert st.method == "dopri5" and st.t_reached == 2.0 and st.n_rejected >= 0
+    assert st["nrejected"] == st.n_rejected and "nfev" in st and st.get("bogus") is None
+    assert st.nfev == 2 + 6 * (st.nsteps + st.n_rejected)  # 6 new stages per attempt
+    with pytest.raises(ValueError, match="unknown solver statistic"):
+        st["bogus"]
+
+
+def test_max_steps_on_every_path_with_partial_result():
+    x0 = seed_initial_state()
+    for model, method in ((DM, "dopri5"), (DM, "dop853"), (DM, "RK45"), (cl.CraneModel(), "RK45"),
+                          (cl.CraneModel(), "Radau")):
+        with pytest.raises(SimulationError, match="maximum number of steps") as e:
+            simulate(model, (0.0, 300.0), x0, seed_inputs(), method=method, max_steps=20)
+        err = e.value
+        assert 0.0 < err.t_reached < 300.0 and np.isfinite(err.t_reached)
+        part = err.partial
+        assert part.stats.t_reached == err.t_reached and part.t[-1] == err.t_reached
+        assert part.stats.nsteps + (part.stats.n_rejected or 0) == 20
+
+
+def test_t_eval_bounds_memory_on_scipy_path():
+    r = simulate(cl.CraneModel(), (0.0, 30.0), seed_initial_state(), seed_inputs(),
+                 t_eval=[0.0, 15.0, 30.0], method="DOP853")
+    assert r.t.tolist() == [0.0, 15.0, 30.0] and r.stats.nsteps > 3
+    assert r.stats.n_rejected is not None
+
+
+def test_dop853_compiled_equals_scipy_dop853_on_the_dependent_model():
+    """Exact inputs on both sides (constant): the compiled and scipy runs agree."""
+    x0 = seed_initial_state()
+    u = [5e7, 5e7, 8e7, 1e7]
+    te = np.linspace(0.0, 20.0, 21)
+    a = simulate(DM, (0.0, 20.0), x0, u, method="dop853", t_eval=te, rtol=1e-9, atol=1e-9)
+    b = simulate(DM, (0.0, 20.0), x0, u, method="DOP853", t_eval=te, rtol=1e-9, atol=1e-9)
+    assert a.stats.nsteps == b.stats.nsteps and a.stats.n_rejected == b.stats.n_rejected
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-9)
+
+
+def test_held_input_segments_continue_the_step_size():
+    """The sampled-data interface: one integrate call per hold period."""
+    x0 = DM.from_reduced(seed_initial_state()[:4])
+    u = np.array([5e7, 5e7, 8e7, 1e7])
+    one = integrate(dependent_rhs, DOP853, x0, 0.0, 5.0,
+                    dependent_args(DM.kernel_params, 10.0, 1.0, InputGrid.constant(u, 0, 5)),
+                    rtol=1e-10, atol=1e-10, t_eval=[5.0])
+    y, h, steps = x0, None, 0
+    for k in range(10):
+        grid = InputGrid.constant(u, 0.5 * k, 0.5 * (k + 1))
+        r = integrate(dependent_rhs, DOP853, y, 0.5 * k, 0.5 * (k + 1),
+                      dependent_args(DM.kernel_params, 10.0, 1.0, grid), rtol=1e-10, atol=1e-10,
+                      t_eval=[0.5 * (k + 1)], first_step=h)
+        assert r.status is Status.SUCCESS and r.t_end == 0.5 * (k + 1)
+        y, h, steps = r.y_end, r.h_next, steps + r.nsteps
+    np.testing.assert_allclose(y, one.y[-1], rtol=0, atol=1e-7 * np.abs(one.y[-1]).max())
+    assert steps < 2 * one.nsteps + 10
+
+
+def test_schur_complement_solve_equals_dense_solve():
+    rng = np.random.default_rng(1)
+    P = DM.kernel_params
+    for _ in range(20):
+        x = DM.from_reduced(rng.normal([0, 0, 0.3, 20], [1, 0.2, 1, 2]), rng.normal(size=4))
+        x[:9] += 1e-4 * rng.normal(size=9)
+        u = rng.normal(size=4) * [1e8, 1e8, 1e8, 1e7]
+        a, la, b, lb = np.empty(9), np.empty(5), np.empty(9), np.empty(5)
+        assert _solve_state(x[:9], x[9:], u, P, 10.0, 1.0, a, la)
+        assert _solve_state_dense(x[:9], x[9:], u, P, 10.0, 1.0, b, lb)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max())
+        np.testing.assert_allclose(la, lb, rtol=1e-9, atol=1e-9 * np.abs(lb).max())
+
+
+def test_kernel_parameter_layout_is_one_table():
+    p = cl.CraneParams()
+    v = kernel_parameters(p)
+    assert v.size == len(PARAM_LAYOUT) == len(Slot)
+    assert [s.name for s in Slot] == [row[0] for row in PARAM_LAYOUT]
+    assert v[Slot.ML] == p.mL and v[Slot.SREST] == p.l2 + p.l4
+    from crane_lti.geometry import body_offsets
+
+    off = body_offsets(p)
+    assert (v[Slot.A2X], v[Slot.A2Y]) == off["A2"][1] and (v[Slot.PX], v[Slot.PY]) == off["P"][1]
+
+
+def test_potential_energy_matches_reduced_model_energy():
+    """V of the dependent model equals the reduced model's V (same offsets) up to a constant."""
+    rng = np.random.default_rng(2)
+    qs = rng.normal([0, 0, 0.3, 20], [0.5, 0.1, 0.5, 1], size=(5, 4))
+    x = DM.from_reduced(qs)
+    V = DM.potential_energy(x[:, :9])
+    # finite differences of V along the reduced coordinates equal the static generalized force
+    cm = cl.CraneModel()
+    for q in qs[:2]:
+        e = 1e-6
+        grad = [(DM.potential_energy(DM.from_reduced(q + e * d)[:9])
+                 - DM.potential_energy(DM.from_reduced(q - e * d)[:9])) / (2 * e)
+                for d in np.eye(4)]
+        np.testing.assert_allclose(grad, cm.static_force(q), rtol=1e-6,
+                                   atol=1e-6 * np.abs(cm.static_force(q)).max())
+    assert V.shape == (5,)
+
+
+@pytest.fixture(scope="module")
+def lqg_setup():
+    model = cl.CraneModel()
+    eq = cl.nearest(cl.find_equilibria(model), seed_initial_state()[:4])
+    lin = cl.linearize(model, eq.q)
+    c = ct.lqg(lin, outputs=("y1", "th1", "th2"))
+    x1 = lin.x0()
+    x1[lin.states.index("th2")] += 2e-3
+    return model, lin, c, x1
+
+
+def test_lqg_runs_on_the_dependent_model_through_the_core(lqg_setup):
+    model, lin, c, x1 = lqg_setup
+    t = np.linspace(0.0, 20.0, 41)
+    red = simulate(model, (0.0, 20.0), x1, {"Fw1": 5e4}, controller=c, t_eval=t,
+                   atol=1e-10)
+    dep = simulate(DM, (0.0, 20.0), x1, {"Fw1": 5e4}, controller=c, t_eval=t, atol=1e-10)
+    swing = np.abs(red.reduced[:, :4] - lin.x0()[:4]).max(axis=0)
+    assert np.all(np.abs(dep.reduced[:, :4] - red.reduced[:, :4]).max(axis=0) <= 1e-5 * swing)
+    for r in (red, dep):
+        assert set(r.signals) == {"commands", "measured", "controller_states"}
+        assert "xhat_th2" in r.names() and "th2_meas" in r.names() and "M_cmd" in r.names()
+        np.testing.assert_allclose(r["th2_meas"], r["th2"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(r["M"], r["M_cmd"], rtol=1e-12, atol=1e-6)
+    np.testing.assert_allclose(dep["xhat_th2"], red["xhat_th2"], rtol=0,
+                               atol=1e-5 * np.abs(red["xhat_th2"]).max())
+    # the legacy view is the same run
+    legacy = ct.simulate_closed_loop(DM, c, x1, (0.0, 20.0), {"Fw1": 5e4}, t_eval=t)
+    np.testing.assert_allclose(legacy.x_hat, dep.signals["controller_states"].values,
+                               rtol=0, atol=1e-9 * np.abs(legacy.x_hat).max())
+
+
+def test_controller_argument_checks(lqg_setup):
+    model, lin, c, x1 = lqg_setup
+    with pytest.raises(ValueError, match="saturation applies to a controller"):
+        simulate(model, (0.0, 1.0), x1, saturation={"M": 1.0})
+    with pytest.raises(ValueError, match="closed-loop u"):
+        simulate(model, (0.0, 1.0), x1, lambda t, x: np.zeros(4), controller=c)
+    with pytest.raises(ValueError, match="closed-loop inputs"):
+        simulate(DM, (0.0, 1.0), x1, controller=c.regulator, method="dop853")
+    with pytest.raises(TypeError, match="controller must be"):
+        simulate(model, (0.0, 1.0), x1, controller="lqr")
