@@ -51,7 +51,7 @@ ALPHA, BETA = 10.0, 1.0
 #: Tolerances tried for ours (DOP853), loosest first.
 OURS_TOLS = (1e-6, 1e-7, 1e-8)
 #: Timed repetitions (best of).
-REPEAT = 3
+REPEAT = 5
 
 
 @njit(cache=True)

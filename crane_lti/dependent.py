@@ -43,7 +43,8 @@ force pair along ``e(th2)`` between CM2 and CM3 (rate ``sdot = e(th2) . (v_CM3 -
 as in (1.83)), the rotational damper dt and the motor torque M between boat and arm.
 
 All per-state kernels are compiled with numba (``cache=True``); the integrator of
-:mod:`crane_lti.simulate` calls them directly. :class:`DependentModel` is the Python
+:mod:`crane_lti.simulation` calls them directly (:func:`state_rhs` is the
+compiled right-hand-side interface). :class:`DependentModel` is the Python
 face: batches, names, consistent initial conditions, maps to and from
 ``(y1, th1, th2, s)``.
 """

@@ -168,20 +168,26 @@ def _no_post(y, args):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _combine(K, coef, s, y, h, out):
+def _combine(K, coef, s, y, h, out, tmp):
     """out = y + h * sum_{j<s} coef[j] K[j], summed by BLAS as scipy's ``rk_step``."""
-    dy = np.dot(K[:s].T, np.ascontiguousarray(coef[:s])) * h
+    np.dot(K[:s].T, coef[:s], tmp)
     for i in range(y.shape[0]):
-        out[i] = y[i] + dy[i]
+        out[i] = y[i] + tmp[i] * h
 
 
 @njit(cache=True)
-def _error_norm(tab, K, h, scale):
+def _error_norm(tab, K, h, scale, err5, err3):
     # the operations of RungeKutta._estimate_error_norm / DOP853._estimate_error_norm
+    n = scale.shape[0]
+    np.dot(K.T, tab.E, err5)
     if tab.kind == 0:
-        return _norm(np.dot(K.T, tab.E) * h / scale)
-    err5 = np.dot(K.T, tab.E) / scale
-    err3 = np.dot(K.T, tab.E3) / scale
+        for i in range(n):
+            err5[i] = err5[i] * h / scale[i]
+        return _norm(err5)
+    np.dot(K.T, tab.E3, err3)
+    for i in range(n):
+        err5[i] /= scale[i]
+        err3[i] /= scale[i]
     e5 = np.sqrt(np.dot(err5, err5)) ** 2
     e3 = np.sqrt(np.dot(err3, err3)) ** 2
     if e5 == 0.0 and e3 == 0.0:
@@ -190,7 +196,7 @@ def _error_norm(tab, K, h, scale):
 
 
 @njit(cache=True)
-def _dense(tab, rhs, args, KX, t, y, ynew, fnew, h, theta, out, F, ytmp):
+def _dense(tab, rhs, args, KX, t, y, ynew, fnew, h, theta, out, F):
     """Dense output at t + theta h into out (KX holds the step's stages)."""
     n = y.shape[0]
     if tab.kind == 0:
@@ -214,14 +220,14 @@ def _dense(tab, rhs, args, KX, t, y, ynew, fnew, h, theta, out, F, ytmp):
 
 
 @njit(cache=True)
-def _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, h, F, ytmp):
+def _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, h, F, ytmp, tmp):
     """Extra stages and the interpolant of a DOP853 step; returns evaluations or -1."""
     n = y.shape[0]
     ns = tab.A.shape[0] + 1
     nev = 0
     for m in range(tab.A_extra.shape[0]):
         s = ns + m
-        _combine(KX, tab.A_extra[m], s, y, h, ytmp)
+        _combine(KX, tab.A_extra[m], s, y, h, ytmp, tmp)
         ok = rhs(t + tab.C_extra[m] * h, ytmp, args, KX[s])
         nev += 1
         if not ok:
@@ -254,6 +260,8 @@ def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, m
     ynew = np.empty(n)
     fnew = np.empty(n)
     scale = np.empty(n)
+    tmp = np.empty(n)
+    tmp2 = np.empty(n)
     dense = t_eval.shape[0] > 0
     cap = t_eval.shape[0] if dense else 1024
     T_out = np.empty(cap)
@@ -332,14 +340,14 @@ def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, m
             h = abs(hs)
             bad = False
             for s in range(1, ns):
-                _combine(K, tab.A[s], s, y, hs, ytmp)
+                _combine(K, tab.A[s], s, y, hs, ytmp, tmp)
                 ok = rhs(t + tab.C[s] * hs, ytmp, args, K[s])
                 nfev += 1
                 if not ok:
                     bad = True
                     break
             if not bad:
-                _combine(K, tab.B, ns, y, hs, ynew)
+                _combine(K, tab.B, ns, y, hs, ynew, tmp)
                 ok = rhs(t + hs, ynew, args, K[ns])
                 nfev += 1
                 bad = not ok
@@ -348,7 +356,7 @@ def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, m
             else:
                 for i in range(n):
                     scale[i] = atol[i] + max(abs(y[i]), abs(ynew[i])) * rtol
-                err = _error_norm(tab, K, hs, scale)
+                err = _error_norm(tab, K, hs, scale, tmp, tmp2)
             if err < 1.0:
                 if err == 0.0:
                     factor = 10.0
@@ -369,14 +377,14 @@ def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, m
             fnew[i] = K[ns, i]
         if dense and i_eval < t_eval.shape[0] and t_eval[i_eval] <= t_new:
             if tab.kind == 1:
-                nev = _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, hs, F, ytmp)
+                nev = _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, hs, F, ytmp, tmp)
                 if nev < 0:
                     status = 2
                     break
                 nfev += nev
             while i_eval < t_eval.shape[0] and t_eval[i_eval] <= t_new:
                 theta = (t_eval[i_eval] - t) / hs
-                _dense(tab, rhs, args, KX, t, y, ynew, fnew, hs, theta, Y_out[n_out], F, ytmp)
+                _dense(tab, rhs, args, KX, t, y, ynew, fnew, hs, theta, Y_out[n_out], F)
                 T_out[n_out] = t_eval[i_eval]
                 if use_post:
                     if post(Y_out[n_out], args) < 0:
