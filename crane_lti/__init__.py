@@ -1,5 +1,6 @@
 """crane_lti: control design and linear analysis of a floating telescopic crane."""
 
+from ._simulate_module import install as _install_simulate_module
 from .controllers import (
     MAX_DEVIATION,
     ClosedLoopResult,
@@ -131,3 +132,5 @@ __all__ = [
     "undamped_modes",
 ]
 __version__ = "0.1.0"
+
+_install_simulate_module()  # the deprecated module path crane_lti.simulate

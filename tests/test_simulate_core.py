@@ -186,3 +186,15 @@ def test_controller_argument_checks(lqg_setup):
         simulate(DM, (0.0, 1.0), x1, controller=c.regulator, method="dop853")
     with pytest.raises(TypeError, match="controller must be"):
         simulate(model, (0.0, 1.0), x1, controller="lqr")
+
+
+def test_former_module_path_is_deprecated_without_shadowing_the_function():
+    with pytest.warns(DeprecationWarning, match="crane_lti.simulation"):
+        from crane_lti.simulate import simulate as old
+    assert old is cl.simulate and callable(cl.simulate)
+    import crane_lti.simulate  # noqa: F401
+
+    assert cl.simulate is simulate
+    with pytest.warns(DeprecationWarning, match="crane_lti.scenarios"):
+        from crane_lti.simulate import seed_initial_state as s0
+    assert s0 is seed_initial_state
