@@ -36,8 +36,14 @@ def test_lqr_on_dependent_model_matches_reduced_and_keeps_constraints(design):
     assert np.allclose(full.u[t >= 5.0], u_fb[t >= 5.0], rtol=1e-9, atol=1e-3)
 
 
-def test_lqg_is_refused_on_the_dependent_model(design):
-    _, lin, _ = design
+def test_lqg_runs_on_the_dependent_model(design):
+    """Formerly refused; LQG now runs through the one core on the full crane too."""
+    model, lin, _ = design
     ctrl = cl.lqg(lin, outputs=("y1", "th1", "th2"))
-    with pytest.raises(ValueError, match="LQG controller is simulated on the reduced models"):
-        cl.simulate_closed_loop(cl.DependentModel(), ctrl, lin.x0(), (0.0, 1.0))
+    x1 = lin.x0()
+    x1[lin.states.index("th2")] += 1e-3
+    t = np.linspace(0.0, 1.0, 11)
+    full = cl.simulate_closed_loop(cl.DependentModel(), ctrl, x1, (0.0, 1.0), t_eval=t)
+    red = cl.simulate_closed_loop(model, ctrl, x1, (0.0, 1.0), t_eval=t)
+    assert np.abs(full.x - red.x).max() <= 1e-6 * np.abs(red.x - lin.x0()).max()
+    assert np.abs(full.x_hat - red.x_hat).max() <= 1e-6 * np.abs(red.x_hat).max()
