@@ -58,7 +58,7 @@ from .nonlinear import CraneModel
 from .params import CraneParams
 from .report import seed_scenario_results
 from .scenarios import compare_stabilizations, seed_initial_state, seed_scenario_simulation
-from .simulation import SimulationResult, SolverStats, simulate
+from .simulation import Envelope, SimulationResult, SolverStats, simulate
 from .structure import actuation_analysis, check_minimal_coordinates, degrees_of_freedom
 
 __all__ = [
@@ -126,6 +126,7 @@ __all__ = [
     "signal_statistics",
     "simulate",
     "SolverStats",
+    "Envelope",
     "simulate_closed_loop",
     "solve_equilibrium",
     "trim",

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-__all__ = ["ConvergenceError", "InputError", "NotAnEquilibriumError", "SimulationError"]
+__all__ = [
+    "ConvergenceError",
+    "DivergenceError",
+    "InputError",
+    "NotAnEquilibriumError",
+    "SimulationError",
+]
 
 
 class ConvergenceError(RuntimeError):
@@ -47,3 +53,28 @@ class SimulationError(ConvergenceError):
 
 class InputError(ValueError):
     """User-supplied inputs returned a wrong shape or non-finite values."""
+
+
+class DivergenceError(SimulationError):
+    """A simulated signal left its envelope (e.g. the capsize angle); carries the partial
+    result up to the last accepted time.
+
+    Parameters
+    ----------
+    message : str
+        What left the envelope, when, with which value.
+    t_reached : float
+        Time [s] at which the violation was detected.
+    signal : str
+        The signal (``"th1"``, ``"s"``).
+    value : float
+        Its value there.
+    partial : object or None
+        The result up to ``t_reached``.
+    """
+
+    def __init__(self, message: str, t_reached: float, signal: str, value: float,
+                 partial: object | None = None) -> None:
+        super().__init__(message, t_reached, message, partial)
+        self.signal = signal
+        self.value = value

@@ -198,3 +198,41 @@ def test_former_module_path_is_deprecated_without_shadowing_the_function():
     with pytest.warns(DeprecationWarning, match="crane_lti.scenarios"):
         from crane_lti.simulate import seed_initial_state as s0
     assert s0 is seed_initial_state
+
+
+@pytest.mark.parametrize("model, method", [(DM, "dopri5"), (DM, "dop853"), (DM, "RK45"),
+                                           (cl.CraneModel(), "RK45")])
+def test_envelope_stops_a_run_with_time_signal_value_and_partial_result(model, method):
+    """The seed scenario swings th2 by about 0.5 rad and s by more than 0.1 m."""
+    from crane_lti.errors import DivergenceError
+
+    x0 = seed_initial_state()
+    env = cl.Envelope(s_min=x0[3] - 0.05, s_max=x0[3] + 0.05)
+    te = np.arange(0.0, 300.5, 0.5)
+    with pytest.raises(DivergenceError, match=r"s = .* left the envelope") as e:
+        simulate(model, (0.0, 300.0), x0, seed_inputs(), method=method, envelope=env,
+                 t_eval=te)
+    err = e.value
+    assert err.signal == "s" and abs(err.value - x0[3]) > 0.05
+    part = err.partial
+    assert 0.0 < err.t_reached < 300.0 and part.t[-1] <= err.t_reached
+    # inside the envelope up to the last output stored
+    assert np.all(np.abs(part["s"][:-1] - x0[3]) <= 0.05 + 1e-12)
+    full = simulate(model, (0.0, 300.0), x0, seed_inputs(), method=method, t_eval=te)
+    k = part.t.size
+    np.testing.assert_allclose(part["s"], full["s"][:k], rtol=0, atol=1e-6)
+
+
+def test_guards_keep_the_result_and_check_arguments():
+    x0 = seed_initial_state()
+    te = np.linspace(0.0, 20.0, 21)
+    free = simulate(DM, (0.0, 20.0), x0, seed_inputs(), t_eval=te)
+    wide = simulate(DM, (0.0, 20.0), x0, seed_inputs(), t_eval=te,
+                    envelope=cl.Envelope(th1_max=1.0), max_wall_time_s=1e6)
+    np.testing.assert_allclose(wide.q, free.q, rtol=1e-6, atol=1e-9)  # chunked: other steps
+    with pytest.raises(SimulationError, match="wall-time limit"):
+        simulate(cl.CraneModel(), (0.0, 300.0), x0, seed_inputs(), max_wall_time_s=1e-3)
+    with pytest.raises(TypeError, match="envelope must be an Envelope"):
+        simulate(DM, (0.0, 1.0), x0, envelope={"th1_max": 0.1})
+    with pytest.raises(ValueError, match="max_wall_time_s"):
+        simulate(DM, (0.0, 1.0), x0, max_wall_time_s=0.0)

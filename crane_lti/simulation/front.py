@@ -7,13 +7,13 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ..dependent import DEPENDENT_COORDS, DependentModel, _batch_eval, _to_reduced, state_rhs
-from ..errors import SimulationError
+from ..errors import DivergenceError, SimulationError
 from ..linearize import LinearPlant
 from ..nonlinear import CraneModel
 from .feedback import controller_loop
 from .inputs import INPUT_TOL, InputGrid, Inputs
 from .integrator import DOPRI5, Status, integrate
-from .options import COMPILED_METHODS, SCIPY_METHODS, SimOptions, check_options
+from .options import COMPILED_METHODS, SCIPY_METHODS, Envelope, SimOptions, check_options
 from .result import SimulationResult, SolverStats
 from .rhs import dependent_args, dependent_project, dependent_rhs
 from .runs import RHSFailure, Run, run_compiled, run_scipy
@@ -71,6 +71,11 @@ def _stats(run: Run, method: str, opts: SimOptions, **extra) -> SolverStats:
 
 
 def _finish(run: Run, result: SimulationResult | None, opts: SimOptions) -> SimulationResult:
+    if run.status is Status.DIVERGED:
+        signal, value = run.violation
+        raise DivergenceError(
+            f"simulation diverged at t = {run.t_reached:.6g} s of ({opts.t0}, {opts.t1}): "
+            f"{run.message}", run.t_reached, signal, value, result)
     if run.status is not Status.SUCCESS:
         raise SimulationError(
             f"simulation failed at t = {run.t_reached:.6g} s of ({opts.t0}, {opts.t1}): "
@@ -101,6 +106,8 @@ def simulate(
     input_dt: float = 2e-3,
     feedback: bool | None = None,
     max_steps: int = 10_000_000,
+    envelope: Envelope | None = None,
+    max_wall_time_s: float = np.inf,
 ) -> SimulationResult:
     """Simulate the dependent or the reduced model, open or closed loop.
 
@@ -166,6 +173,12 @@ def simulate(
     max_steps : int, optional
         Step limit (accepted plus rejected where the solver tells; accepted for the
         implicit scipy methods).
+    envelope : Envelope, optional
+        Divergence envelope (capsize angle ``|th1|``, range of ``s``), checked after
+        every step (scipy) or at every output and chunk end (compiled; see
+        :mod:`crane_lti.simulation.options`).
+    max_wall_time_s : float, optional
+        Wall-time limit of the integration [s] (default: none).
 
     Returns
     -------
@@ -174,7 +187,10 @@ def simulate(
     Raises
     ------
     SimulationError
-        If the solver fails; with its message, the time reached and the partial result.
+        If the solver fails or the wall-time limit is reached; with its message, the
+        time reached and the partial result.
+    DivergenceError
+        If a signal leaves the ``envelope``; with the time, the signal and its value.
     ValueError, TypeError
         For a bad argument; the message names it and the accepted values.
 
@@ -210,7 +226,8 @@ def simulate(
                          stabilization=stabilization, alpha=alpha, beta=beta,
                          project_initial=project_initial, consistency_tol=consistency_tol,
                          projection_tol=projection_tol, input_dt=input_dt, feedback=feedback,
-                         max_steps=max_steps)
+                         max_steps=max_steps, envelope=envelope,
+                         max_wall_time_s=max_wall_time_s)
     if loop is not None and loop.lqg is None:  # a static feedback is a closed-loop input
         def u_static(t, x):
             return loop.command(x) + loop.d(t)
@@ -261,7 +278,8 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
     if grid is not None:
         opts_m = _with_method(opts, method)
         run = run_compiled(dependent_rhs, dependent_project if project else None,
-                           dependent_args(P, a, b, grid, opts.projection_tol), x0d, opts_m)
+                           dependent_args(P, a, b, grid, opts.projection_tol), x0d, opts_m,
+                           _reduce_dependent)
         U = grid.at(run.t)
         extra.update(input_dt=grid.dt, input_interp_error=grid.error,
                      projection_iterations=run.n_post)
@@ -294,7 +312,7 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
             return dz
 
         z0 = np.concatenate([x0d, np.zeros(n_e)])
-        run = run_scipy(fun, z0, method, opts)
+        run = run_scipy(fun, z0, method, opts, _reduce_dependent)
         Y, Xh = run.y[:, :18], (run.y[:, 18:] if n_e else None)
         U = np.array([plant(t, y, xh)[0] for t, y, xh in
                       zip(run.t, Y, run.y[:, 18:], strict=True)]).reshape(-1, 4)
@@ -309,6 +327,12 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
                               stats=_stats(run, method, opts, **extra), params=model.params,
                               lam=LAM, h=Hc, hdot=HD, signals=signals)
     return _finish(run, result, opts)
+
+
+def _reduce_dependent(z: np.ndarray) -> np.ndarray:
+    out = np.empty(8)
+    _to_reduced(np.ascontiguousarray(z[:18]), out)
+    return out
 
 
 def _with_method(opts: SimOptions, method: str) -> SimOptions:
@@ -351,7 +375,8 @@ def _simulate_reduced(model: CraneModel | LinearPlant, x0, inp: Inputs, loop,
         dx = model.state_derivative(x, u_of(t, x, xh))
         return np.concatenate([dx, loop.estimator_rate(x, xh)]) if n_e else dx
 
-    run = run_scipy(fun, np.concatenate([x0, np.zeros(n_e)]), method, opts)
+    run = run_scipy(fun, np.concatenate([x0, np.zeros(n_e)]), method, opts,
+                    lambda z: model.full_coordinates(z[:n]))
     X, Xh = run.y[:, :2 * n], (run.y[:, 2 * n:] if n_e else None)
     U = np.array([u_of(t, x, xh) for t, x, xh in zip(run.t, X, run.y[:, 2 * n:], strict=True)])
     U = U.reshape(-1, len(model.inputs))

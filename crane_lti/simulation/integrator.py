@@ -106,6 +106,8 @@ class Status(IntEnum):
     POST_FAILED = 3  #: the post-step map (projection) did not converge
     MAX_STEPS = 4  #: the step limit (accepted plus rejected) was reached
     OUTPUT_MISSED = 5  #: not every requested output time was reached
+    DIVERGED = 6  #: a signal left its envelope (set by the run paths)
+    WALL_TIME = 7  #: the wall-time limit was reached (set by the run paths)
 
     @property
     def message(self) -> str:
@@ -120,6 +122,8 @@ _MESSAGES = {
     Status.POST_FAILED: "the projection onto the constraint manifold did not converge",
     Status.MAX_STEPS: "the maximum number of steps was exceeded",
     Status.OUTPUT_MISSED: "not every output time of t_eval was reached",
+    Status.DIVERGED: "a signal left its envelope",
+    Status.WALL_TIME: "the wall-time limit was reached",
 }
 
 

@@ -4,11 +4,14 @@
 :func:`crane_lti.simulation.simulate` into :class:`SimOptions` through
 :mod:`crane_lti.validation` (one message format); the run paths read only this.
 
-Extension points (issue "No silent wrong results"): a divergence envelope (capsize
-angle ``|th1|``, a range of ``s``, non-finite states, energy growth) and a wall-time
-limit belong here as further fields; the compiled path checks them between
-integrator calls (one call per chunk of the span, continuing with ``h_next``) and
-raises :class:`~crane_lti.errors.SimulationError` with the partial result.
+Guards: an :class:`Envelope` (capsize angle ``|th1|``, a range of ``s``) and a
+wall-time limit. The scipy path checks them after every step; the compiled path
+integrates in :data:`GUARD_CHUNKS` chunks when a guard is set (one integrator call per
+chunk, continuing with ``h_next``) and checks every output and chunk end. A violation
+raises :class:`~crane_lti.errors.DivergenceError` (time, signal, value) or
+:class:`~crane_lti.errors.SimulationError` (wall time), with the partial result.
+Non-finite states stop the integrator itself. (Energy growth is a further field to
+add here.)
 """
 
 from __future__ import annotations
@@ -20,7 +23,10 @@ import numpy as np
 from ..validation import as_bool, as_float, as_int, check_names, check_span
 
 __all__ = ["METHODS", "STABILIZATIONS", "SCIPY_METHODS", "COMPILED_METHODS", "SimOptions",
-           "check_options"]
+           "Envelope", "check_options", "GUARD_CHUNKS"]
+
+#: Chunks of the compiled path when a guard is set.
+GUARD_CHUNKS = 100
 
 #: Accepted values of ``method``.
 METHODS: tuple[str, ...] = ("auto", "dopri5", "dop853", "RK45", "DOP853", "Radau", "BDF",
@@ -31,6 +37,47 @@ COMPILED_METHODS: tuple[str, ...] = ("dopri5", "dop853")
 SCIPY_METHODS: tuple[str, ...] = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
 #: Accepted values of ``stabilization`` (dependent model only).
 STABILIZATIONS: tuple[str, ...] = ("baumgarte", "projection", "both", "none")
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Bounds a simulation must stay in (checked on the reduced coordinates).
+
+    Parameters
+    ----------
+    th1_max : float, optional
+        Capsize angle: largest ``|th1|`` [rad] (default: no bound).
+    s_min, s_max : float, optional
+        Range of the telescope extension ``s`` [m] (default: no bound).
+    """
+
+    th1_max: float = np.inf
+    s_min: float = -np.inf
+    s_max: float = np.inf
+
+    def __post_init__(self) -> None:
+        as_float(self.th1_max, "th1_max", low=0.0, low_open=True, allow_inf=True)
+        if not self.s_min < self.s_max:
+            raise ValueError(f"s_min must be < s_max, got {self.s_min!r}, {self.s_max!r}")
+
+    def violation(self, red) -> tuple[str, float] | None:
+        """The first violated bound of a reduced state ``(y1, th1, th2, s, ...)``.
+
+        Parameters
+        ----------
+        red : array_like
+            Reduced state.
+
+        Returns
+        -------
+        (str, float) or None
+            Signal name and value, or None inside the envelope.
+        """
+        if abs(red[1]) > self.th1_max:
+            return "th1", float(red[1])
+        if not self.s_min <= red[3] <= self.s_max:
+            return "s", float(red[3])
+        return None
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,6 +116,10 @@ class SimOptions:
         How to read a callable ``inputs``.
     max_steps : int
         Step limit (accepted plus rejected, where the solver tells).
+    envelope : Envelope or None
+        Divergence envelope.
+    max_wall_time_s : float
+        Wall-time limit of the integration [s].
     """
 
     t0: float
@@ -89,11 +140,19 @@ class SimOptions:
     input_dt: float
     feedback: bool | None
     max_steps: int
+    envelope: Envelope | None = None
+    max_wall_time_s: float = np.inf
+
+    @property
+    def guarded(self) -> bool:
+        """Whether an envelope or a wall-time limit is set."""
+        return self.envelope is not None or np.isfinite(self.max_wall_time_s)
 
 
 def check_options(n_state: int, t_span, *, method, rtol, atol, max_step, first_step, t_eval,
                   stabilization, alpha, beta, project_initial, consistency_tol,
-                  projection_tol, input_dt, feedback, max_steps) -> SimOptions:
+                  projection_tol, input_dt, feedback, max_steps, envelope=None,
+                  max_wall_time_s=np.inf) -> SimOptions:
     """Check every option of :func:`crane_lti.simulation.simulate` once.
 
     Parameters
@@ -106,7 +165,7 @@ def check_options(n_state: int, t_span, *, method, rtol, atol, max_step, first_s
         See :func:`crane_lti.simulation.simulate`.
     alpha, beta, project_initial, consistency_tol, projection_tol : optional
         See :func:`crane_lti.simulation.simulate`.
-    input_dt, feedback, max_steps : optional
+    input_dt, feedback, max_steps, envelope, max_wall_time_s : optional
         See :func:`crane_lti.simulation.simulate`.
 
     Returns
@@ -153,4 +212,13 @@ def check_options(n_state: int, t_span, *, method, rtol, atol, max_step, first_s
         input_dt=as_float(input_dt, "input_dt", low=0.0, low_open=True),
         feedback=None if feedback is None else as_bool(feedback, "feedback"),
         max_steps=as_int(max_steps, "max_steps", low=1),
+        envelope=_check_envelope(envelope),
+        max_wall_time_s=as_float(max_wall_time_s, "max_wall_time_s", low=0.0, low_open=True,
+                                 allow_inf=True),
     )
+
+
+def _check_envelope(envelope):
+    if envelope is None or isinstance(envelope, Envelope):
+        return envelope
+    raise TypeError(f"envelope must be an Envelope or None, got {type(envelope).__name__}")

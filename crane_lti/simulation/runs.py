@@ -17,7 +17,7 @@ import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 
 from .integrator import TABLEAUS, Status, integrate
-from .options import SimOptions
+from .options import GUARD_CHUNKS, SimOptions
 
 __all__ = ["Run", "RHSFailure", "run_compiled", "run_scipy"]
 
@@ -53,6 +53,8 @@ class Run(NamedTuple):
         Projection iterations.
     wall_time_s : float
         Integration time [s].
+    violation : (str, float) or None
+        The signal and value that left the envelope (status DIVERGED).
     """
 
     t: np.ndarray
@@ -67,9 +69,29 @@ class Run(NamedTuple):
     nlu: int | None
     n_post: int
     wall_time_s: float
+    violation: tuple[str, float] | None = None
 
 
-def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions) -> Run:
+def _guard(opts: SimOptions, reduce, T: np.ndarray, Y: np.ndarray, tic: float):
+    """Check the guards on states Y at times T (in order).
+
+    Returns None, or ``(status, message, violation, k)`` with k the index of the first
+    row outside the envelope (-1 for the wall-time limit).
+    """
+    if opts.envelope is not None:
+        for k, y in enumerate(Y):
+            v = opts.envelope.violation(reduce(y))
+            if v is not None:
+                return (Status.DIVERGED, f"{v[0]} = {v[1]:.6g} left the envelope at "
+                        f"t = {T[k]:.6g} s", v, k)
+    if time.perf_counter() - tic > opts.max_wall_time_s:
+        return (Status.WALL_TIME, f"the wall-time limit of {opts.max_wall_time_s:g} s was "
+                f"reached at t = {T[-1]:.6g} s", None, -1)
+    return None
+
+
+def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions,
+                 reduce=None) -> Run:
     """Integrate a compiled right-hand side with :func:`integrator.integrate`.
 
     Parameters
@@ -82,21 +104,70 @@ def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions) -> Ru
         Initial state.
     opts : SimOptions
         ``method`` must be ``"dopri5"`` or ``"dop853"``.
+    reduce : callable, optional
+        ``reduce(y) -> (y1, th1, th2, s, ...)`` for the envelope.
 
     Returns
     -------
     Run
     """
+    tab = TABLEAUS[opts.method]
+    kw = dict(rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step, post=post)
     tic = time.perf_counter()
-    r = integrate(rhs, TABLEAUS[opts.method], y0, opts.t0, opts.t1, args, rtol=opts.rtol,
-                  atol=opts.atol, t_eval=opts.t_eval, max_step=opts.max_step,
-                  first_step=opts.first_step, max_steps=opts.max_steps, post=post)
+    if not opts.guarded:
+        r = integrate(rhs, tab, y0, opts.t0, opts.t1, args, t_eval=opts.t_eval,
+                      first_step=opts.first_step, max_steps=opts.max_steps, **kw)
+        wall = time.perf_counter() - tic
+        return Run(r.t, r.y, r.status, r.status.message, r.t_end, r.nfev, r.nsteps,
+                   r.n_rejected, None, None, r.n_post, wall)
+    # guarded: one integrator call per chunk, continuing the state and the step size
+    edges = np.linspace(opts.t0, opts.t1, GUARD_CHUNKS + 1)
+    te = opts.t_eval
+    ts, ys = [], []
+    y, h = np.asarray(y0, dtype=float), opts.first_step
+    nfev = nsteps = nrej = npost = 0
+    status, message, violation, t_end = Status.SUCCESS, Status.SUCCESS.message, None, opts.t0
+    for k in range(GUARD_CHUNKS):
+        a, b = edges[k], edges[k + 1]
+        if te is None:
+            want = None
+        else:
+            want = te[((te > a) | ((k == 0) & (te >= a))) & (te <= b)]
+            want = np.union1d(want, [b])
+        r = integrate(rhs, tab, y, a, b, args, t_eval=want, first_step=h,
+                      max_steps=opts.max_steps - nsteps - nrej, **kw)
+        nfev, nsteps, nrej, npost = (nfev + r.nfev, nsteps + r.nsteps, nrej + r.n_rejected,
+                                     npost + r.n_post)
+        T, Y = r.t, r.y
+        if te is None:
+            T, Y = (T, Y) if k == 0 else (T[1:], Y[1:])
+        else:
+            keep = np.isin(T, te)
+            T, Y = T[keep], Y[keep]
+        t_end = r.t_end
+        if r.status is not Status.SUCCESS:
+            ts.append(T)
+            ys.append(Y)
+            status, message = r.status, r.status.message
+            break
+        g = _guard(opts, reduce, np.append(T, r.t_end), np.vstack([Y, r.y_end[None]]), tic)
+        if g is not None:
+            status, message, violation, k_bad = g
+            if 0 <= k_bad < T.size:  # keep the outputs up to the first one outside
+                T, Y, t_end = T[:k_bad + 1], Y[:k_bad + 1], float(T[k_bad])
+            ts.append(T)
+            ys.append(Y)
+            break
+        ts.append(T)
+        ys.append(Y)
+        y, h = r.y_end, r.h_next
     wall = time.perf_counter() - tic
-    return Run(r.t, r.y, r.status, r.status.message, r.t_end, r.nfev, r.nsteps, r.n_rejected,
-               None, None, r.n_post, wall)
+    return Run(np.concatenate(ts), np.concatenate(ys, axis=0), status, message, t_end, nfev,
+               nsteps, nrej, None, None, npost, wall, violation)
 
 
-def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions) -> Run:
+def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
+              reduce=None) -> Run:
     """Step a scipy solver, storing only the output times, counting the steps.
 
     Parameters
@@ -109,6 +180,8 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions) -> R
         A scipy method of :data:`~crane_lti.simulation.options.SCIPY_METHODS`.
     opts : SimOptions
         Options.
+    reduce : callable, optional
+        ``reduce(y) -> (y1, th1, th2, s, ...)`` for the envelope.
 
     Returns
     -------
@@ -123,7 +196,7 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions) -> R
     ts: list = []
     ys: list = []
     status, message = Status.SUCCESS, "the solver reached the end of the time span"
-    nsteps, nrej = 0, 0
+    nsteps, nrej, violation, t_stop = 0, 0, None, opts.t0
     try:
         solver = _SOLVERS[method](fun, opts.t0, y0, opts.t1, **kw)
     except RHSFailure as err:
@@ -153,6 +226,7 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions) -> R
         nsteps += 1
         if explicit:
             nrej += (solver.nfev - nf) // solver.n_stages - 1
+        n_before = len(ts)
         if te is None:
             ts.append(np.array([solver.t]))
             ys.append(solver.y.copy()[None])
@@ -162,10 +236,25 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions) -> R
                 ts.append(te[i_eval:j])
                 ys.append(np.atleast_2d(solver.dense_output()(te[i_eval:j]).T))
                 i_eval = j
+        if opts.guarded:
+            T_new = np.concatenate(ts[n_before:] + [np.array([solver.t])])
+            Y_new = np.concatenate(ys[n_before:] + [solver.y[None]], axis=0)
+            g = _guard(opts, reduce, T_new, Y_new, tic)
+            if g is not None:
+                status, message, violation, k_bad = g
+                t_stop = float(solver.t)
+                if 0 <= k_bad < T_new.size - 1:  # an output was outside: stop there
+                    t_stop = float(T_new[k_bad])
+                    del ts[n_before:], ys[n_before:]
+                    ts.append(T_new[:k_bad + 1])
+                    ys.append(Y_new[:k_bad + 1])
+                break
     wall = time.perf_counter() - tic
     T = np.concatenate(ts)
     Y = np.concatenate(ys, axis=0)
     if status is Status.SUCCESS and te is not None and T.size != te.size:
         status, message = Status.OUTPUT_MISSED, Status.OUTPUT_MISSED.message
-    return Run(T, Y, status, message, float(solver.t), int(solver.nfev), nsteps,
-               nrej if explicit else None, int(solver.njev), int(solver.nlu), 0, wall)
+    t_reached = t_stop if violation is not None else float(solver.t)
+    return Run(T, Y, status, message, t_reached, int(solver.nfev), nsteps,
+               nrej if explicit else None, int(solver.njev), int(solver.nlu), 0, wall,
+               violation)
