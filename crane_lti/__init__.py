@@ -1,5 +1,6 @@
 """crane_lti: control design and linear analysis of a floating telescopic crane."""
 
+from ._simulate_module import install as _install_simulate_module
 from .closedloop import (
     Actuators,
     Metrics,
@@ -61,6 +62,7 @@ from .errors import (
     OperatingPointError,
     OperatingPointWarning,
     ScenarioError,
+    SimulationError,
 )
 from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .inverse import (
@@ -87,15 +89,9 @@ from .modal import (
 )
 from .nonlinear import CraneModel
 from .params import CraneParams
-from .simulate import (
-    SimulationError,
-    SimulationResult,
-    compare_stabilizations,
-    seed_initial_state,
-    seed_scenario_results,
-    seed_scenario_simulation,
-    simulate,
-)
+from .report import seed_scenario_results
+from .scenarios import compare_stabilizations, seed_initial_state, seed_scenario_simulation
+from .simulation import Envelope, SimulationResult, SolverStats, simulate
 from .structure import actuation_analysis, check_minimal_coordinates, degrees_of_freedom
 from .waves import (
     Sea,
@@ -205,9 +201,13 @@ __all__ = [
     "seed_scenario_simulation",
     "signal_statistics",
     "simulate",
+    "SolverStats",
+    "Envelope",
     "simulate_closed_loop",
     "solve_equilibrium",
     "trim",
     "undamped_modes",
 ]
 __version__ = "0.1.0"
+
+_install_simulate_module()  # the deprecated module path crane_lti.simulate

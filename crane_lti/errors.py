@@ -4,8 +4,10 @@ from __future__ import annotations
 
 __all__ = [
     "ConvergenceError",
+    "DivergenceError",
     "IncompleteSearchWarning",
     "InfeasibleError",
+    "InputError",
     "NotAnEquilibriumError",
     "OperatingPointError",
     "OperatingPointWarning",
@@ -53,7 +55,14 @@ class NotAnEquilibriumError(ValueError):
 
 
 class SimulationError(ConvergenceError):
-    """The integrator failed; no (truncated) result is returned.
+    """The integrator failed; no (truncated) result is returned as a success.
+
+    Parameters
+    ----------
+    message : str
+        What failed, where (time) and why.
+    t_reached, solver_message, partial
+        As the attributes.
 
     Attributes
     ----------
@@ -61,12 +70,45 @@ class SimulationError(ConvergenceError):
         Time reached [s] when the solver stopped.
     solver_message : str
         The solver's own message.
+    partial : object or None
+        The result up to ``t_reached`` (a ``SimulationResult``), when available.
     """
 
-    def __init__(self, message: str, t_reached: float, solver_message: str) -> None:
+    def __init__(self, message: str, t_reached: float, solver_message: str,
+                 partial: object | None = None) -> None:
         super().__init__(message)
         self.t_reached = t_reached
         self.solver_message = solver_message
+        self.partial = partial
+
+
+class InputError(ValueError):
+    """User-supplied inputs returned a wrong shape or non-finite values."""
+
+
+class DivergenceError(SimulationError):
+    """A simulated signal left its envelope (e.g. the capsize angle); carries the partial
+    result up to the last accepted time.
+
+    Parameters
+    ----------
+    message : str
+        What left the envelope, when, with which value.
+    t_reached : float
+        Time [s] at which the violation was detected.
+    signal : str
+        The signal (``"th1"``, ``"s"``).
+    value : float
+        Its value there.
+    partial : object or None
+        The result up to ``t_reached``.
+    """
+
+    def __init__(self, message: str, t_reached: float, signal: str, value: float,
+                 partial: object | None = None) -> None:
+        super().__init__(message, t_reached, message, partial)
+        self.signal = signal
+        self.value = value
 
 
 class ScenarioError(ValueError):
@@ -85,6 +127,8 @@ class ScenarioError(ValueError):
 
     def __reduce__(self):
         return (type(self), (self.key, self._message))
+
+
 class OperatingPointError(ValueError):
     """No (stable) equilibrium matches a requested operating point within tolerance."""
 
