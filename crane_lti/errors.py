@@ -114,6 +114,13 @@ class DivergenceError(SimulationError):
 class ScenarioError(ValueError):
     """A scenario file is invalid; the message names the key and the accepted values.
 
+    Parameters
+    ----------
+    key : str
+        Dotted key of the offending entry, or ``""`` for the file as a whole.
+    message : str
+        What is wrong and the accepted values.
+
     Attributes
     ----------
     key : str
