@@ -1,4 +1,11 @@
-"""Controller files: a :class:`LinearController` (or the exact-output variant) as JSON.
+"""Controller files: every controller kind of the toolbox as JSON.
+
+Kinds: :class:`LinearController`, the exact-output variant
+(:class:`~crane_lti.controllers.compensator.ExactOutputController`) and
+:class:`~crane_lti.controllers.mpc.MPC` (its :meth:`~crane_lti.controllers.mpc.MPC.to_dict`
+inside the file). :func:`controller_to_dict` / :func:`controller_from_dict` are the
+in-memory forms (plain dictionaries: how a design travels to Monte Carlo workers);
+:func:`save_controller` / :func:`load_controller` write and read them.
 
 The file holds the matrices (shape and row-major data; Python's ``repr`` of a float
 round-trips exactly), the signal names, ``Ts``, the operating point, the state names,
@@ -23,12 +30,22 @@ from ..linearize import LinearModel
 from ..validation import check_names
 from .protocol import LinearController
 
-__all__ = ["FORMAT", "ControllerFileError", "load_controller", "save_controller"]
+__all__ = [
+    "FORMAT",
+    "KINDS",
+    "ControllerFileError",
+    "controller_from_dict",
+    "controller_to_dict",
+    "load_controller",
+    "save_controller",
+]
 
 #: Format tag written in every controller file.
 FORMAT = "crane_lti.controller"
 VERSION = 1
 _MATRICES = ("A", "By", "Bu", "C", "Dy", "Du")
+#: Controller kinds a file can hold.
+KINDS = ("LinearController", "ExactOutputController", "MPC")
 
 
 class ControllerFileError(ValueError):
@@ -68,12 +85,68 @@ def _plant_description(plant) -> dict:
     raise TypeError(f"plant must be a LinearModel, got {type(plant).__name__}")
 
 
-def save_controller(ctrl, path, *, plant: LinearModel | None = None) -> Path:
-    """Write a linear (or exact-output) controller to a JSON file.
+def controller_to_dict(ctrl, *, plant: LinearModel | None = None) -> dict:
+    """A controller as a JSON-ready dictionary (what :func:`save_controller` writes).
 
     Parameters
     ----------
-    ctrl : LinearController or ExactOutputController
+    ctrl : LinearController, ExactOutputController or MPC
+        The controller.
+    plant : LinearModel, optional
+        The linearization it was designed for (its names and operating point are
+        stored and checked on loading).
+
+    Returns
+    -------
+    dict
+    """
+    from .compensator import ExactOutputController
+    from .mpc import MPC
+
+    head = {"format": FORMAT, "version": VERSION}
+    described = None if plant is None else _plant_description(plant)
+    if isinstance(ctrl, ExactOutputController):
+        doc = {
+            **head, "kind": "ExactOutputController",
+            "Ts": float(ctrl.Ts), "measured": list(ctrl.measured),
+            "commands": list(ctrl.commands), "regulated": list(ctrl.regulated),
+            "state_names": list(ctrl.state_names), "delay": int(ctrl.delay),
+            "y_op": [float(v) for v in ctrl.y_op], "u_op": [float(v) for v in ctrl.u_op],
+            "x_op": [float(v) for v in ctrl.x_op], "z_op": [float(v) for v in ctrl.z_op],
+            "matrices": {k: _matrix(v) for k, v in ctrl.matrices.items()},
+            "recipe": _jsonable(ctrl.recipe),
+        }
+    elif isinstance(ctrl, MPC):
+        doc = {
+            **head, "kind": "MPC", "Ts": float(ctrl.Ts), "measured": list(ctrl.measured),
+            "commands": list(ctrl.commands), "state_names": list(ctrl.state_names),
+            "y_op": [float(v) for v in ctrl.estimator.y_op],
+            "u_op": [float(v) for v in ctrl.u_op],
+            "mpc": _jsonable(ctrl.to_dict()),
+            "recipe": _jsonable(getattr(ctrl, "recipe", {})),
+        }
+    elif isinstance(ctrl, LinearController):
+        doc = {
+            **head, "kind": "LinearController", "Ts": float(ctrl.Ts),
+            "measured": list(ctrl.measured), "commands": list(ctrl.commands),
+            "state_names": list(ctrl.state_names),
+            "y_op": [float(v) for v in ctrl.y_op], "u_op": [float(v) for v in ctrl.u_op],
+            "x0": [float(v) for v in ctrl.x0],
+            "matrices": {k: _matrix(getattr(ctrl, k)) for k in _MATRICES},
+            "recipe": _jsonable(ctrl.recipe),
+        }
+    else:
+        raise TypeError(f"ctrl must be one of {', '.join(KINDS)}, got {type(ctrl).__name__}")
+    doc["plant"] = described
+    return doc
+
+
+def save_controller(ctrl, path, *, plant: LinearModel | None = None) -> Path:
+    """Write a controller (linear, exact-output or MPC) to a JSON file.
+
+    Parameters
+    ----------
+    ctrl : LinearController, ExactOutputController or MPC
         The controller.
     path : str or pathlib.Path
         File to write (``.json``).
@@ -86,41 +159,7 @@ def save_controller(ctrl, path, *, plant: LinearModel | None = None) -> Path:
     pathlib.Path
         The path written.
     """
-    from .compensator import ExactOutputController
-
-    if isinstance(ctrl, ExactOutputController):
-        doc = {
-            "format": FORMAT, "version": VERSION, "kind": "ExactOutputController",
-            "Ts": float(ctrl.Ts), "measured": list(ctrl.measured),
-            "commands": list(ctrl.commands), "regulated": list(ctrl.regulated),
-            "state_names": list(ctrl.state_names), "delay": int(ctrl.delay),
-            "y_op": [float(v) for v in ctrl.y_op], "u_op": [float(v) for v in ctrl.u_op],
-            "x_op": [float(v) for v in ctrl.x_op], "z_op": [float(v) for v in ctrl.z_op],
-            "matrices": {k: _matrix(v) for k, v in ctrl.matrices.items()},
-            "recipe": _jsonable(ctrl.recipe),
-            "plant": None if plant is None else _plant_description(plant),
-        }
-        path = Path(path)
-        path.write_text(json.dumps(doc, indent=1, allow_nan=False))
-        return path
-    if not isinstance(ctrl, LinearController):
-        raise TypeError(f"ctrl must be a LinearController or an ExactOutputController, got "
-                        f"{type(ctrl).__name__}")
-    doc = {
-        "format": FORMAT,
-        "version": VERSION,
-        "kind": "LinearController",
-        "Ts": float(ctrl.Ts),
-        "measured": list(ctrl.measured),
-        "commands": list(ctrl.commands),
-        "state_names": list(ctrl.state_names),
-        "y_op": [float(v) for v in ctrl.y_op],
-        "u_op": [float(v) for v in ctrl.u_op],
-        "x0": [float(v) for v in ctrl.x0],
-        "matrices": {k: _matrix(getattr(ctrl, k)) for k in _MATRICES},
-        "recipe": _jsonable(ctrl.recipe),
-        "plant": None if plant is None else _plant_description(plant),
-    }
+    doc = controller_to_dict(ctrl, plant=plant)
     path = Path(path)
     path.write_text(json.dumps(doc, indent=1, allow_nan=False))
     return path
@@ -178,6 +217,65 @@ def _load_exact(doc: dict, mats: dict, plant, path):
         doc["delay"], doc["recipe"])
 
 
+def controller_from_dict(doc, *, plant: LinearModel | None = None, source="controller"):
+    """Rebuild a controller from :func:`controller_to_dict` (or a bare ``MPC.to_dict``).
+
+    Parameters
+    ----------
+    doc : dict
+        The dictionary.
+    plant : LinearModel, optional
+        If given, the controller's measured signals and commands must exist on it and
+        its operating point (stored plant description, ``y_op``, ``u_op``) must match.
+    source : str, optional
+        Where the dictionary came from, for error messages.
+
+    Returns
+    -------
+    LinearController, ExactOutputController or MPC
+
+    Raises
+    ------
+    ControllerFileError
+        Not a controller description, an unknown version or kind, a plant that does not
+        match, or an exact-output controller without ``plant``.
+    """
+    from .mpc import MPC
+
+    path = source
+    if isinstance(doc, dict) and doc.get("type") == "mpc":  # a bare MPC.to_dict()
+        doc = {"format": FORMAT, "version": VERSION, "kind": "MPC", "Ts": doc.get("Ts"),
+               "measured": doc.get("measured"), "commands": doc.get("commands"),
+               "y_op": doc.get("y_op"), "u_op": doc.get("u_op"), "mpc": doc, "plant": None}
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise ControllerFileError(f"{path}: not a crane_lti controller file (format tag "
+                                  f"{doc.get('format') if isinstance(doc, dict) else None!r})")
+    if doc.get("version") != VERSION or doc.get("kind") not in KINDS:
+        raise ControllerFileError(f"{path}: unsupported version {doc.get('version')!r} or kind "
+                                  f"{doc.get('kind')!r} (this reads version {VERSION}, "
+                                  f"{', '.join(KINDS)})")
+    if plant is not None:
+        _check_plant(doc, plant, path)
+    if doc["kind"] == "MPC":
+        try:
+            mpc = MPC.from_dict(doc["mpc"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ControllerFileError(f"{path}: not a valid MPC description ({exc})") from exc
+        mpc.recipe = doc.get("recipe") or {}
+        return mpc
+    mats = {k: np.array(m["data"], dtype=float).reshape(m["shape"])
+            for k, m in doc["matrices"].items()}
+    if doc["kind"] == "ExactOutputController":
+        return _load_exact(doc, mats, plant, path)
+    return LinearController(
+        A=mats["A"], By=mats["By"], Bu=mats["Bu"], C=mats["C"], Dy=mats["Dy"], Du=mats["Du"],
+        Ts=doc["Ts"], measured=tuple(doc["measured"]), commands=tuple(doc["commands"]),
+        y_op=np.array(doc["y_op"], dtype=float), u_op=np.array(doc["u_op"], dtype=float),
+        state_names=tuple(doc["state_names"]), x0=np.array(doc["x0"], dtype=float),
+        recipe=doc["recipe"],
+    )
+
+
 def load_controller(path, *, plant: LinearModel | None = None):
     """Read a controller file written by :func:`save_controller`.
 
@@ -191,7 +289,7 @@ def load_controller(path, *, plant: LinearModel | None = None):
 
     Returns
     -------
-    LinearController or ExactOutputController
+    LinearController, ExactOutputController or MPC
 
     Raises
     ------
@@ -204,24 +302,4 @@ def load_controller(path, *, plant: LinearModel | None = None):
         doc = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise ControllerFileError(f"{path}: not a JSON controller file ({exc})") from exc
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise ControllerFileError(f"{path}: not a crane_lti controller file (format tag "
-                                  f"{doc.get('format') if isinstance(doc, dict) else None!r})")
-    kinds = ("LinearController", "ExactOutputController")
-    if doc.get("version") != VERSION or doc.get("kind") not in kinds:
-        raise ControllerFileError(f"{path}: unsupported version {doc.get('version')!r} or kind "
-                                  f"{doc.get('kind')!r} (this reads version {VERSION}, "
-                                  f"{' or '.join(kinds)})")
-    if plant is not None:
-        _check_plant(doc, plant, path)
-    mats = {k: np.array(m["data"], dtype=float).reshape(m["shape"])
-            for k, m in doc["matrices"].items()}
-    if doc["kind"] == "ExactOutputController":
-        return _load_exact(doc, mats, plant, path)
-    return LinearController(
-        A=mats["A"], By=mats["By"], Bu=mats["Bu"], C=mats["C"], Dy=mats["Dy"], Du=mats["Du"],
-        Ts=doc["Ts"], measured=tuple(doc["measured"]), commands=tuple(doc["commands"]),
-        y_op=np.array(doc["y_op"], dtype=float), u_op=np.array(doc["u_op"], dtype=float),
-        state_names=tuple(doc["state_names"]), x0=np.array(doc["x0"], dtype=float),
-        recipe=doc["recipe"],
-    )
+    return controller_from_dict(doc, plant=plant, source=str(path))
