@@ -1,4 +1,5 @@
-"""Command line: ``crane-lti reproduce --out DIR`` and small analysis commands.
+"""Command line: ``crane-lti reproduce --out DIR``, ``crane-lti validate SCENARIO.toml
+--out DIR`` and small analysis commands.
 
 Every error ends the command with one line on stderr (``crane-lti: error: ...``) and
 exit status 1; ``--debug`` shows the Python traceback instead. The output folder of
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import tempfile
 from collections.abc import Sequence
@@ -83,7 +85,46 @@ def _check_out(path: str) -> Path:
     return out
 
 
+def _positive(value: str, option: str, kind=int):
+    try:
+        v = kind(value)
+    except ValueError:
+        raise _CliError(f"{option}: {value!r} is not a {kind.__name__}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise _CliError(f"{option}: must be > 0 (finite), got {value}")
+    return v
+
+
+def _validate(args) -> int:
+    out = _check_out(args.out)
+    runs = None if args.runs is None else _positive(args.runs, "--runs")
+    workers = None if args.workers is None else _positive(args.workers, "--workers")
+    duration = None if args.duration is None else _positive(args.duration, "--duration", float)
+    path = Path(args.scenario)
+    if not path.is_file():
+        raise _CliError(f"{args.scenario}: no such scenario file")
+    from .closedloop.scenario_file import load_scenario
+    from .closedloop.validate import validate
+
+    scenario = load_scenario(path)
+    res = validate(scenario, out, runs=runs, workers=workers, duration=duration,
+                   figures=not args.no_figures, progress=not args.no_progress)
+    agg = res["aggregate"]
+
+    def show(key, fmt):
+        a = agg.get(key)
+        return "n/a" if a is None or a["mean"] is None else fmt.format(a["mean"])
+
+    print(f"wrote {out}/results.json: {res['n_runs']} run(s), attenuation "
+          f"{show('attenuation_db', '{:.1f}')} dB, RMS |P - P_ref| "
+          f"{show('rms_ref', '{:.4f}')} m, stable {show('stable', '{:.0%}')}, "
+          f"in {res['wall_time_s']:.1f} s")
+    return 0
+
+
 def _run(args) -> int:
+    if args.command == "validate":
+        return _validate(args)
     params = _params(args.set)
     if args.command == "reproduce":
         _check_out(args.out)
@@ -132,6 +173,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep.add_argument("--animate", action="store_true", help="also write seed_scenario.gif")
     eq = sub.add_parser("equilibria", help="list all equilibria (JSON)")
     eq.add_argument("--free-s", action="store_true", help="telescope free (4 DOF)")
+    val = sub.add_parser("validate", help="run a closed-loop scenario (TOML) into a folder")
+    val.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/report_waves.toml")
+    val.add_argument("--out", required=True, help="output folder (created if missing)")
+    val.add_argument("--runs", help="number of runs (default: the scenario's)")
+    val.add_argument("--workers", help="executor workers (default: the scenario's)")
+    val.add_argument("--duration", help="length of each run [s] (window: its second half)")
+    val.add_argument("--no-figures", action="store_true", help="skip the figures")
+    val.add_argument("--no-progress", action="store_true", help="no progress bar")
     for p in (rep, eq):
         p.add_argument(
             "--set", action="append", default=[], metavar="NAME=VALUE",

@@ -7,7 +7,8 @@ wave force 5e7 N at H1 and H2), on the linearization sampled at ``Ts = 0.1 s``
 harmonic model of each wave force at 0.2 rad/s (the report's sin^2 forces are a mean
 and a 0.2 rad/s component); the states are estimated by a discrete Kalman filter in
 filter form (gain from :func:`control.dlqe`). The controller is saved as JSON
-(``MPC.to_dict``).
+(:func:`~crane_lti.controllers.files.save_controller`, with the plant description, so
+that ``crane-lti validate`` loads it with the plant checks).
 
 Then, on the LINEAR sampled plant driven by the report's waves (exactly: the wave
 exosystem is part of the sampled model, started at the waves' phase) with the
@@ -26,12 +27,12 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from pathlib import Path
 
 import control
 import numpy as np
 
 from crane_lti.controllers import MAX_DEVIATION, LoopContext
+from crane_lti.controllers.files import save_controller
 from crane_lti.controllers.mpc import MPC
 from crane_lti.controllers.robust import trimmed_linearization
 
@@ -210,7 +211,7 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     limits_M = [float(v) for v in args.limits.split(",")]
     mpc, data = design(2e8)
-    Path(args.out).write_text(json.dumps(mpc.to_dict()))
+    save_controller(mpc, args.out, plant=data["lin"])
     window = (args.t_end / 2, args.t_end)
     open_run = run_linear(None, data, args.t_end)
     rows = []

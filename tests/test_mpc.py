@@ -267,14 +267,16 @@ def test_example_design_mpc(tmp_path):
     import importlib.util
     from pathlib import Path
 
+    from crane_lti.controllers.files import load_controller
+
     path = Path(__file__).resolve().parents[1] / "examples" / "design_mpc.py"
     spec = importlib.util.spec_from_file_location("design_mpc", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     out_file = tmp_path / "mpc.json"
     out = mod.main(["--out", str(out_file), "--t-end", "40", "--limits", "5e7"])
-    mpc = MPC.from_dict(json.loads(out_file.read_text()))
-    assert mpc.N == 20 and mpc.Ts == TS and mpc.commands == ("M", "F")
+    mpc = load_controller(out_file)  # the file of save_controller (kind "MPC")
+    assert isinstance(mpc, MPC) and mpc.N == 20 and mpc.Ts == TS and mpc.commands == ("M", "F")
     np.testing.assert_allclose(mpc.u_max, [2e8, 3e7])
     (case,) = out["cases"]
     assert case["peak_M_mpc"] <= 5e7 * (1 + 1e-12)

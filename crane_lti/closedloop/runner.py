@@ -18,7 +18,7 @@
 5. :func:`~crane_lti.closedloop.compute_metrics` over the scenario's window.
 
 The result is a plain dictionary of numbers (the same seed gives the same numbers on
-any executor and worker count), optionally with the time series (``series=True``).
+any executor and worker count), optionally with the time series (``RunSpec.series_seed``).
 """
 
 from __future__ import annotations
@@ -89,13 +89,14 @@ class RunSpec:
         A controller dictionary (:func:`~crane_lti.controllers.files.controller_to_dict`)
         designed once, e.g. by the main process; None: design it from the recipe (once
         per process).
-    series : bool
-        Return the time series of the run under ``"series"`` as well.
+    series_seed : int or None
+        The run with this seed also returns its time series under ``"series"`` (e.g.
+        the first run of a Monte Carlo, for the figures).
     """
 
     scenario: Scenario
     controller: dict | None = None
-    series: bool = False
+    series_seed: int | None = None
 
 
 def with_duration(scenario: Scenario, duration: float) -> Scenario:
@@ -309,7 +310,7 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         ``peak_F``, ``saturated_fraction``, ``max_h``, ``growth_ratio``, ``stable``),
         ``rms_open`` (open loop RMS ``|P - P_mean|`` [m]), ``peak_open``, ``wave_seed``,
         ``noise_seed``, ``stroke_hit`` (with stroke limits), ``mpc_failures`` (MPC), and
-        ``series`` (a dict of arrays) when ``spec.series``.
+        ``series`` (a dict of arrays) when ``seed == spec.series_seed``.
     """
     from ..simulation import simulate
 
@@ -356,7 +357,7 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         out.update(stroke_hit=rep.hit, stroke_fraction=rep.fraction)
     if hasattr(ctrl, "failures"):
         out["mpc_failures"] = int(ctrl.failures)
-    if spec.series:
+    if spec.series_seed is not None and seed == spec.series_seed:
         series = {
             "t": t, "xP": np.asarray(res["xP"]), "yP": np.asarray(res["yP"]),
             "xP_open": np.asarray(ol["xP"]), "yP_open": np.asarray(ol["yP"]),

@@ -23,7 +23,7 @@ Example (every key but ``controller`` has the compensation scenario's default)::
     s = 22.0                  # m (the locked s of reduced_locked)
 
     [controller]
-    recipe = "lqg"            # or: file = "controller.npz" (relative to this file)
+    recipe = "compensator"    # compensator | dlqr | mpc, or: file = "ctrl.json" (relative)
     Ts = 0.1
     delay = 0
     parameters = { }
@@ -473,10 +473,11 @@ def _per_signal(sec: Mapping, key: str, n: int):
     )
 
 
-def _sensors(data: Mapping) -> Sensors:
+def _sensors(data: Mapping, locked: bool = False) -> Sensors:
     sec = _section(data, "sensors")
     _keys(sec, ("names", "sigma", "bias", "quantum"), "sensors")
-    names = sec.get("names", list(DEFAULT_SIGNALS))
+    default = [n for n in DEFAULT_SIGNALS if not (locked and n == "s")]
+    names = sec.get("names", default)
     if (
         not isinstance(names, Sequence)
         or isinstance(names, str)
@@ -484,7 +485,8 @@ def _sensors(data: Mapping) -> Sensors:
         or not all(isinstance(n, str) for n in names)
     ):
         raise ScenarioError("sensors.names", f"must be a list of signal names, got {names!r}")
-    default_sigma = [0.01, 3e-4, 1e-4, 1e-3] if list(names) == list(DEFAULT_SIGNALS) else None
+    sigmas = dict(zip(DEFAULT_SIGNALS, (0.01, 3e-4, 1e-4, 1e-3), strict=True))
+    default_sigma = [sigmas[n] for n in names] if list(names) == default else None
     sigma = _per_signal(sec, "sigma", len(names))
     try:
         return Sensors(
@@ -582,7 +584,7 @@ def parse_scenario(
         operating_point=_operating_point(data),
         controller=_controller(data, base, check_files),
         waves=_waves(data),
-        sensors=_sensors(data),
+        sensors=_sensors(data, locked=model == "reduced_locked"),
         actuators=_actuators(data),
         duration=duration,
         window=window,

@@ -1,0 +1,193 @@
+"""Controller recipes of scenarios, and controller files of every kind (MPC included)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from crane_lti.closedloop.recipes import RECIPES, build_controller
+from crane_lti.closedloop.runner import _context, design_controller, operating_point
+from crane_lti.closedloop.scenario_file import parse_scenario
+from crane_lti.controllers import LoopContext
+from crane_lti.controllers.compensator import (
+    ExactOutputController,
+    compensation_weights,
+    design_compensator,
+)
+from crane_lti.controllers.disturbance import bias, combine, harmonics
+from crane_lti.controllers.files import (
+    ControllerFileError,
+    controller_from_dict,
+    controller_to_dict,
+    load_controller,
+    save_controller,
+)
+from crane_lti.controllers.mpc import MPC
+from crane_lti.controllers.protocol import LinearController
+from crane_lti.errors import ScenarioError
+
+
+def scenario(recipe="compensator", parameters=None, waves=None, **extra):
+    data = {"controller": {"recipe": recipe, "parameters": parameters or {}, **extra.pop(
+        "controller", {})}}
+    if waves is not None:
+        data["waves"] = waves
+    data.update(extra)
+    return parse_scenario(data)
+
+
+def _drive(ctrl, n=30, seed=0):
+    """Commands of a controller fed the same pseudo-random measurements."""
+    rng = np.random.default_rng(seed)
+    ctrl.reset(LoopContext(Ts=0.1, t0=0.0, measured=ctrl.measured, commands=ctrl.commands,
+                           u_initial=np.asarray(ctrl.u_op)))
+    y_op = np.asarray(getattr(ctrl, "y_op", None) if not isinstance(ctrl, MPC)
+                      else ctrl.estimator.y_op)
+    u = np.asarray(ctrl.u_op, dtype=float)
+    out = []
+    for k in range(n):
+        y = y_op + rng.normal(size=y_op.size) * [0.05, 2e-3, 1e-3, 5e-3][: y_op.size]
+        u = ctrl.update(k, y, u)
+        out.append(u)
+    return np.array(out)
+
+
+def test_registry_names():
+    assert set(RECIPES) == {"compensator", "dlqr", "mpc", "file"}
+
+
+def test_compensator_recipe_is_design_compensator_with_the_named_wave_model():
+    sc = scenario(parameters={"wave_model": "harmonics", "omegas": [0.2, 0.4]},
+                  waves={"kind": "report"})
+    ctrl, lin = design_controller(sc)
+    exo = combine(bias(("Fw1", "Fw2"), drift=1e5), harmonics(("Fw1", "Fw2"), (0.2, 0.4),
+                  drift=1e5), bias(("M", "F"), drift=(1e5, 1e4)))
+    Q, R = compensation_weights(lin)
+    ref = design_compensator(lin, exo, Q=Q, R=R).controller
+    for k in ("A", "By", "Bu", "C", "Dy", "Du"):
+        np.testing.assert_array_equal(getattr(ctrl, k), getattr(ref, k))
+    # the report waves' default is the same model: sin^2(0.1 t) at 0.2 rad/s, + 0.4 rad/s
+    auto, _ = design_controller(scenario(waves={"kind": "report"}))
+    np.testing.assert_array_equal(auto.A, ctrl.A)
+    assert auto.recipe["exosystem"][1]["omegas"] == [0.2, 0.4]
+
+
+def test_jonswap_default_is_a_shaping_filter_and_exact_output():
+    ctrl, lin = design_controller(scenario(parameters={"exact_output": True,
+                                                       "jonswap_order": 4}))
+    assert isinstance(ctrl, ExactOutputController)
+    kinds = [r["kind"] for r in ctrl.recipe["exosystem"]]
+    assert kinds == ["bias", "shaping_filter", "bias"]
+    # order 4: a fourth-order filter per force
+    assert len(ctrl.recipe["exosystem"][1]["den"]) == 5
+    assert ctrl.measured == ("y1", "th1", "th2", "s") and ctrl.commands == ("M", "F")
+
+
+def test_dlqr_recipe_has_only_bias_states_and_is_offset_free_model():
+    ctrl, _ = design_controller(scenario("dlqr", {"input_bias": False}))
+    assert [r["kind"] for r in ctrl.recipe["exosystem"]] == ["bias"]
+    assert len(ctrl.state_names) == 8 + 2  # plant + Fw1, Fw2 biases
+
+
+def test_locked_rod_designs_for_M_alone():
+    sc = scenario(plant={"model": "reduced_locked"})
+    assert sc.sensors.names == ("y1", "th1", "th2")
+    ctrl, lin = design_controller(sc)
+    assert ctrl.commands == ("M",) and lin.coords == ("y1", "th1", "th2")
+
+
+def test_design_params_change_the_design_model_only():
+    sc = scenario(parameters={"design_params": {"mL": 0.4e6}})
+    ctrl, lin = design_controller(sc)
+    assert lin.model.params.mL == 0.4e6 and sc.params.mL != 0.4e6
+    assert operating_point(sc).lin.model.params.mL == sc.params.mL
+
+
+def test_mpc_recipe_bounds_and_file_round_trip(tmp_path):
+    sc = scenario("mpc", {"horizon": 8}, waves={"kind": "report"},
+                  actuators={"limits": [1e8, 3e7], "rate_limits": [5e8, 1e8]})
+    mpc, lin = design_controller(sc)
+    assert isinstance(mpc, MPC) and mpc.N == 8 and mpc.on_failure == "fallback"
+    np.testing.assert_array_equal(mpc.u_max, [1e8, 3e7])
+    np.testing.assert_array_equal(mpc.rate_max, [5e8, 1e8])
+    path = save_controller(mpc, tmp_path / "mpc.json", plant=lin)
+    back = load_controller(path, plant=lin)
+    assert isinstance(back, MPC) and back.recipe["name"] == "mpc"
+    np.testing.assert_array_equal(_drive(back), _drive(mpc))
+    # a bare MPC.to_dict() file loads too
+    (tmp_path / "bare.json").write_text(json.dumps(mpc.to_dict()))
+    np.testing.assert_array_equal(_drive(load_controller(tmp_path / "bare.json")), _drive(mpc))
+
+
+@pytest.mark.parametrize("recipe", ["compensator", "dlqr"])
+def test_every_kind_round_trips_through_a_dict(recipe):
+    for exact in (False, True):
+        ctrl, lin = design_controller(scenario(recipe, {"exact_output": exact}))
+        doc = json.loads(json.dumps(controller_to_dict(ctrl, plant=lin)))
+        back = controller_from_dict(doc, plant=lin)
+        assert type(back) is type(ctrl)
+        np.testing.assert_array_equal(_drive(back), _drive(ctrl))
+
+
+def test_loading_checks_the_plant(tmp_path):
+    ctrl, lin = design_controller(scenario())
+    path = save_controller(ctrl, tmp_path / "c.json", plant=lin)
+    other = operating_point(scenario(operating_point={"th2": 0.4, "s": 22.0})).lin
+    with pytest.raises(ControllerFileError, match="operating point|q0"):
+        load_controller(path, plant=other)
+    locked = operating_point(scenario(plant={"model": "reduced_locked"})).lin
+    with pytest.raises(ControllerFileError, match="output|states"):
+        load_controller(path, plant=locked)
+    with pytest.raises(TypeError, match="LinearController, ExactOutputController, MPC"):
+        save_controller(object(), tmp_path / "x.json")
+
+
+def test_file_recipe_checks_Ts_and_sensors(tmp_path):
+    ctrl, lin = design_controller(scenario())
+    path = save_controller(ctrl, tmp_path / "c.json", plant=lin)
+    sc = scenario(controller={"Ts": 0.2}, parameters={"path": str(path)})
+    with pytest.raises(ScenarioError, match="controller.Ts"):
+        build_controller("file", _context(sc, lin), {"path": str(path)})
+    ok = scenario(parameters={})
+    loaded = build_controller("file", _context(ok, lin), {"path": str(path)})
+    assert isinstance(loaded, LinearController)
+    with pytest.raises(ScenarioError, match="controller.parameters.path.*no such file"):
+        build_controller("file", _context(ok, lin), {"path": str(tmp_path / "none.json")})
+
+
+@pytest.mark.parametrize(
+    "recipe, parameters, extra, key, accepted",
+    [
+        ("lqg", {}, {}, "controller.recipe", "compensator, dlqr, mpc, file"),
+        ("compensator", {"wave": 1}, {}, "controller.parameters.wave", "wave_model"),
+        ("compensator", {"wave_model": "pm"}, {}, "controller.parameters.wave_model",
+         "auto, harmonics, jonswap, bias"),
+        ("compensator", {"wave_model": "harmonics"}, {}, "controller.parameters.omegas",
+         "rad/s"),
+        ("compensator", {"omegas": [0.2, -1.0], "wave_model": "harmonics"}, {},
+         "controller.parameters.omegas", ">"),
+        ("compensator", {"jonswap_order": 3}, {}, "controller.parameters.jonswap_order",
+         "2, 4"),
+        ("compensator", {"form": "smoother"}, {}, "controller.parameters.form",
+         "filter, predictor"),
+        ("compensator", {"regulated": ["xP"]}, {}, "controller.parameters.regulated", "2"),
+        ("compensator", {"tolerance": 0}, {}, "controller.parameters.tolerance", "> 0"),
+        ("compensator", {"exact_output": 1}, {}, "controller.parameters.exact_output",
+         "True or False"),
+        ("compensator", {"design_params": {"mX": 1.0}}, {},
+         "controller.parameters.design_params.mX", "mL"),
+        ("dlqr", {"omegas": [0.2]}, {}, "controller.parameters.omegas", "exact_output"),
+        ("mpc", {"horizon": 0}, {}, "controller.parameters.horizon", ">= 1"),
+        ("mpc", {"on_failure": "ignore"}, {}, "controller.parameters.on_failure",
+         "raise, fallback"),
+        ("mpc", {}, {"controller": {"delay": 1}}, "controller.delay", "0"),
+        ("compensator", {"Hs": 2.0, "wave_model": "jonswap"}, {"waves": {"kind": "report"}},
+         "controller.parameters.Tp", "required"),
+    ],
+)
+def test_bad_recipe_parameters_name_the_key(recipe, parameters, extra, key, accepted):
+    sc = scenario(recipe, parameters, **extra)
+    with pytest.raises(ScenarioError) as info:
+        design_controller(sc)
+    assert info.value.key == key
+    assert accepted in str(info.value)
