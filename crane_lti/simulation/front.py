@@ -10,6 +10,7 @@ from ..dependent import DEPENDENT_COORDS, DependentModel, _batch_eval, _to_reduc
 from ..errors import DivergenceError, SimulationError
 from ..linearize import LinearPlant
 from ..nonlinear import CraneModel
+from ..waves import WaveForces
 from .feedback import controller_loop
 from .inputs import INPUT_TOL, InputGrid, Inputs
 from .integrator import DOPRI5, Status, integrate
@@ -17,6 +18,7 @@ from .options import COMPILED_METHODS, SCIPY_METHODS, Envelope, SimOptions, chec
 from .result import SimulationResult, SolverStats
 from .rhs import dependent_args, dependent_project, dependent_rhs
 from .runs import RHSFailure, Run, run_compiled, run_scipy
+from .sampled import is_sampled, simulate_sampled, wave_inputs
 
 __all__ = ["simulate"]
 
@@ -108,6 +110,11 @@ def simulate(
     max_steps: int = 10_000_000,
     envelope: Envelope | None = None,
     max_wall_time_s: float = np.inf,
+    sensors=None,
+    actuators=None,
+    delay: int = 0,
+    seed=None,
+    u_initial=None,
 ) -> SimulationResult:
     """Simulate the dependent or the reduced model, open or closed loop.
 
@@ -123,20 +130,27 @@ def simulate(
         (8,), mapped to a consistent dependent state) or dependent ``(q, qdot)``
         (shape (18,)), which must satisfy the constraints (see ``consistency_tol``)
         unless ``project_initial`` is True.
-    inputs : None, callable, dict or array_like, optional
+    inputs : None, callable, dict, array_like or WaveForces, optional
         ``(Fw1, Fw2, M, F)``: zero (None), constants (shape (4,)), a callable ``u(t)``
         (open loop; vectorized over t if possible), a callable ``u(t, x)`` (closed loop;
         ``x`` is the reduced state ``(y1, th1, th2, s, rates)``, or the
-        :class:`CraneModel`'s own state), or a dict ``{name: number or u_name(t)}``
-        with the missing inputs zero. With a ``controller``: the open-loop inputs
-        added to its commands (e.g. wave forces).
-    controller : StateFeedback or LQGController, optional
-        A continuous controller in the loop (see :mod:`crane_lti.simulation.feedback`);
-        the result then has the signal groups ``commands`` (and for LQG ``measured``,
-        ``controller_states``).
+        :class:`CraneModel`'s own state), a dict ``{name: number or u_name(t)}``
+        with the missing inputs zero, or a :class:`~crane_lti.waves.WaveForces`
+        (``Fw1, Fw2`` from its ``forces(t)``). With a continuous ``controller``: the
+        open-loop inputs added to its commands (e.g. wave forces); with a sampled one:
+        the disturbance inputs, zero on the commanded inputs (the commands replace them).
+    controller : StateFeedback, LQGController, DiscreteController or StateSpace, optional
+        A continuous controller in the loop (see :mod:`crane_lti.simulation.feedback`;
+        signal groups ``commands``, and for LQG ``measured``, ``controller_states``), or
+        a discrete one (a :class:`~crane_lti.controllers.protocol.DiscreteController`,
+        or a discrete named :class:`control.StateSpace`): the sampled-data loop of
+        :mod:`crane_lti.simulation.sampled` (zero-order hold at ``controller.Ts``; signal
+        groups ``commands``, ``applied``, ``saturated``, ``measured``,
+        ``controller_states``; default ``t_eval`` the sample times).
     saturation : mapping, optional
-        With a controller: ``{input: max |u|}`` or ``{input: (lo, hi)}`` limits on the
-        absolute feedback of actuated inputs (before the open-loop inputs are added).
+        With a continuous controller: ``{input: max |u|}`` or ``{input: (lo, hi)}``
+        limits on the absolute feedback of actuated inputs (before the open-loop inputs
+        are added). A sampled controller takes ``actuators`` instead.
     method : str, optional
         One of :data:`~crane_lti.simulation.options.METHODS`: ``"dopri5"`` /
         ``"dop853"`` compiled (dependent model, open loop, gridded inputs), a scipy
@@ -179,6 +193,20 @@ def simulate(
         :mod:`crane_lti.simulation.options`).
     max_wall_time_s : float, optional
         Wall-time limit of the integration [s] (default: none).
+    sensors : Sensors, optional
+        Sampled controller only: the sensors (:class:`crane_lti.closedloop.Sensors`;
+        default noise-free sensors of ``controller.measured``).
+    actuators : Actuators, optional
+        Sampled controller only: saturation, rate limits and lags
+        (:class:`crane_lti.closedloop.Actuators`; default ``Actuators(controller.commands)``,
+        ``|M| <= 2e8 N m``, ``|F| <= 3e7 N`` on the total command).
+    delay : int, optional
+        Sampled controller only: computation delay in samples, 0 (default) or 1.
+    seed : None, int, numpy.random.SeedSequence or numpy.random.Generator, optional
+        Sampled controller only: the source of the sensor noise (reproducible by seed).
+    u_initial : array_like, optional
+        Sampled controller only: total command applied before sample 0 (order of
+        ``controller.commands``); default the controller's ``u_op``, else the trim.
 
     Returns
     -------
@@ -210,6 +238,35 @@ def simulate(
             "model must be a DependentModel, a CraneModel or a LinearPlant, got "
             f"{type(model).__name__}"
         )
+    if isinstance(inputs, WaveForces):
+        inputs = wave_inputs(inputs).fn
+    sampled = controller is not None and is_sampled(controller)
+    if not sampled:
+        given = [k for k, v in (("sensors", sensors), ("actuators", actuators),
+                                ("seed", seed), ("u_initial", u_initial)) if v is not None]
+        if delay != 0:
+            given.append("delay")
+        if given:
+            raise ValueError(f"{', '.join(given)} apply to a sampled-data loop: pass a "
+                             "discrete controller (a DiscreteController or a discrete "
+                             f"StateSpace); got controller={type(controller).__name__}")
+    else:
+        if saturation is not None:
+            raise ValueError("saturation applies to a continuous controller; a sampled "
+                             "controller's commands are limited by actuators=Actuators(...)")
+        if feedback:
+            raise ValueError("with a sampled controller, inputs are open-loop disturbances "
+                             "u(t); feedback=True is not accepted")
+        opts = check_options(18 if dependent else 2 * model.n, t_span, method=method,
+                             rtol=rtol, atol=atol, max_step=max_step, first_step=first_step,
+                             t_eval=t_eval, stabilization=stabilization, alpha=alpha,
+                             beta=beta, project_initial=project_initial,
+                             consistency_tol=consistency_tol, projection_tol=projection_tol,
+                             input_dt=input_dt, feedback=False, max_steps=max_steps,
+                             envelope=envelope, max_wall_time_s=max_wall_time_s)
+        return simulate_sampled(model, x0, inputs, controller, sensors=sensors,
+                                actuators=actuators, delay=delay, seed=seed,
+                                u_initial=u_initial, opts=opts)
     inp = Inputs(inputs, feedback, "input" if controller is None else "disturbance input")
     loop = None
     if controller is not None:
