@@ -283,12 +283,13 @@ def _on_grid(res, name: str, t: np.ndarray) -> np.ndarray:
     return np.interp(t, ts, v)
 
 
-def _flags(res, t: np.ndarray) -> np.ndarray | None:
+def _flags(res, t: np.ndarray, suffix: str) -> np.ndarray | None:
+    """Per-sample flags ``<command><suffix>`` of the loop's "saturated" group, or None."""
     group = res.signals.get("saturated")
-    if group is None:
+    names = [] if group is None else [n for n in group.names if n.endswith(suffix)]
+    if not names:
         return None
-    cols = [(_on_grid(res, n, t) != 0) for n in group.names]
-    return np.stack(cols, axis=-1)
+    return np.stack([_on_grid(res, n, t) != 0 for n in names], axis=-1)
 
 
 def run_closed_loop(spec: RunSpec, seed: int) -> dict:
@@ -309,7 +310,9 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         ``peak_ref``, ``rms_mean``, ``peak_mean``, ``attenuation_db``, ``peak_M``,
         ``peak_F``, ``saturated_fraction``, ``max_h``, ``growth_ratio``, ``stable``),
         ``rms_open`` (open loop RMS ``|P - P_mean|`` [m]), ``peak_open``, ``wave_seed``,
-        ``noise_seed``, ``stroke_hit`` (with stroke limits), ``mpc_failures`` (MPC), and
+        ``noise_seed``, ``rate_limited_fraction`` (with rate limits; samples in the
+        window), ``stroke_hit`` and ``stroke_fraction`` (with stroke limits),
+        ``mpc_failures`` (MPC), and
         ``series`` (a dict of arrays) when ``seed == spec.series_seed``.
     """
     from ..simulation import simulate
@@ -345,12 +348,16 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
     applied = {c: _on_grid(res, f"{c}_applied", t) for c in ctrl.commands}
     metrics = compute_metrics(
         t, res["xP"], res["yP"], op.P_ref, M=applied.get("M"), F=applied.get("F"),
-        saturated=_flags(res, t), h=res.h, window=window, open_loop=m_open)
+        saturated=_flags(res, t, "_saturated"), h=res.h, window=window, open_loop=m_open)
     out = metrics.to_dict()
     out.pop("P_mean")
     out.pop("window")
     out.update(rms_open=m_open.rms_mean, peak_open=m_open.peak_mean, wave_seed=seed,
                noise_seed=noise_seed(seed))
+    rate = _flags(res, t, "_rate_limited")
+    if rate is not None and np.any(np.isfinite(act.rate_limits)):
+        sel = (t >= window[0]) & (t <= window[1])
+        out["rate_limited_fraction"] = float(rate.any(axis=1)[sel].mean())
     s_range, s_rate = sc.actuators.s_range, sc.actuators.s_rate
     if s_range is not None or s_rate is not None:
         rep = stroke_report(t, res["s"], res["s_dot"], s_range=s_range, max_rate=s_rate)

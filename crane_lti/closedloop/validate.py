@@ -2,8 +2,9 @@
 
 :func:`validate` designs the scenario's controller once (in this process), hands it to
 the runs as a controller dictionary, runs :func:`~crane_lti.closedloop.runner.run_closed_loop`
-for the scenario's seeds on its executor (a process pool or a dask cluster; tqdm counts
-completed runs) and writes, into the output folder,
+for the scenario's seeds on its executor (a process pool or a dask cluster; with one
+process worker the runs go in this process; tqdm counts completed runs) and writes,
+into the output folder,
 
 * ``results.json``: the scenario echo, units, the controller (kind, recipe, states),
   the operating point, the seeds, the per-run table and the aggregate;
@@ -12,6 +13,8 @@ completed runs) and writes, into the output folder,
 
 from __future__ import annotations
 
+import concurrent.futures
+import contextlib
 import json
 import math
 import time
@@ -33,7 +36,7 @@ UNITS = {
     "rms_ref": "m", "peak_ref": "m", "rms_mean": "m", "peak_mean": "m", "rms_open": "m",
     "peak_open": "m", "attenuation_db": "dB", "peak_M": "N m", "peak_F": "N",
     "saturated_fraction": "1", "max_h": "m", "growth_ratio": "1", "stable": "bool",
-    "n_samples": "1", "stroke_fraction": "1", "time": "s", "operating_point.th2": "rad",
+    "n_samples": "1", "stroke_fraction": "1", "rate_limited_fraction": "1", "time": "s", "operating_point.th2": "rad",
     "operating_point.s": "m",
 }
 
@@ -103,10 +106,20 @@ def validate(
     seeds = spawn_seeds(sc.seed, sc.runs)
     # the first run also returns its time series (for the figures)
     spec = RunSpec(sc, doc, series_seed=seeds[0] if figures else None)
-    with open_executor(sc.executor.kind, min(n_workers, sc.runs),
-                       sc.executor.address) as executor:
-        mc = run_monte_carlo(run_closed_loop, spec, sc.runs, sc.seed, executor=executor,
-                             progress=progress)
+    n_workers = min(n_workers, sc.runs)
+    if sc.executor.kind == "process" and n_workers == 1:
+        # one worker: run in this process (no start-up, compiled code reused); the
+        # numbers are the same on any executor
+        executor = contextlib.nullcontext(concurrent.futures.ThreadPoolExecutor(1))
+    else:
+        executor = open_executor(sc.executor.kind, n_workers, sc.executor.address)
+    with executor as ex:
+        try:
+            mc = run_monte_carlo(run_closed_loop, spec, sc.runs, sc.seed, executor=ex,
+                                 progress=progress)
+        finally:
+            if isinstance(ex, concurrent.futures.ThreadPoolExecutor):
+                ex.shutdown()
     series = mc.runs[0].pop("series", None)
     results = {
         "scenario": sc.to_dict(),
@@ -118,7 +131,7 @@ def validate(
                                           strict=True)),
                             "u": dict(zip(("Fw1", "Fw2", "M", "F"), op.u.tolist(), strict=True)),
                             "P_ref": op.P_ref.tolist()},
-        "executor": {"kind": sc.executor.kind, "workers": min(n_workers, sc.runs)},
+        "executor": {"kind": sc.executor.kind, "workers": n_workers},
         **mc.to_dict(),
         "wall_time_s": time.perf_counter() - t_start,
     }
