@@ -40,7 +40,7 @@ def test_compensation_example_values():
     assert sc.window == (300.0, 600.0) and sc.duration == 600.0
     np.testing.assert_array_equal(sc.sensors.sigma, [0.01, 3e-4, 1e-4, 1e-3])
     assert sc.executor.kind == "process" and sc.executor.workers == 2
-    assert sc.controller.recipe == "lqg" and sc.controller.Ts == 0.1
+    assert sc.controller.recipe == "compensator" and sc.controller.Ts == 0.1
     wf = sc.waves.build(sc.params, seed=5)
     ref = jonswap_sea(2.0, 10.0, 3.3, seed=5)
     np.testing.assert_array_equal(wf.sea.phases, ref.phases)
