@@ -15,7 +15,7 @@ from crane_lti.params import CraneParams
 from crane_lti.waves import WaveForces, jonswap_sea, report_wave_forces
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml"))
-MINIMAL = {"controller": {"recipe": "lqr"}}
+MINIMAL = {"controller": {"recipe": "compensator"}}
 
 
 def test_there_are_example_scenarios():
@@ -128,6 +128,7 @@ BAD = [
     ("controller.Ts", 0.0, "controller.Ts", "> 0"),
     ("controller.file", "c.npz", "controller", "exactly one"),
     ("controller.recipe", "", "controller.recipe", "non-empty"),
+    ("controller.recipe", "lqg", "controller.recipe", "compensator, dlqr, mpc, file"),
     ("duration", "long", "duration", "real number"),
 ]
 
@@ -151,6 +152,12 @@ def test_regular_wave_needs_amplitude_and_controller_is_required():
                                              "Hs": 2.0}})
     err = pickle.loads(pickle.dumps(ScenarioError("waves.kind", "bad")))
     assert err.key == "waves.kind" and str(err) == "scenario key 'waves.kind': bad"
+
+
+def test_locked_rod_measures_no_s_by_default():
+    sc = parse_scenario({**MINIMAL, "plant": {"model": "reduced_locked"}})
+    assert sc.sensors.names == ("y1", "th1", "th2")
+    np.testing.assert_array_equal(sc.sensors.sigma, [0.01, 3e-4, 1e-4])
 
 
 def test_examples_are_valid_toml_with_known_sections():

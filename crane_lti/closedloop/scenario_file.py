@@ -402,6 +402,11 @@ def _controller(data: Mapping, base_dir: Path | None, check_files: bool) -> Cont
         raise ScenarioError("controller", "give exactly one of recipe (a design name) or file")
     if recipe is not None and (not isinstance(recipe, str) or not recipe.strip()):
         raise ScenarioError("controller.recipe", f"must be a non-empty name, got {recipe!r}")
+    from .recipes import RECIPES  # the registry (it imports this module)
+
+    if recipe is not None and recipe not in RECIPES:
+        raise ScenarioError("controller.recipe",
+                            f"must be one of {', '.join(RECIPES)}; got {recipe!r}")
     path = None
     if file is not None:
         if not isinstance(file, str) or not file:

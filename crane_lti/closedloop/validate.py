@@ -36,8 +36,8 @@ UNITS = {
     "rms_ref": "m", "peak_ref": "m", "rms_mean": "m", "peak_mean": "m", "rms_open": "m",
     "peak_open": "m", "attenuation_db": "dB", "peak_M": "N m", "peak_F": "N",
     "saturated_fraction": "1", "max_h": "m", "growth_ratio": "1", "stable": "bool",
-    "n_samples": "1", "stroke_fraction": "1", "rate_limited_fraction": "1", "time": "s", "operating_point.th2": "rad",
-    "operating_point.s": "m",
+    "n_samples": "1", "stroke_fraction": "1", "rate_limited_fraction": "1", "time": "s",
+    "operating_point.th2": "rad", "operating_point.s": "m", "mpc_failures": "1",
 }
 
 
