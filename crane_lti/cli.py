@@ -104,7 +104,7 @@ def _validate(args) -> int:
     if not path.is_file():
         raise _CliError(f"{args.scenario}: no such scenario file")
     from .closedloop.scenario_file import load_scenario
-    from .closedloop.validate import validate
+    from .closedloop.validation_run import validate
 
     scenario = load_scenario(path)
     res = validate(scenario, out, runs=runs, workers=workers, duration=duration,

@@ -114,10 +114,17 @@ class DivergenceError(SimulationError):
 class ScenarioError(ValueError):
     """A scenario file is invalid; the message names the key and the accepted values.
 
-    Attributes
+    Parameters
     ----------
     key : str
         Dotted key of the offending entry (e.g. ``"waves.kind"``), or ``""`` for the file.
+    message : str
+        What is wrong and what is accepted.
+
+    Attributes
+    ----------
+    key : str
+        The key.
     """
 
     def __init__(self, key: str, message: str) -> None:

@@ -85,8 +85,9 @@ class MonteCarloResult:
 
     @property
     def columns(self) -> tuple[str, ...]:
-        """Keys whose values are real numbers in every run (the table's columns)."""
-        keys = [k for k in self.runs[0] if k not in ("run", "seed")]
+        """Keys whose values are real numbers in every run (the table's columns); seeds
+        (``seed`` and keys ending in ``_seed``) are identifiers, not columns."""
+        keys = [k for k in self.runs[0] if k not in ("run", "seed") and not k.endswith("_seed")]
         return tuple(
             k
             for k in keys

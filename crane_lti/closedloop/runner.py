@@ -34,7 +34,6 @@ from ..controllers.files import controller_from_dict, controller_to_dict
 from ..controllers.protocol import LinearController
 from ..dependent import DependentModel
 from ..equilibria import trim
-from ..errors import ScenarioError
 from ..geometry import Kinematics
 from ..linearize import LinearModel, linearize
 from ..nonlinear import CraneModel
@@ -378,19 +377,3 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
             series["elevation"] = waves.hull_elevation(t)
         out["series"] = series
     return out
-
-
-def check_recipe(scenario: Scenario) -> None:
-    """Raise the recipe's :class:`ScenarioError` early (unknown name) without designing.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario.
-    """
-    from .recipes import RECIPES
-
-    c = scenario.controller
-    if c.file is None and c.recipe not in RECIPES:
-        raise ScenarioError("controller.recipe",
-                            f"must be one of {', '.join(RECIPES)}; got {c.recipe!r}")
