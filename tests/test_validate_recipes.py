@@ -72,6 +72,26 @@ def test_compensator_recipe_is_design_compensator_with_the_named_wave_model():
     assert auto.recipe["exosystem"][1]["omegas"] == [0.2, 0.4]
 
 
+def test_report_waves_scenario_is_the_headline_design_of_the_example():
+    import runpy
+    from pathlib import Path
+
+    from crane_lti.closedloop.scenario_file import load_scenario
+
+    root = Path(__file__).resolve().parents[1]
+    ns = runpy.run_path(str(root / "examples" / "design_lqg.py"))
+    comp, lin = ns["design"]()
+    ctrl, lin2 = design_controller(load_scenario(root / "scenarios" / "report_waves.toml"))
+    assert isinstance(ctrl, ExactOutputController)
+    np.testing.assert_array_equal(lin2.q0, lin.q0)
+    from crane_lti.controllers.compensator import exact_output_controller
+
+    ref = exact_output_controller(comp)
+    assert set(ref.matrices) == set(ctrl.matrices)
+    for k, v in ref.matrices.items():
+        np.testing.assert_array_equal(ctrl.matrices[k], v, err_msg=k)
+
+
 def test_jonswap_default_is_a_shaping_filter_and_exact_output():
     ctrl, lin = design_controller(scenario(parameters={"exact_output": True,
                                                        "jonswap_order": 4}))
@@ -186,8 +206,7 @@ def test_file_recipe_checks_Ts_and_sensors(tmp_path):
     ],
 )
 def test_bad_recipe_parameters_name_the_key(recipe, parameters, extra, key, accepted):
-    sc = scenario(recipe, parameters, **extra)
-    with pytest.raises(ScenarioError) as info:
-        design_controller(sc)
+    with pytest.raises(ScenarioError) as info:  # unknown recipes: when the file is read
+        design_controller(scenario(recipe, parameters, **extra))
     assert info.value.key == key
     assert accepted in str(info.value)

@@ -20,7 +20,8 @@ naming ``controller.parameters.<key>`` and the accepted values) and returns the 
     and its double), ``"jonswap"`` (bias plus a shaping filter fitted to the force
     spectrum ``(kw^2 + dw^2 w^2) S(w)`` of :func:`~crane_lti.waves.jonswap_spectrum`;
     default for JONSWAP waves) or ``"bias"``; ``input_bias`` adds bias states on the
-    commands (offset-free under a wrong trim); ``exact_output`` regulates the exact
+    commands (offset-free under a wrong trim), ``input_omegas`` harmonics on them (what
+    the nonlinear crane adds at twice the wave frequency); ``exact_output`` regulates the exact
     load point ``P(q_hat)`` of the kinematics (:func:`exact_output_controller`).
 ``dlqr``
     Discrete LQR on the load point plus a Kalman filter with a random-walk estimate of
@@ -236,7 +237,7 @@ def _noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
 
 # ----------------------------------------------------------------------------- wave models
 _WAVE_KEYS = ("wave_model", "omegas", "jonswap_order", "Hs", "Tp", "gamma", "drift",
-              "input_bias", "bias_drift")
+              "input_bias", "bias_drift", "input_omegas")
 _DESIGN_KEYS = ("tolerance", "regulated", "noise", "design_params", "form")
 
 
@@ -261,7 +262,7 @@ def wave_model(ctx: DesignContext, params: Mapping):
         The design context.
     params : mapping
         The recipe's parameters (``wave_model``, ``omegas``, ``jonswap_order``, ``Hs``,
-        ``Tp``, ``gamma``, ``drift``, ``input_bias``, ``bias_drift``).
+        ``Tp``, ``gamma``, ``drift``, ``input_bias``, ``bias_drift``, ``input_omegas``).
 
     Returns
     -------
@@ -296,9 +297,11 @@ def wave_model(ctx: DesignContext, params: Mapping):
         omega = np.linspace(0.2 * wp_, 5.0 * wp_, 400)
         force = (p.kw**2 + (p.dw * omega) ** 2) * jonswap_spectrum(omega, Hs, Tp, gamma)
         parts.append(shaping_filter(fit_spectrum(omega, force, order), ("Fw1", "Fw2")))
+    bd = _numbers(params, "bias_drift", [1e5, 1e4][: len(ctx.commands)], len(ctx.commands))
     if _flag(params, "input_bias", True):
-        bd = _numbers(params, "bias_drift", [1e5, 1e4][: len(ctx.commands)], len(ctx.commands))
         parts.append(bias(ctx.commands, drift=bd))
+    if params.get("input_omegas"):
+        parts.append(harmonics(ctx.commands, _numbers(params, "input_omegas", None), drift=bd))
     return combine(*parts)
 
 
