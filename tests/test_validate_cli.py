@@ -105,6 +105,12 @@ def test_synthesis_scripts_then_validate(tmp_path):
         assert res["runs"][0]["rms_open"] > res["runs"][0]["rms_ref"]
     assert kinds == {"lqg.json": "LinearController", "lqg_exact.json": "ExactOutputController",
                      "mpc.json": "MPC"}
+    # report_waves.toml designs the same headline controller by recipe: identical runs
+    assert validate(ROOT / "scenarios" / "report_waves.toml", tmp_path / "recipe",
+                    "--duration", "3", "--no-figures") == 0
+    by_recipe = json.loads((tmp_path / "recipe" / "results.json").read_text())["runs"]
+    by_file = json.loads((tmp_path / "lqg_exact" / "results.json").read_text())["runs"]
+    assert by_recipe == by_file
     # a file designed for another operating point is refused, naming what differs
     sc = tmp_path / "other.toml"
     sc.write_text('[controller]\nfile = "lqg.json"\n[operating_point]\nth2 = 0.4\n'
