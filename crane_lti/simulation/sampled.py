@@ -52,7 +52,7 @@ from ..linearize import LinearPlant
 from ..validation import as_array, as_int, check_names
 from ..waves import WaveForces
 from .inputs import INPUT_TOL, InputGrid, Inputs, interp_inputs
-from .integrator import TABLEAUS, Status, integrate
+from .integrator import TABLEAUS, Status, _integrate, _no_post
 from .options import COMPILED_METHODS, SCIPY_METHODS, SimOptions
 from .result import SignalGroup, SimulationResult, SolverStats
 from .rhs import dependent_args, dependent_project
@@ -130,23 +130,33 @@ def sampled_rhs(t, y, args, dy):  # pragma: no cover - compiled
     return state_rhs(y, u, args[0], args[1], args[2], dy)
 
 
-_WARM: set = set()
+_WARM: dict = {}
 
 
-def _warmup(P: np.ndarray, method: str, project: bool) -> None:
-    """Compile (or load from the cache) the sampled right-hand side once per process."""
+def _warmup(P: np.ndarray, method: str, project: bool):
+    """Compile (or load from the cache) the integrator on :func:`sampled_rhs` once per
+    process; returns the callable of the compiled specialization."""
     key = (method, project)
     if key in _WARM:
-        return
+        return _WARM[key]
     y = DependentModel().from_reduced(np.array([0.0, 0.0, 0.0, 20.0]))
     grid = InputGrid.constant(np.zeros(4), 0.0, 1e-3)
     args = dependent_args(P, 10.0, 1.0, grid) + (np.zeros((5, 4)),)
-    integrate(sampled_rhs, TABLEAUS[method], y, 0.0, 1e-3, args, rtol=1e-6, atol=1e-6,
-              max_steps=100, post=dependent_project if project else None)
-    integrate(sampled_rhs, TABLEAUS[method], y, 0.0, 1e-3, args, rtol=1e-6, atol=1e-6,
-              t_eval=np.array([5e-4]), max_steps=100,
-              post=dependent_project if project else None)
-    _WARM.add(key)
+    post = dependent_project if project else _no_post
+    call = None
+    for te in (np.empty(0), np.array([5e-4])):
+        example = (sampled_rhs, post, project, TABLEAUS[method], y, 0.0, 1e-3, te, args, 1e-6,
+                   np.full(18, 1e-6), np.inf, 0.0, 100)
+        _integrate(*example)
+        # the compiled specialization itself: calling it skips numba's typing of the
+        # arguments (about 30 us per call for the function arguments), the same code
+        try:
+            sig = tuple(_integrate.typeof_pyval(v) for v in example)
+            call = _integrate.overloads[sig].entry_point
+        except (AttributeError, KeyError):  # pragma: no cover - numba internals moved
+            call = _integrate
+    _WARM[key] = call
+    return call
 
 
 # ----------------------------------------------------------------------------- checks
@@ -381,14 +391,13 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
                 method, grid = "RK45", None
                 extra["input_check"] = msg + "; ran scipy RK45 with exact inputs"
         if grid is not None:
-            _warmup(P, method, project)
+            call = _warmup(P, method, project)
             H = np.zeros((5, 4))
             H[0, cols] = 1.0
             H[3, cols] = inv_tau
             args = dependent_args(P, a, b, grid, opts.projection_tol) + (H,)
             extra.update(input_dt=grid.dt, input_interp_error=grid.error)
-            stepper = _CompiledStepper(TABLEAUS[method], args, H, cols, opts,
-                                       dependent_project if project else None)
+            stepper = _CompiledStepper(call, TABLEAUS[method], args, H, cols, opts, project)
         else:
             stepper = _ScipyStepper(_dependent_fun(P, a, b), inp, cols, inv_tau, method, opts,
                                     _reduce_dependent)
@@ -416,6 +425,14 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
     SAT = np.zeros((n_k, 2 * m), dtype=bool)
     MEAS = np.empty((n_k, len(sensors.names)))
     XC = np.empty((n_k, len(state_names)))
+    # per-sample work without re-validation: the noise of the whole run in one draw
+    # (Sensors.measure fills in C order: the numbers of sample-by-sample calls), the
+    # limits of Actuators.apply and the exact lag decay over a period, precomputed
+    quantized = bool(np.any(sensors.quantum > 0))
+    offsets = None if quantized else sensors.measure(np.zeros((n_k, len(sensors.names))), rng)
+    lim = np.asarray(act.limits, dtype=float)
+    step_max = np.asarray(act.rate_limits, dtype=float) * Ts
+    decay = np.exp(-Ts * inv_tau)
     a_prev = u_init.copy()
     held = u_init.copy()
     lag = u_init.copy()
@@ -438,13 +455,14 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
             failure = ("wall", t_k, f"the wall-time limit of {max_wall:g} s was reached at "
                        f"t = {t_k:.6g} s", None)
             break
-        y_meas = sensors.measure(outputs(red), rng)
+        y_meas = (sensors.measure(outputs(red), rng) if quantized
+                  else outputs(red) + offsets[k])
         XC[k] = ctrl.state
         u_cmd = np.asarray(ctrl.update(k, y_meas[meas_idx], u_fb_ctrl), dtype=float)
-        if u_cmd.shape != (m,) or not np.all(np.isfinite(u_cmd)):
+        if u_cmd.shape != (m,) or not np.isfinite(u_cmd).all():
             raise ValueError(f"controller.update must return {m} finite values "
                              f"({', '.join(commands)}); got {u_cmd!r} at sample {k}")
-        u_app, sat, rate = act.apply(u_cmd[act_order], a_prev, Ts)
+        u_app, sat, rate = _limit(u_cmd[act_order], a_prev, lim, step_max)
         if delay:
             held = a_prev
         else:
@@ -480,7 +498,7 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
             n_out += 1
             i_out += 1
         if has_lag:
-            lag = act.lag_step(lag, held, tb - ta)
+            lag = held + (lag - held) * (decay if tb - ta == Ts else np.exp(-(tb - ta) * inv_tau))
         if time.perf_counter() - tic > max_wall and k + 1 < n_k:
             failure = ("wall", tb, f"the wall-time limit of {max_wall:g} s was reached at "
                        f"t = {tb:.6g} s", None)
@@ -542,6 +560,15 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
     raise SimulationError(text, float(t_f), msg, result)
 
 
+def _limit(u_cmd, u_prev, lim, step_max):
+    """:meth:`Actuators.apply` without argument checks: saturation, then the rate limit."""
+    sat = np.abs(u_cmd) > lim
+    u = np.minimum(np.maximum(u_cmd, -lim), lim)
+    rate = np.abs(u - u_prev) > step_max
+    u = np.minimum(np.maximum(u, u_prev - step_max), u_prev + step_max)
+    return u, sat, rate
+
+
 # ----------------------------------------------------------------------------- steppers
 class _Step:
     """One period's outcome: outputs inside, end state, status."""
@@ -556,10 +583,13 @@ class _Step:
 class _CompiledStepper:
     """The dependent model through the compiled integrator, one call per period."""
 
-    def __init__(self, tab, args, H, cols, opts: SimOptions, post) -> None:
-        self.tab, self.args, self.H, self.cols, self.opts, self.post = (
-            tab, args, H, cols, opts, post)
-        self.h = opts.first_step
+    def __init__(self, call, tab, args, H, cols, opts: SimOptions, project: bool) -> None:
+        self.tab, self.args, self.H, self.cols, self.opts = tab, args, H, cols, opts
+        self.call, self.project = call, project
+        self.post = dependent_project if project else _no_post
+        self.h = 0.0 if opts.first_step is None else float(opts.first_step)
+        self.atol = np.ascontiguousarray(np.broadcast_to(opts.atol, (18,)), dtype=float)
+        self.none = np.empty(0)
         self.stats = [0, 0, 0, 0]
         self.env = opts.envelope
 
@@ -576,18 +606,19 @@ class _CompiledStepper:
         H[2, self.cols] = lag
         H[4, 0] = ta
         st = self.stats
-        r = integrate(sampled_rhs, self.tab, y, ta, tb, self.args, rtol=o.rtol, atol=o.atol,
-                      t_eval=inner if inner.size else None, max_step=o.max_step,
-                      first_step=self.h, max_steps=o.max_steps - st[1] - st[2],
-                      post=self.post)
-        st[0] += r.nfev
-        st[1] += r.nsteps
-        st[2] += r.n_rejected
-        st[3] += r.n_post
-        self.h = r.h_next
-        Yi = r.y if inner.size else r.y[:0]
-        if r.status is not Status.SUCCESS:
-            return _Step(Yi, r.y_end, r.status, r.t_end, r.status.message)
+        T, Yo, status, t_end, y_end, h_next, nfev, nsteps, nrej, npost = self.call(
+            sampled_rhs, self.post, self.project, self.tab, y, float(ta), float(tb),
+            inner if inner.size else self.none, self.args, o.rtol, self.atol, o.max_step,
+            self.h, int(o.max_steps - st[1] - st[2]))
+        st[0] += nfev
+        st[1] += nsteps
+        st[2] += nrej
+        st[3] += npost
+        self.h = h_next
+        Yi = Yo if inner.size else Yo[:0]
+        if status != 0:
+            status = Status(int(status))
+            return _Step(Yi, y_end, status, float(t_end), status.message)
         if self.env is not None and inner.size:
             for j in range(inner.size):
                 v = self.env.violation(_reduce_dependent(Yi[j]))
@@ -595,7 +626,7 @@ class _CompiledStepper:
                     return _Step(Yi[:j + 1], Yi[j], Status.DIVERGED, float(inner[j]),
                                  f"{v[0]} = {v[1]:.6g} left the envelope at "
                                  f"t = {inner[j]:.6g} s", v)
-        return _Step(Yi, r.y_end, r.status, r.t_end, r.status.message)
+        return _Step(Yi, y_end, Status.SUCCESS, tb, "")
 
 
 class _ScipyStepper:
