@@ -117,14 +117,14 @@ class ScenarioError(ValueError):
     Parameters
     ----------
     key : str
-        Dotted key of the offending entry, or ``""`` for the file as a whole.
+        Dotted key of the offending entry (e.g. ``"waves.kind"``), or ``""`` for the file.
     message : str
-        What is wrong and the accepted values.
+        What is wrong and what is accepted.
 
     Attributes
     ----------
     key : str
-        Dotted key of the offending entry (e.g. ``"waves.kind"``), or ``""`` for the file.
+        The key.
     """
 
     def __init__(self, key: str, message: str) -> None:

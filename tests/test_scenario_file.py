@@ -15,7 +15,7 @@ from crane_lti.params import CraneParams
 from crane_lti.waves import WaveForces, jonswap_sea, report_wave_forces
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml"))
-MINIMAL = {"controller": {"recipe": "lqr"}}
+MINIMAL = {"controller": {"recipe": "compensator"}}
 
 
 def test_there_are_example_scenarios():
@@ -40,7 +40,7 @@ def test_compensation_example_values():
     assert sc.window == (300.0, 600.0) and sc.duration == 600.0
     np.testing.assert_array_equal(sc.sensors.sigma, [0.01, 3e-4, 1e-4, 1e-3])
     assert sc.executor.kind == "process" and sc.executor.workers == 2
-    assert sc.controller.recipe == "lqg" and sc.controller.Ts == 0.1
+    assert sc.controller.recipe == "compensator" and sc.controller.Ts == 0.1
     wf = sc.waves.build(sc.params, seed=5)
     ref = jonswap_sea(2.0, 10.0, 3.3, seed=5)
     np.testing.assert_array_equal(wf.sea.phases, ref.phases)
@@ -128,6 +128,7 @@ BAD = [
     ("controller.Ts", 0.0, "controller.Ts", "> 0"),
     ("controller.file", "c.npz", "controller", "exactly one"),
     ("controller.recipe", "", "controller.recipe", "non-empty"),
+    ("controller.recipe", "lqg", "controller.recipe", "compensator, dlqr, mpc, file"),
     ("duration", "long", "duration", "real number"),
 ]
 
@@ -151,6 +152,12 @@ def test_regular_wave_needs_amplitude_and_controller_is_required():
                                              "Hs": 2.0}})
     err = pickle.loads(pickle.dumps(ScenarioError("waves.kind", "bad")))
     assert err.key == "waves.kind" and str(err) == "scenario key 'waves.kind': bad"
+
+
+def test_locked_rod_measures_no_s_by_default():
+    sc = parse_scenario({**MINIMAL, "plant": {"model": "reduced_locked"}})
+    assert sc.sensors.names == ("y1", "th1", "th2")
+    np.testing.assert_array_equal(sc.sensors.sigma, [0.01, 3e-4, 1e-4])
 
 
 def test_examples_are_valid_toml_with_known_sections():
