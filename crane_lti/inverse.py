@@ -31,7 +31,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import solve_ivp, trapezoid
 from scipy.interpolate import make_interp_spline
 
 from .nonlinear import CraneModel
@@ -313,7 +313,7 @@ def signal_statistics(t, x) -> dict[str, float]:
     x = _finite_1d(x, "x")
     if t.shape != x.shape or t.size < 2:
         raise ValueError(f"t and x must have the same length >= 2, got {t.shape}, {x.shape}")
-    mean = float(np.trapezoid(x, t) / (t[-1] - t[0]))
+    mean = float(trapezoid(x, t) / (t[-1] - t[0]))
     r = x - mean
     up = np.nonzero((r[:-1] < 0) & (r[1:] >= 0))[0]
     tc = t[up] - r[up] * (t[up + 1] - t[up]) / (r[up + 1] - r[up])

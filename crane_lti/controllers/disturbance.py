@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 import scipy.optimize
+from scipy.integrate import trapezoid
 
 from ..errors import ConvergenceError
 from ..validation import as_array, as_float, as_int, check_names
@@ -298,7 +299,7 @@ def fit_spectrum(omega, spectrum: np.ndarray | Callable | None = None, order: in
     target = np.log(np.pi * S_)
     wp = float(om[np.argmax(Sv)])
     # variance matching gives the initial gain: for order 2, int |G|^2 dw = pi k^2/(4 z w0)
-    var = float(np.trapezoid(Sv, om))
+    var = float(trapezoid(Sv, om))
     if order == 2:
         theta0 = np.array([0.5 * np.log(4 * 0.2 * wp * var), np.log(wp), np.log(0.2)])
     else:
