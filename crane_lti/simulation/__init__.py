@@ -53,7 +53,7 @@ the controller's states at the sampling instants (:class:`SignalGroup`).
 from .front import simulate
 from .inputs import INPUT_TOL, InputGrid, Inputs
 from .integrator import DOP853, DOPRI5, IntegratorResult, Status, Tableau, integrate
-from .options import METHODS, STABILIZATIONS, Envelope, SimOptions
+from .options import DEFAULT_ENVELOPE, METHODS, STABILIZATIONS, Envelope, SimOptions
 from .result import SignalGroup, SimulationResult, SolverStats
 from .rhs import dependent_args, dependent_project, dependent_rhs
 
@@ -64,6 +64,7 @@ __all__ = [
     "SignalGroup",
     "SimOptions",
     "Envelope",
+    "DEFAULT_ENVELOPE",
     "METHODS",
     "STABILIZATIONS",
     "INPUT_TOL",

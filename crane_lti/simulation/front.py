@@ -13,9 +13,16 @@ from ..nonlinear import CraneModel
 from .feedback import controller_loop
 from .inputs import INPUT_TOL, InputGrid, Inputs
 from .integrator import DOPRI5, Status, integrate
-from .options import COMPILED_METHODS, SCIPY_METHODS, Envelope, SimOptions, check_options
+from .options import (
+    COMPILED_METHODS,
+    DEFAULT_ENVELOPE,
+    SCIPY_METHODS,
+    Envelope,
+    SimOptions,
+    check_options,
+)
 from .result import SimulationResult, SolverStats
-from .rhs import dependent_args, dependent_project, dependent_rhs
+from .rhs import dependent_args, dependent_guard, dependent_project, dependent_rhs
 from .runs import RHSFailure, Run, run_compiled, run_scipy
 
 __all__ = ["simulate"]
@@ -30,7 +37,8 @@ def _warmup(P: np.ndarray, project: bool) -> None:
     dm_y = DependentModel().from_reduced(np.array([0.0, 0.0, 0.0, 20.0]))
     grid = InputGrid.constant(np.zeros(4), 0.0, 1e-3)
     integrate(dependent_rhs, DOPRI5, dm_y, 0.0, 1e-3, dependent_args(P, 10.0, 1.0, grid),
-              rtol=1e-6, atol=1e-6, max_steps=100, post=dependent_project if project else None)
+              rtol=1e-6, atol=1e-6, max_steps=100, post=dependent_project if project else None,
+              guard=dependent_guard, limits=DEFAULT_ENVELOPE.limits)
     _WARM.add(project)
 
 
@@ -106,7 +114,7 @@ def simulate(
     input_dt: float = 2e-3,
     feedback: bool | None = None,
     max_steps: int = 10_000_000,
-    envelope: Envelope | None = None,
+    envelope: Envelope | None = DEFAULT_ENVELOPE,
     max_wall_time_s: float = np.inf,
 ) -> SimulationResult:
     """Simulate the dependent or the reduced model, open or closed loop.
@@ -173,10 +181,11 @@ def simulate(
     max_steps : int, optional
         Step limit (accepted plus rejected where the solver tells; accepted for the
         implicit scipy methods).
-    envelope : Envelope, optional
-        Divergence envelope (capsize angle ``|th1|``, range of ``s``), checked after
-        every step (scipy) or at every output and chunk end (compiled; see
-        :mod:`crane_lti.simulation.options`).
+    envelope : Envelope or None, optional
+        Divergence envelope (capsize angle ``|th1|``, range of ``s``, rate bounds,
+        finite values), checked on the initial state and after every accepted step on
+        every path; default :data:`~crane_lti.simulation.options.DEFAULT_ENVELOPE`
+        (limits no legitimate run comes near, see :class:`Envelope`); None: no check.
     max_wall_time_s : float, optional
         Wall-time limit of the integration [s] (default: none).
 
@@ -279,7 +288,7 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
         opts_m = _with_method(opts, method)
         run = run_compiled(dependent_rhs, dependent_project if project else None,
                            dependent_args(P, a, b, grid, opts.projection_tol), x0d, opts_m,
-                           _reduce_dependent)
+                           _reduce_dependent, dependent_guard)
         U = grid.at(run.t)
         extra.update(input_dt=grid.dt, input_interp_error=grid.error,
                      projection_iterations=run.n_post)
@@ -375,8 +384,10 @@ def _simulate_reduced(model: CraneModel | LinearPlant, x0, inp: Inputs, loop,
         dx = model.state_derivative(x, u_of(t, x, xh))
         return np.concatenate([dx, loop.estimator_rate(x, xh)]) if n_e else dx
 
-    run = run_scipy(fun, np.concatenate([x0, np.zeros(n_e)]), method, opts,
-                    lambda z: model.full_coordinates(z[:n]))
+    def reduce(z):  # (y1, th1, th2, s, rates) for the envelope
+        return np.concatenate([model.full_coordinates(z[:n]), z[n:2 * n], np.zeros(4 - n)])
+
+    run = run_scipy(fun, np.concatenate([x0, np.zeros(n_e)]), method, opts, reduce)
     X, Xh = run.y[:, :2 * n], (run.y[:, 2 * n:] if n_e else None)
     U = np.array([u_of(t, x, xh) for t, x, xh in zip(run.t, X, run.y[:, 2 * n:], strict=True)])
     U = U.reshape(-1, len(model.inputs))

@@ -17,7 +17,10 @@ The right-hand side is any ``numba.njit`` function, passed as a first-class argu
 ``args`` is anything numba can pass (a tuple of arrays and floats). An optional
 post-step map ``post(y, args) -> int`` (in place; returns its iteration count, or -1
 on failure) is applied after every accepted step and to every dense output, e.g. a
-projection onto a constraint manifold; pass ``post=None`` for none.
+projection onto a constraint manifold; pass ``post=None`` for none. An optional
+guard ``guard(t, y, args, limits) -> bool`` is called on the initial state and after
+every accepted step: False stops the run with ``Status.DIVERGED`` there (a divergence
+envelope checked at every step, without changing the steps).
 
 :func:`integrate` integrates from ``t0`` to ``t1`` and returns an
 :class:`IntegratorResult`. One call is one time interval: to continue from
@@ -172,6 +175,11 @@ def _no_post(y, args):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _no_guard(t, y, args, limits):  # pragma: no cover - compiled
+    return True
+
+
+@njit(cache=True)
 def _combine(K, coef, s, y, h, out, tmp):
     """out = y + h * sum_{j<s} coef[j] K[j], summed by BLAS as scipy's ``rk_step``."""
     np.dot(K[:s].T, coef[:s], tmp)
@@ -252,7 +260,7 @@ def _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, h, F, ytmp, tmp):
 
 @njit(cache=True, error_model="numpy")
 def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, max_step,
-               first_step, max_steps):
+               first_step, max_steps, guard, limits):
     n = y0.shape[0]
     ns = tab.A.shape[0]
     n_ext = ns + 1 + tab.A_extra.shape[0]
@@ -284,6 +292,12 @@ def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, m
         if it < 0:
             return T_out[:0], Y_out[:0], 3, t, y, h, nfev, nsteps, nrej, npost
         npost += it
+    if not guard(t, y, args, limits):  # the initial state is the partial result
+        if not dense or t_eval[0] <= t0:
+            T_out[0] = t0
+            Y_out[0] = y
+            return T_out[:1], Y_out[:1], 6, t, y, h, nfev, nsteps, nrej, npost
+        return T_out[:0], Y_out[:0], 6, t, y, h, nfev, nsteps, nrej, npost
     ok = rhs(t, y, args, K[0])
     nfev += 1
     if not ok:
@@ -407,12 +421,15 @@ def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, m
                 status = 3
                 break
             npost += it
+        if not guard(t, y, args, limits):
+            status = 6
+        if use_post and status == 0:
             ok = rhs(t, y, args, K[0])
             nfev += 1
             if not ok:
                 status = 2
                 break
-        else:
+        elif not use_post:
             K[0] = fnew
         if not dense:
             if n_out == T_out.shape[0]:
@@ -425,6 +442,8 @@ def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, m
             T_out[n_out] = t
             Y_out[n_out] = y
             n_out += 1
+        if status != 0:
+            break
         h *= factor
     if status == 0 and dense and n_out != t_eval.shape[0]:
         status = 5
@@ -433,7 +452,8 @@ def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, m
 
 def integrate(rhs, tableau: Tableau, y0, t0: float, t1: float, args, *, rtol: float,
               atol, t_eval=None, max_step: float = np.inf, first_step: float | None = None,
-              max_steps: int = 10_000_000, post=None) -> IntegratorResult:
+              max_steps: int = 10_000_000, post=None, guard=None,
+              limits=None) -> IntegratorResult:
     """Integrate ``y' = rhs(t, y, args)`` from ``t0`` to ``t1`` (compiled loop).
 
     Arguments are not re-checked here (the simulation front end checks them);
@@ -465,6 +485,13 @@ def integrate(rhs, tableau: Tableau, y0, t0: float, t1: float, args, *, rtol: fl
         Limit on accepted plus rejected steps.
     post : numba dispatcher, optional
         Post-step map ``post(y, args) -> int`` (in place).
+    guard : numba dispatcher, optional
+        ``guard(t, y, args, limits) -> bool``: False stops the run with
+        :attr:`Status.DIVERGED` at that time (``t_end``, ``y_end``). Called on the
+        initial state and after every accepted step (after ``post``); it does not
+        change the steps taken.
+    limits : numpy.ndarray, optional
+        Passed to ``guard`` (e.g. the envelope's bounds).
 
     Returns
     -------
@@ -476,7 +503,8 @@ def integrate(rhs, tableau: Tableau, y0, t0: float, t1: float, args, *, rtol: fl
     out = _integrate(rhs, _no_post if post is None else post, post is not None, tableau, y0,
                      float(t0), float(t1), te, args, float(rtol), atol,
                      float(max_step), 0.0 if first_step is None else float(first_step),
-                     int(max_steps))
+                     int(max_steps), _no_guard if guard is None else guard,
+                     np.zeros(0) if limits is None else np.ascontiguousarray(limits, float))
     T, Y, status, t_end, y_end, h_next, nfev, nsteps, nrej, npost = out
     return IntegratorResult(T, Y, Status(int(status)), float(t_end), y_end, float(h_next),
                             int(nfev), int(nsteps), int(nrej), int(npost))

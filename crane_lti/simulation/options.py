@@ -4,14 +4,16 @@
 :func:`crane_lti.simulation.simulate` into :class:`SimOptions` through
 :mod:`crane_lti.validation` (one message format); the run paths read only this.
 
-Guards: an :class:`Envelope` (capsize angle ``|th1|``, a range of ``s``) and a
-wall-time limit. The scipy path checks them after every step; the compiled path
-integrates in :data:`GUARD_CHUNKS` chunks when a guard is set (one integrator call per
-chunk, continuing with ``h_next``) and checks every output and chunk end. A violation
-raises :class:`~crane_lti.errors.DivergenceError` (time, signal, value) or
+Guards: an :class:`Envelope` (on by default, :data:`DEFAULT_ENVELOPE`: capsize angle
+``|th1|``, a range of ``s``, bounds on the rates, finite values) and a wall-time
+limit. The envelope is checked on the initial state and after every accepted step on
+every path: the scipy path in Python, the compiled path by the compiled
+:func:`envelope_index` through the integrator's ``guard`` (so no excursion between
+outputs is missed). With a wall-time limit the compiled path integrates in
+:data:`GUARD_CHUNKS` chunks (one integrator call per chunk, continuing with
+``h_next``) and checks the clock at each chunk end. A violation raises
+:class:`~crane_lti.errors.DivergenceError` (time, signal, value) or
 :class:`~crane_lti.errors.SimulationError` (wall time), with the partial result.
-Non-finite states stop the integrator itself. (Energy growth is a further field to
-add here.)
 """
 
 from __future__ import annotations
@@ -19,13 +21,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..validation import as_bool, as_float, as_int, check_names, check_span
 
 __all__ = ["METHODS", "STABILIZATIONS", "SCIPY_METHODS", "COMPILED_METHODS", "SimOptions",
-           "Envelope", "check_options", "GUARD_CHUNKS"]
+           "Envelope", "DEFAULT_ENVELOPE", "REDUCED_SIGNALS", "envelope_index", "check_options",
+           "GUARD_CHUNKS"]
 
-#: Chunks of the compiled path when a guard is set.
+#: Chunks of the compiled path when a wall-time limit is set.
 GUARD_CHUNKS = 100
 
 #: Accepted values of ``method``.
@@ -39,33 +43,77 @@ SCIPY_METHODS: tuple[str, ...] = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
 STABILIZATIONS: tuple[str, ...] = ("baumgarte", "projection", "both", "none")
 
 
+#: Names of the reduced state the envelope reads.
+REDUCED_SIGNALS: tuple[str, ...] = ("y1", "th1", "th2", "s", "y1dot", "th1dot", "th2dot",
+                                    "sdot")
+
+
 @dataclass(frozen=True)
 class Envelope:
-    """Bounds a simulation must stay in (checked on the reduced coordinates).
+    """Bounds a simulation must stay in (checked on the reduced state at every step).
+
+    The defaults are physical limits that no legitimate run of the crane comes near
+    (the seed scenario, JONSWAP seas and the report's waves stay below a tenth of each:
+    ``|th1| <= 0.16`` rad, ``s`` in [20, 25] m, rates below 0.7 m/s and 0.32 rad/s) and
+    that a diverging run crosses within a few steps. ``th2`` is not bounded (the arm
+    may turn any number of times); ``y1`` only has to stay finite.
+
+    The rate bounds are the energy bound: the kinetic energy of the run is at most
+    ``(1/2) (m_total v_max^2 + J w_max^2)``; the work the inputs can do is not known
+    before the run (the inputs are arbitrary callables), so a bound on energy growth
+    is a bound on the rates relative to a physical scale: ``v_max`` = 100 m/s is
+    about three times the free-fall speed over the crane's 50 m height
+    (``sqrt(2 g 50 m)`` = 32 m/s) and ``w_max`` = 20 rad/s is three turns of the arm per
+    second, about ten times the highest natural frequency of the crane (2.2 rad/s).
 
     Parameters
     ----------
     th1_max : float, optional
-        Capsize angle: largest ``|th1|`` [rad] (default: no bound).
-    s_min, s_max : float, optional
-        Range of the telescope extension ``s`` [m] (default: no bound).
+        Capsize angle: largest ``|th1|`` [rad] (default pi/2: the hull on its side; every
+        equilibrium of the default box has ``|th1| < 1.49``).
+    s_min : float, optional
+        Smallest telescope extension ``s`` [m] (default 0: the rod through the joint).
+    s_max : float, optional
+        Largest extension [m] (default 200, ten times the unstretched rod).
+    v_max : float, optional
+        Largest ``|y1dot|`` and ``|sdot|`` [m/s] (default 100).
+    w_max : float, optional
+        Largest ``|th1dot|`` and ``|th2dot|`` [rad/s] (default 20).
+
+    Notes
+    -----
+    Non-finite values of any reduced signal are always a violation. ``inf`` switches
+    a bound off; ``envelope=None`` in :func:`crane_lti.simulation.simulate` switches the
+    check off entirely.
     """
 
-    th1_max: float = np.inf
-    s_min: float = -np.inf
-    s_max: float = np.inf
+    th1_max: float = float(np.pi / 2)
+    s_min: float = 0.0
+    s_max: float = 200.0
+    v_max: float = 100.0
+    w_max: float = 20.0
 
     def __post_init__(self) -> None:
         as_float(self.th1_max, "th1_max", low=0.0, low_open=True, allow_inf=True)
+        as_float(self.s_min, "s_min", allow_inf=True)
+        as_float(self.s_max, "s_max", allow_inf=True)
+        as_float(self.v_max, "v_max", low=0.0, low_open=True, allow_inf=True)
+        as_float(self.w_max, "w_max", low=0.0, low_open=True, allow_inf=True)
         if not self.s_min < self.s_max:
             raise ValueError(f"s_min must be < s_max, got {self.s_min!r}, {self.s_max!r}")
 
+    @property
+    def limits(self) -> np.ndarray:
+        """``[th1_max, s_min, s_max, v_max, w_max]``, the array of :func:`envelope_index`."""
+        return np.array([self.th1_max, self.s_min, self.s_max, self.v_max, self.w_max],
+                        dtype=float)
+
     def violation(self, red) -> tuple[str, float] | None:
-        """The first violated bound of a reduced state ``(y1, th1, th2, s, ...)``.
+        """The first violated bound of a reduced state ``(y1, th1, th2, s, rates)``.
 
         Parameters
         ----------
-        red : array_like
+        red : array_like, shape (8,)
             Reduced state.
 
         Returns
@@ -73,11 +121,46 @@ class Envelope:
         (str, float) or None
             Signal name and value, or None inside the envelope.
         """
-        if abs(red[1]) > self.th1_max:
-            return "th1", float(red[1])
-        if not self.s_min <= red[3] <= self.s_max:
-            return "s", float(red[3])
-        return None
+        red = np.ascontiguousarray(red, dtype=float)
+        i = envelope_index(red, self.limits)
+        return None if i < 0 else (REDUCED_SIGNALS[i], float(red[i]))
+
+
+@njit(cache=True)
+def envelope_index(red, limits):  # pragma: no cover - compiled
+    """Index of the first reduced signal outside the envelope, or -1 (compiled).
+
+    Parameters
+    ----------
+    red : numpy.ndarray, shape (8,)
+        Reduced state ``(y1, th1, th2, s, y1dot, th1dot, th2dot, sdot)``.
+    limits : numpy.ndarray, shape (5,)
+        :attr:`Envelope.limits`.
+
+    Returns
+    -------
+    int
+    """
+    for i in range(8):
+        if not np.isfinite(red[i]):
+            return i
+    if abs(red[1]) > limits[0]:
+        return 1
+    if red[3] < limits[1] or red[3] > limits[2]:
+        return 3
+    if abs(red[4]) > limits[3]:
+        return 4
+    if abs(red[7]) > limits[3]:
+        return 7
+    if abs(red[5]) > limits[4]:
+        return 5
+    if abs(red[6]) > limits[4]:
+        return 6
+    return -1
+
+
+#: The default envelope of every simulation.
+DEFAULT_ENVELOPE = Envelope()
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,10 +231,15 @@ class SimOptions:
         """Whether an envelope or a wall-time limit is set."""
         return self.envelope is not None or np.isfinite(self.max_wall_time_s)
 
+    @property
+    def timed(self) -> bool:
+        """Whether a wall-time limit is set."""
+        return bool(np.isfinite(self.max_wall_time_s))
+
 
 def check_options(n_state: int, t_span, *, method, rtol, atol, max_step, first_step, t_eval,
                   stabilization, alpha, beta, project_initial, consistency_tol,
-                  projection_tol, input_dt, feedback, max_steps, envelope=None,
+                  projection_tol, input_dt, feedback, max_steps, envelope=DEFAULT_ENVELOPE,
                   max_wall_time_s=np.inf) -> SimOptions:
     """Check every option of :func:`crane_lti.simulation.simulate` once.
 

@@ -3,7 +3,8 @@
 ``dependent_rhs(t, y, args, dy)`` is :func:`crane_lti.dependent.state_rhs` with the
 inputs interpolated on an :class:`~crane_lti.simulation.inputs.InputGrid`;
 ``dependent_project(y, args)`` the projection onto the constraint manifold (the
-integrator's post-step map). ``args`` is built by :func:`dependent_args`:
+integrator's post-step map); ``dependent_guard(t, y, args, limits)`` the envelope
+check (the integrator's guard). ``args`` is built by :func:`dependent_args`:
 
 ====  ==========  ==========================================================
 slot  name        meaning
@@ -24,10 +25,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..dependent import _project, state_rhs
+from ..dependent import _project, _to_reduced, state_rhs
 from .inputs import InputGrid, interp_inputs
+from .options import envelope_index
 
-__all__ = ["dependent_args", "dependent_project", "dependent_rhs"]
+__all__ = ["dependent_args", "dependent_guard", "dependent_project", "dependent_rhs"]
 
 
 @njit(cache=True)
@@ -42,6 +44,18 @@ def dependent_rhs(t, y, args, dy):  # pragma: no cover - compiled
 def dependent_project(y, args):  # pragma: no cover - compiled
     """Project y onto h = 0, W^T qd = 0 in place; iterations or -1 (compiled)."""
     return _project(y, args[0], args[6], 50)
+
+
+@njit(cache=True)
+def dependent_guard(t, y, args, limits):  # pragma: no cover - compiled
+    """Whether the reduced state of y is inside the envelope ``limits`` (compiled).
+
+    The integrator's guard: :func:`~crane_lti.simulation.options.envelope_index` on
+    the reduced coordinates and rates of the dependent state.
+    """
+    red = np.empty(8)
+    _to_reduced(y[:18], red)
+    return envelope_index(red, limits) < 0
 
 
 def dependent_args(P: np.ndarray, alpha: float, beta: float, grid: InputGrid,

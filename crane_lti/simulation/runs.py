@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 
+from ..errors import InputError
 from .integrator import TABLEAUS, Status, integrate
 from .options import GUARD_CHUNKS, SimOptions
 
@@ -72,26 +73,31 @@ class Run(NamedTuple):
     violation: tuple[str, float] | None = None
 
 
-def _guard(opts: SimOptions, reduce, T: np.ndarray, Y: np.ndarray, tic: float):
-    """Check the guards on states Y at times T (in order).
+def _envelope(opts: SimOptions, reduce, T: np.ndarray, Y: np.ndarray):
+    """The first row of states Y at times T (in order) outside the envelope.
 
-    Returns None, or ``(status, message, violation, k)`` with k the index of the first
-    row outside the envelope (-1 for the wall-time limit).
+    Returns None, or ``(status, message, violation, k)``.
     """
-    if opts.envelope is not None:
-        for k, y in enumerate(Y):
-            v = opts.envelope.violation(reduce(y))
-            if v is not None:
-                return (Status.DIVERGED, f"{v[0]} = {v[1]:.6g} left the envelope at "
-                        f"t = {T[k]:.6g} s", v, k)
+    if opts.envelope is None:
+        return None
+    for k, y in enumerate(Y):
+        v = opts.envelope.violation(reduce(y))
+        if v is not None:
+            return (Status.DIVERGED, f"{v[0]} = {v[1]:.6g} left the envelope at "
+                    f"t = {T[k]:.6g} s", v, k)
+    return None
+
+
+def _clock(opts: SimOptions, t: float, tic: float):
+    """``(status, message, None, -1)`` once the wall-time limit is passed, else None."""
     if time.perf_counter() - tic > opts.max_wall_time_s:
         return (Status.WALL_TIME, f"the wall-time limit of {opts.max_wall_time_s:g} s was "
-                f"reached at t = {T[-1]:.6g} s", None, -1)
+                f"reached at t = {t:.6g} s", None, -1)
     return None
 
 
 def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions,
-                 reduce=None) -> Run:
+                 reduce=None, guard=None) -> Run:
     """Integrate a compiled right-hand side with :func:`integrator.integrate`.
 
     Parameters
@@ -105,28 +111,45 @@ def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions,
     opts : SimOptions
         ``method`` must be ``"dopri5"`` or ``"dop853"``.
     reduce : callable, optional
-        ``reduce(y) -> (y1, th1, th2, s, ...)`` for the envelope.
+        ``reduce(y) -> (y1, th1, th2, s, rates)`` (Python), to name the violation.
+    guard : numba dispatcher, optional
+        ``guard(t, y, args, limits) -> bool``, the compiled envelope check of this
+        right-hand side (called at every accepted step with ``opts.envelope.limits``);
+        required when ``opts.envelope`` is set.
 
     Returns
     -------
     Run
     """
     tab = TABLEAUS[opts.method]
-    kw = dict(rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step, post=post)
+    env = opts.envelope
+    if env is not None and guard is None:
+        raise ValueError("an envelope on the compiled path needs the compiled guard")
+    kw = dict(rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step, post=post,
+              guard=None if env is None else guard,
+              limits=None if env is None else env.limits)
     tic = time.perf_counter()
-    if not opts.guarded:
+
+    def violation(r):
+        if r.status is not Status.DIVERGED:
+            return None, r.status.message
+        v = env.violation(reduce(r.y_end))
+        return v, f"{v[0]} = {v[1]:.6g} left the envelope at t = {r.t_end:.6g} s"
+
+    if not opts.timed:
         r = integrate(rhs, tab, y0, opts.t0, opts.t1, args, t_eval=opts.t_eval,
                       first_step=opts.first_step, max_steps=opts.max_steps, **kw)
         wall = time.perf_counter() - tic
-        return Run(r.t, r.y, r.status, r.status.message, r.t_end, r.nfev, r.nsteps,
-                   r.n_rejected, None, None, r.n_post, wall)
-    # guarded: one integrator call per chunk, continuing the state and the step size
+        v, message = violation(r)
+        return Run(r.t, r.y, r.status, message, r.t_end, r.nfev, r.nsteps,
+                   r.n_rejected, None, None, r.n_post, wall, v)
+    # wall-time limit: one integrator call per chunk, continuing the state and the step
     edges = np.linspace(opts.t0, opts.t1, GUARD_CHUNKS + 1)
     te = opts.t_eval
     ts, ys = [], []
     y, h = np.asarray(y0, dtype=float), opts.first_step
     nfev = nsteps = nrej = npost = 0
-    status, message, violation, t_end = Status.SUCCESS, Status.SUCCESS.message, None, opts.t0
+    status, message, v, t_end = Status.SUCCESS, Status.SUCCESS.message, None, opts.t0
     for k in range(GUARD_CHUNKS):
         a, b = edges[k], edges[k + 1]
         if te is None:
@@ -144,26 +167,21 @@ def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions,
         else:
             keep = np.isin(T, te)
             T, Y = T[keep], Y[keep]
-        t_end = r.t_end
-        if r.status is not Status.SUCCESS:
-            ts.append(T)
-            ys.append(Y)
-            status, message = r.status, r.status.message
-            break
-        g = _guard(opts, reduce, np.append(T, r.t_end), np.vstack([Y, r.y_end[None]]), tic)
-        if g is not None:
-            status, message, violation, k_bad = g
-            if 0 <= k_bad < T.size:  # keep the outputs up to the first one outside
-                T, Y, t_end = T[:k_bad + 1], Y[:k_bad + 1], float(T[k_bad])
-            ts.append(T)
-            ys.append(Y)
-            break
         ts.append(T)
         ys.append(Y)
+        t_end = r.t_end
+        if r.status is not Status.SUCCESS:
+            status = r.status
+            v, message = violation(r)
+            break
+        g = _clock(opts, r.t_end, tic)
+        if g is not None:
+            status, message = g[0], g[1]
+            break
         y, h = r.y_end, r.h_next
     wall = time.perf_counter() - tic
     return Run(np.concatenate(ts), np.concatenate(ys, axis=0), status, message, t_end, nfev,
-               nsteps, nrej, None, None, npost, wall, violation)
+               nsteps, nrej, None, None, npost, wall, v)
 
 
 def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
@@ -181,7 +199,8 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
     opts : SimOptions
         Options.
     reduce : callable, optional
-        ``reduce(y) -> (y1, th1, th2, s, ...)`` for the envelope.
+        ``reduce(y) -> (y1, th1, th2, s, rates)`` for the envelope (checked on the
+        initial state and after every step).
 
     Returns
     -------
@@ -202,6 +221,11 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
     except RHSFailure as err:
         return Run(np.empty(0), np.empty((0, y0.size)), Status.RHS_FAILED, str(err), opts.t0,
                    1, 0, 0, None, None, 0, time.perf_counter() - tic)
+    g0 = _envelope(opts, reduce, np.array([opts.t0]), np.asarray(y0, dtype=float)[None])
+    if g0 is not None:
+        return Run(np.array([opts.t0]), np.asarray(y0, dtype=float)[None], g0[0], g0[1],
+                   opts.t0, int(solver.nfev), 0, 0, None, None, 0,
+                   time.perf_counter() - tic, g0[2])
     if te is None:
         ts.append(np.array([opts.t0]))
         ys.append(np.array(y0, dtype=float)[None])
@@ -217,8 +241,13 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
         nf = solver.nfev
         try:
             msg = solver.step()
+        except InputError:
+            raise
         except (RHSFailure, np.linalg.LinAlgError) as err:
             status, message = Status.RHS_FAILED, str(err)
+            break
+        except ValueError as err:  # scipy's LU of a non-finite Jacobian (implicit methods)
+            status, message = Status.RHS_FAILED, f"the solver failed: {err}"
             break
         if solver.status == "failed":
             status, message = Status.STEP_TOO_SMALL, str(msg)
@@ -239,7 +268,7 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
         if opts.guarded:
             T_new = np.concatenate(ts[n_before:] + [np.array([solver.t])])
             Y_new = np.concatenate(ys[n_before:] + [solver.y[None]], axis=0)
-            g = _guard(opts, reduce, T_new, Y_new, tic)
+            g = _envelope(opts, reduce, T_new, Y_new) or _clock(opts, solver.t, tic)
             if g is not None:
                 status, message, violation, k_bad = g
                 t_stop = float(solver.t)
