@@ -25,7 +25,7 @@ from .claims import (
     half_unit,
     print_tolerance,
 )
-from .equilibria import calibrate_kw, find_equilibria
+from .equilibria import calibrate_kw, coordinate_scales, find_equilibria, match_equilibrium
 from .errors import (
     ConvergenceError,
     NotAnEquilibriumError,
@@ -46,12 +46,10 @@ from .validation import as_float
 
 __all__ = [
     "REPORT",
-    "COORD_SCALES",
-    "BRANCH_TOL",
     "UNITS",
     "OperatingPointError",
-    "operating_point",
-    "scaled_distance",
+    "OPERATING_POINT_RULE",
+    "REPORT_TOL",
     "problem1_results",
     "problem2_results",
     "reproduce",
@@ -85,82 +83,64 @@ def _c(z) -> list[float]:
     return [float(np.real(z)), float(np.imag(z))]
 
 
-#: Scale of each coordinate in the distance between two poses: half the width of the
-#: default search box of :func:`~crane_lti.equilibria.find_equilibria`.
-COORD_SCALES: dict[str, float] = {"y1": 40.0, "th1": np.pi / 2, "th2": np.pi, "s": 20.0}
-#: Largest scaled distance at which an equilibrium counts as the printed one's
-#: counterpart (the same branch): 0.05 is 2 m of y1, 4.5 deg of th1, 9 deg of th2.
-BRANCH_TOL = 0.05
-#: The rule by which the report picks the operating point it linearizes.
+#: The rule by which the report picks the operating point it linearizes: the one rule of
+#: :func:`~crane_lti.equilibria.match_equilibrium` (also behind
+#: :func:`~crane_lti.equilibria.choose_operating_point` and ``nearest``).
 OPERATING_POINT_RULE = (
-    "the asymptotically stable equilibrium nearest to the printed one, distance = max over "
-    "the coordinates of |difference| / scale (scales y1 40 m, th1 pi/2, th2 pi, s 20 m: "
-    "half the search box; angles compared modulo 2 pi)"
+    "the asymptotically stable equilibrium nearest to the printed one by the scaled distance "
+    "of crane_lti.equilibria.match_equilibrium (each coordinate divided by the width of the "
+    "default search box, angles modulo 2 pi); it is on the printed point's branch if every "
+    "coordinate lies within its tolerance (0.025 of that width: 2.25 m of y1, 4.5 deg of th1, "
+    "9 deg of th2, 1 m of s) and no equilibrium, stable or not, lies nearer"
 )
+#: Tolerance of the report's matches, as a fraction of each coordinate's scale
+#: (:func:`~crane_lti.equilibria.coordinate_scales`): a quarter of the default of
+#: :func:`~crane_lti.equilibria.match_equilibrium`, because the report compares with
+#: printed values (a pose 0.6 rad away has other matrices and modes).
+REPORT_TOL = 0.025
 #: Errors after which a section of the report is not computed (the run goes on).
 SECTION_ERRORS = (ConvergenceError, NotAnEquilibriumError, SimulationError, ValueError)
 
 
-def scaled_distance(eq, reference: Mapping[str, float]) -> float:
-    """Distance of an equilibrium from a reference pose, scaled per coordinate.
-
-    Parameters
-    ----------
-    eq : Equilibrium
-        The equilibrium.
-    reference : mapping
-        ``{coordinate: value}``; only these coordinates are compared.
-
-    Returns
-    -------
-    float
-        ``max_c |eq[c] - ref[c]| / COORD_SCALES[c]`` (angle differences wrapped to
-        [-pi, pi)).
-    """
-    worst = 0.0
-    for c, v in reference.items():
-        d = float(eq[c]) - float(v)
-        if c.startswith("th"):
-            d = (d + np.pi) % (2 * np.pi) - np.pi
-        worst = max(worst, abs(d) / COORD_SCALES[c])
-    return worst
-
-
-def operating_point(equilibria: Sequence, reference: Mapping[str, float],
-                    what: str = "model") -> tuple[Any, float]:
-    """The report's operating point: stable, nearest by the scaled distance.
-
-    Local adapter of the rule in :data:`OPERATING_POINT_RULE`; to be replaced by
-    ``equilibria.nearest(..., tol, on_far="warn")`` once that lands.
-
-    Parameters
-    ----------
-    equilibria : sequence of Equilibrium
-        Candidates.
-    reference : mapping
-        ``{coordinate: value}`` of the pose to be near.
-    what : str, optional
-        Name of the model in the error message.
-
-    Returns
-    -------
-    equilibrium : Equilibrium
-    distance : float
-        Its :func:`scaled_distance` from ``reference``.
+def _choose(model: CraneModel, equilibria: Sequence, reference: Mapping[str, float],
+            what: str, stable_only: bool = True):
+    """:func:`~crane_lti.equilibria.match_equilibrium` with :data:`REPORT_TOL` (no warning:
+    the report says when the point moved).
 
     Raises
     ------
     OperatingPointError
-        If no equilibrium is asymptotically stable (one line).
+        If no equilibrium is asymptotically stable (one line naming the model).
     """
-    stable = [e for e in equilibria if e.stable]
-    if not stable:
-        raise OperatingPointError(
-            f"no stable equilibrium of the {what} for these parameters "
-            f"({len(equilibria)} equilibria found, none asymptotically stable)"
-        )
-    best = min(stable, key=lambda e: scaled_distance(e, reference))
-    return best, scaled_distance(best, reference)
+    scales = coordinate_scales(model)
+    tol = {c: REPORT_TOL * scales[c] for c in reference}
+    try:
+        return match_equilibrium(equilibria, reference, stable_only, tol=tol, on_far="ignore")
+    except OperatingPointError as err:
+        raise OperatingPointError(f"{what}: {err}") from err
+
+
+def _branch_reason(match) -> str:
+    """Why a match is off the target's branch, in words."""
+    if not match.within_tol:
+        out = [f"{c} {match.deviation[c]:+.4g} (tolerance {match.tol[c]:.3g})"
+               for c in match.deviation if abs(match.deviation[c]) > match.tol[c]]
+        return "its deviation from the printed equilibrium exceeds the tolerance: " + ", ".join(
+            out)
+    return "an unstable equilibrium lies nearer the printed one (its own branch is unstable)"
+
+
+def _match_dict(match) -> dict:
+    """The JSON form of an :class:`~crane_lti.equilibria.EquilibriumMatch`."""
+    return {
+        "scaled_distance": match.distance,
+        "deviation": match.deviation,
+        "tol": match.tol,
+        "tol_ratio": max(abs(match.deviation[c]) / match.tol[c] for c in match.deviation),
+        "within_tol": match.within_tol,
+        "on_branch": match.on_branch,
+        "moved": match.moved,
+    }
 
 
 def _not_computed(err: Exception) -> dict:
@@ -200,13 +180,13 @@ def problem2_results(params: CraneParams | None = None, *,
     kw = calibrate_kw(model)
     eqs = find_equilibria(model)
     printed_ref = [dict(zip(model.coords, r, strict=True)) for r in REPORT["equilibria"]]
-    first, first_distance = operating_point(eqs, printed_ref[0], "Problem 2 model (s locked)")
+    op = _choose(model, eqs, printed_ref[0], "Problem 2 model (s locked)")
+    first = op.equilibrium
     matches = []
     for r, ref in zip(REPORT["equilibria"], printed_ref, strict=True):
-        near = min(eqs, key=lambda e, ref=ref: scaled_distance(e, ref))
-        d = scaled_distance(near, ref)
-        matches.append({"printed": [float(v) for v in r], "nearest": near.as_dict(),
-                        "scaled_distance": d, "counterpart": d <= BRANCH_TOL})
+        near = _choose(model, eqs, ref, "Problem 2 model (s locked)", stable_only=False)
+        matches.append({"printed": [float(v) for v in r], "nearest": near.equilibrium.as_dict(),
+                        **_match_dict(near), "counterpart": not near.moved})
     lin = first.linear
     eig = eigen_analysis(lin)
     modes = undamped_modes(lin)
@@ -228,11 +208,12 @@ def problem2_results(params: CraneParams | None = None, *,
     free_eqs = find_equilibria(free)
     ref = dict(zip(model.coords, first.q, strict=True))
     try:
-        free_first, free_distance = operating_point(free_eqs, ref, "4-DOF model (s free)")
+        free_op = _choose(free, free_eqs, ref, "4-DOF model (s free)")
+        free_first = free_op.equilibrium
         free_res = {
             "eigenvalues": [_c(z) for z in free_first.eigenvalues],
             "reference_equilibrium": free_first.as_dict(),
-            "scaled_distance": free_distance,
+            "scaled_distance": free_op.distance,
         }
     except OperatingPointError as err:
         free_first, free_res = None, _not_computed(err)
@@ -252,9 +233,8 @@ def problem2_results(params: CraneParams | None = None, *,
         "operating_point": {
             "rule": OPERATING_POINT_RULE,
             "q": first.q.tolist(),
-            "scaled_distance": first_distance,
-            "branch_tol": BRANCH_TOL,
-            "moved": first_distance > BRANCH_TOL,
+            **_match_dict(op),
+            "reason": _branch_reason(op) if op.moved else "",
         },
         "linearization": {
             "q0": first.q.tolist(),
@@ -362,8 +342,9 @@ def problem1_results(params: CraneParams | None = None, *,
     t_eval = np.arange(0.0, np.floor(t_final) + 1.0, 1.0)
     t_eval = t_eval[t_eval <= t_final]
     try:
-        start, distance = operating_point(find_equilibria(CraneModel(params)), reference,
-                                          "4-DOF model (s free)")
+        free = CraneModel(params)
+        start = _choose(free, find_equilibria(free), reference, "4-DOF model (s free)")
+        distance = start.distance
         x0 = np.concatenate([start.q, np.zeros(4)])
         runs = compare_stabilizations(dm, (0.0, t_final), x0, seed_inputs(), t_eval=t_eval)
         seed = runs["baumgarte"]["result"]
@@ -511,19 +492,21 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str], ctx: _Context
     ]
     for i, m in enumerate(res["printed_equilibria"]):
         near = [m["nearest"][c] for c in model.coords]
+        worst = (f"largest deviation {m['tol_ratio']:.3g} of its coordinate's tolerance "
+                 f"({REPORT_TOL} of the search box width)")
         if m["counterpart"]:
             kind = "stable" if m["nearest"]["stable"] else "unstable"
             text = (f"The printed equilibrium {_tuple(m['printed'])} has a counterpart in "
                     f"this run, {_tuple(near, 6, 1.0)} ({kind}), at scaled distance "
-                    f"{m['scaled_distance']:.3g} <= {BRANCH_TOL}.")
+                    f"{m['scaled_distance']:.3g}: {worst}, <= 1.")
         else:
             text = (f"The printed equilibrium {_tuple(m['printed'])} has no counterpart for "
                     f"these parameters (branch lost): the nearest equilibrium, "
-                    f"{_tuple(near, 6, 1.0)}, is at scaled distance {m['scaled_distance']:.3g} > "
-                    f"{BRANCH_TOL}.")
+                    f"{_tuple(near, 6, 1.0)}, is at scaled distance {m['scaled_distance']:.3g}: "
+                    f"{worst}, > 1.")
         claim = compare(f"2.1b printed equilibrium {i + 1}",
-                        f"problem2.printed_equilibria.{i}.scaled_distance",
-                        [m["scaled_distance"]], [0.0], BRANCH_TOL, "", "", "", "")
+                        f"problem2.printed_equilibria.{i}.tol_ratio",
+                        [m["tol_ratio"]], [0.0], 1.0, "", "", "", "")
         ctx.claims.append(Claim(**{**claim.as_dict(), "text": text}))
         out += [text, ""]
     out += [
@@ -546,10 +529,9 @@ def _problem2_markdown(res: dict, obj: dict, figs: dict[str, str], ctx: _Context
         "",
     ]
     if op["moved"]:
-        out += [f"**The operating point moved to another branch:** it is at scaled distance "
-                f"{op['scaled_distance']:.3g} > {BRANCH_TOL} from the printed equilibrium, "
-                "so the matrices, eigenvalues and modes below describe another pose than "
-                "the printed ones.", ""]
+        out += [f"**The operating point moved to another branch:** {op['reason']} (scaled "
+                f"distance {op['scaled_distance']:.3g}), so the matrices, eigenvalues and modes "
+                "below describe another pose than the printed ones.", ""]
     for name, scale, unit in (("M", 1e9, "1e9"), ("D", 1e10, "1e10"), ("K", 1e10, "1e10")):
         ours, printed = getattr(lin, name), REPORT[name]
         out += [f"{name}_l / {unit}:", "",

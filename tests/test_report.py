@@ -11,13 +11,11 @@ import re
 import numpy as np
 import pytest
 
-from crane_lti import CraneParams, find_equilibria
+from crane_lti import CraneParams
 from crane_lti.cli import main
 from crane_lti.nonlinear import CraneModel
 from crane_lti.report import (
-    BRANCH_TOL,
     OperatingPointError,
-    operating_point,
     problem1_results,
     problem2_results,
 )
@@ -105,8 +103,8 @@ def test_lost_branch_and_moved_operating_point_are_said(overridden):
     op = results["problem2"]["operating_point"]
     first = results["problem2"]["printed_equilibria"][0]
     # both overrides move the stable near-horizontal arm to another pose
-    assert op["moved"] and op["scaled_distance"] > BRANCH_TOL
-    assert "The operating point moved to another branch" in md
+    assert op["moved"] and not (op["within_tol"] and op["on_branch"]) and op["reason"]
+    assert "The operating point moved to another branch" in md and op["reason"] in md
     if setting == "mL=1e6":
         assert not first["counterpart"]
         assert "(-0.008309, -0.057657, -0.028829) has no counterpart" in md
@@ -146,10 +144,28 @@ def test_parameter_sweep_of_problem_1_and_2(name, factor):
 
 
 def test_no_stable_equilibrium_fails_with_one_line():
-    eqs = [e for e in find_equilibria(CraneModel(lock_s=20.0)) if not e.stable]
+    """No dampers: no equilibrium is asymptotically stable; the report's rule says so."""
     with pytest.raises(OperatingPointError) as info:
-        operating_point(eqs, {"th2": 0.0}, "Problem 2 model")
-    assert "\n" not in str(info.value) and "no stable equilibrium" in str(info.value)
+        problem2_results(CraneParams(dw=0.0, dt=0.0, d=0.0), wave_dt=0.1)
+    msg = str(info.value)
+    assert "\n" not in msg and "no stable equilibrium" in msg
+    assert msg.startswith("Problem 2 model (s locked): ")
+
+
+def test_report_uses_the_equilibria_rule():
+    """The operating point is match_equilibrium's choice (one rule, no local copy)."""
+    import crane_lti.report as rep
+    from crane_lti.equilibria import coordinate_scales, match_equilibrium
+
+    for gone in ("operating_point", "scaled_distance", "COORD_SCALES", "BRANCH_TOL"):
+        assert not hasattr(rep, gone)
+    p2, obj = problem2_results(CraneParams(), wave_dt=0.1)
+    ref = dict(zip(("y1", "th1", "th2"), rep.REPORT["equilibria"][0], strict=True))
+    scales = coordinate_scales(CraneModel(lock_s=20.0))
+    m = match_equilibrium(obj["equilibria"], ref, stable_only=True,
+                          tol={c: rep.REPORT_TOL * scales[c] for c in ref})
+    assert p2["operating_point"]["q"] == m.q.tolist() and not p2["operating_point"]["moved"]
+    assert p2["operating_point"]["scaled_distance"] == m.distance
 
 
 def test_claim_wording_and_tolerances():

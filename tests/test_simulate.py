@@ -328,8 +328,9 @@ def test_solver_failure_raises_with_time_reached(x0):
 
 
 def test_blow_up_raises_not_truncated(x0):
-    with pytest.raises(SimulationError, match="failed at t ="):
+    with pytest.raises(SimulationError, match="(failed|diverged) at t =") as e:
         simulate(DependentModel(), (0.0, 10.0), x0, [0.0, 0.0, 1e300, 0.0])
+    assert np.isfinite(e.value.t_reached) and e.value.partial.stats.nsteps < 100
 
 
 def test_every_output_time_reached(x0):

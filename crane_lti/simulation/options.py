@@ -53,9 +53,10 @@ class Envelope:
     """Bounds a simulation must stay in (checked on the reduced state at every step).
 
     The defaults are physical limits that no legitimate run of the crane comes near
-    (the seed scenario, JONSWAP seas and the report's waves stay below a tenth of each:
-    ``|th1| <= 0.16`` rad, ``s`` in [20, 25] m, rates below 0.7 m/s and 0.32 rad/s) and
-    that a diverging run crosses within a few steps. ``th2`` is not bounded (the arm
+    (measured: the seed scenario, JONSWAP seas up to Hs = 6 m, Tp = 12 s and the report's
+    waves, 300 s each, stay within a fifth of each bound: ``|th1| <= 0.27`` rad, ``s`` in
+    [19.5, 25] m, ``|y1dot| <= 2.5`` m/s, ``|sdot| <= 0.8`` m/s, angular rates below
+    0.32 rad/s) and that a diverging run crosses within a few steps. ``th2`` is not bounded (the arm
     may turn any number of times); ``y1`` only has to stay finite.
 
     The rate bounds are the energy bound: the kinetic energy of the run is at most
