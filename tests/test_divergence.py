@@ -55,6 +55,22 @@ def test_default_envelope_does_not_trip_on_the_seed_scenario():
     assert np.abs(red[:, 4:]).max() < DEFAULT_ENVELOPE.w_max / 20
 
 
+def test_default_envelope_does_not_trip_on_a_rough_jonswap_sea():
+    """Hs = 6 m, Tp = 12 s for 100 s: |th1| stays below a fifth of the capsize angle."""
+    from crane_lti.waves import hull_wave_forces, jonswap_sea
+
+    wf = hull_wave_forces(jonswap_sea(6.0, 12.0, seed=1))
+
+    def fw(j):
+        return lambda t: wf.forces(np.atleast_1d(t))[..., j].reshape(np.shape(t))
+
+    r = simulate(DM, (0.0, 100.0), seed_initial_state(), {"Fw1": fw(0), "Fw2": fw(1)},
+                 t_eval=np.linspace(0.0, 100.0, 501))
+    red = r.reduced
+    assert r.t[-1] == 100.0 and 0.05 < np.abs(red[:, 1]).max() < DEFAULT_ENVELOPE.th1_max / 5
+    assert np.abs(red[:, [4, 7]]).max() < DEFAULT_ENVELOPE.v_max / 20
+
+
 def test_destabilizing_closed_loop_stops_at_the_capsize_angle(equilibrium_state):
     """A negated LQR gain on the reduced model: the boat capsizes (formerly silently)."""
     eq, x0 = equilibrium_state

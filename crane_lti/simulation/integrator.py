@@ -7,6 +7,14 @@ RMS error norm, safety factor 0.9, step factors in [0.2, 10], initial step of
 ``10 |nextafter(t, inf) - t|``, the two embedded estimates of DOP853 and the same
 dense output), but runs the whole time loop in numba.
 
+The loop and the dense output take the right-hand side, the post-step map and the
+guard as first-class function arguments, so they are not cached on disk: numba keys a
+cached specialization by the identity of those dispatchers, which differs in every
+process, so a cache would never hit, would grow by one entry per process, and fails
+to save once it holds a function that no longer exists (for example a test's toy
+right-hand side). They compile once per process (a few seconds); the right-hand sides
+themselves are cached.
+
 Interface
 ---------
 The right-hand side is any ``numba.njit`` function, passed as a first-class argument::
@@ -207,7 +215,7 @@ def _error_norm(tab, K, h, scale, err5, err3):
     return abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * scale.shape[0])
 
 
-@njit(cache=True)
+@njit
 def _dense(tab, rhs, args, KX, t, y, ynew, fnew, h, theta, out, F):
     """Dense output at t + theta h into out (KX holds the step's stages)."""
     n = y.shape[0]
@@ -231,7 +239,7 @@ def _dense(tab, rhs, args, KX, t, y, ynew, fnew, h, theta, out, F):
         out[i] = v + y[i]
 
 
-@njit(cache=True)
+@njit
 def _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, h, F, ytmp, tmp):
     """Extra stages and the interpolant of a DOP853 step; returns evaluations or -1."""
     n = y.shape[0]
@@ -258,7 +266,7 @@ def _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, h, F, ytmp, tmp):
     return nev
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, max_step,
                first_step, max_steps, guard, limits):
     n = y0.shape[0]
