@@ -121,3 +121,28 @@ def test_animation_frame_count_and_size(tmp_path):
         animate(res, tmp_path / "a.avi")
     with pytest.raises(ValueError, match="fps"):
         animate(res, tmp_path / "a.gif", fps=0)
+
+
+def test_result_animate_draws_the_sea_of_a_run_with_waves(tmp_path):
+    from PIL import Image, ImageChops
+
+    from crane_lti import DependentModel, seed_initial_state, simulate
+    from crane_lti.plotting.animation import frame_times, sea_elevation
+    from crane_lti.waves import hull_wave_forces, jonswap_sea, report_wave_forces
+
+    wf = hull_wave_forces(jonswap_sea(4.0, 10.0, seed=3))
+    res = simulate(DependentModel(), (0.0, 4.0), seed_initial_state(),
+                   {"Fw1": lambda t: wf.forces(np.atleast_1d(t))[..., 0].reshape(np.shape(t)),
+                    "Fw2": lambda t: wf.forces(np.atleast_1d(t))[..., 1].reshape(np.shape(t))},
+                   t_eval=np.arange(0.0, 4.25, 0.25))
+    wavy = res.animate(tmp_path / "sea.gif", fps=4, speed=2.0, dpi=40, sea=wf)
+    flat = res.animate(tmp_path / "flat.gif", fps=4, speed=2.0, dpi=40)
+    a, b = Image.open(wavy), Image.open(flat)
+    assert a.n_frames == b.n_frames == len(frame_times(res.t, 4, 2.0)) == 9
+    assert a.size == b.size == (256, 192)
+    assert ImageChops.difference(a.convert("RGB"), b.convert("RGB")).getbbox() is not None
+    assert sea_elevation(wf) == wf.sea.elevation and sea_elevation(report_wave_forces()) is None
+    with pytest.raises(TypeError, match="sea must be"):
+        res.animate(tmp_path / "x.gif", sea=1.0)
+    with pytest.raises(ValueError, match="not both"):
+        res.animate(tmp_path / "x.gif", sea=wf, elevation=wf.sea.elevation)

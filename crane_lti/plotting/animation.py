@@ -17,7 +17,7 @@ import numpy as np
 from ..geometry import POINTS
 from ..validation import as_float, as_int
 
-__all__ = ["animate", "frame_times"]
+__all__ = ["animate", "frame_times", "sea_elevation"]
 
 
 def frame_times(t: np.ndarray, fps: int, speed: float) -> np.ndarray:
@@ -42,6 +42,29 @@ def frame_times(t: np.ndarray, fps: int, speed: float) -> np.ndarray:
     return t[0] + step * np.arange(n)
 
 
+def sea_elevation(sea) -> Callable[[np.ndarray, float], np.ndarray] | None:
+    """The elevation callable ``eta(x, t)`` of a sea, or None for flat water.
+
+    Parameters
+    ----------
+    sea : crane_lti.waves.Sea or crane_lti.waves.WaveForces
+        A sea, or wave forces (their ``sea``; None for the report's forces).
+
+    Returns
+    -------
+    callable or None
+    """
+    from ..waves import Sea, WaveForces
+
+    if isinstance(sea, WaveForces):
+        sea = sea.sea
+        if sea is None:
+            return None
+    if not isinstance(sea, Sea):
+        raise TypeError(f"sea must be a Sea or WaveForces, got {type(sea).__name__}")
+    return sea.elevation
+
+
 def animate(
     result,
     path: str | Path,
@@ -50,6 +73,7 @@ def animate(
     speed: float = 10.0,
     elevation: Callable[[np.ndarray, float], np.ndarray] | None = None,
     dpi: int = 80,
+    sea=None,
 ) -> Path:
     """Write an animation of a simulation result (GIF, or MP4 where ffmpeg exists).
 
@@ -69,6 +93,10 @@ def animate(
         (``eta = 0``).
     dpi : int, optional
         Resolution of the frames (the figure is 6.4 x 4.8 inches).
+    sea : crane_lti.waves.Sea or crane_lti.waves.WaveForces, optional
+        The sea of a run with waves: its :meth:`~crane_lti.waves.Sea.elevation` is drawn
+        (a ``WaveForces`` from :func:`~crane_lti.waves.hull_wave_forces` carries its
+        sea; the report's forces have none: flat). Not together with ``elevation``.
 
     Returns
     -------
@@ -97,6 +125,10 @@ def animate(
         raise ValueError(f"path must end in .gif or .mp4, got {path.name!r}")
     if elevation is not None and not callable(elevation):
         raise TypeError("elevation must be a callable eta(x, t) [m] or None")
+    if sea is not None:
+        if elevation is not None:
+            raise ValueError("pass sea or elevation, not both")
+        elevation = sea_elevation(sea)
     times = frame_times(result.t, fps, speed)
     pos = result.point_positions()  # (n_t, n_points, 2)
     frames = np.empty((times.size,) + pos.shape[1:])

@@ -348,6 +348,43 @@ class SimulationResult:
             raise ValueError(f"path must end in .npz or .csv, got {path.name!r}")
         return path
 
+    def animate(self, path: str | Path, *, fps: int = 10, speed: float = 10.0, sea=None,
+                elevation=None, dpi: int = 80) -> Path:
+        """Write an animation of this run (GIF, or MP4 where ffmpeg exists).
+
+        Delegates to :func:`crane_lti.plotting.animation.animate`: boat, mast, arm,
+        cable, rod and load from the one kinematic description, the sea surface and a
+        time stamp.
+
+        Parameters
+        ----------
+        path : str or Path
+            Output file, ``.gif`` or ``.mp4``.
+        fps : int, optional
+            Frames per second (1 to 60).
+        speed : float, optional
+            Simulated seconds per second of animation (> 0).
+        sea : crane_lti.waves.Sea or crane_lti.waves.WaveForces, optional
+            The sea of a run with waves (its elevation is drawn); default flat.
+        elevation : callable, optional
+            ``eta(x, t)`` [m] instead of ``sea``.
+        dpi : int, optional
+            Resolution of the frames.
+
+        Returns
+        -------
+        Path
+            The file written.
+
+        Examples
+        --------
+        >>> res.animate("crane.gif", fps=10, speed=10.0)  # doctest: +SKIP
+        """
+        from ..plotting.animation import animate
+
+        return animate(self, path, fps=fps, speed=speed, elevation=elevation, dpi=dpi,
+                       sea=sea)
+
     def plot(self, kind: str = "coordinates", **kwargs):
         """Plot figure 1.1 (``"coordinates"``), 1.2 (``"multipliers"``) or 1.3
         (``"constraints"``); see :mod:`crane_lti.plotting.simulation`.
