@@ -898,6 +898,9 @@ UNITS: dict[str, str] = {
     "wall_time_s": "s",
     "problem1.initial_state": "m, rad, rad, m, m/s, rad/s, rad/s, m/s",
     "problem1.t_final": "s",
+    "animation.wall_time_s": "s",
+    "animation.speed": "simulated s per s",
+    "animation.fps": "1/s",
     "problem1.seed_scenario.t": "s",
     "problem1.seed_scenario.y1": "m",
     "problem1.seed_scenario.th1": "rad",
@@ -1013,9 +1016,10 @@ def reproduce(
     ctx = _Context(params, p2)
     md = _header(ctx)
     if animate and obj1["seed"] is not None:
-        from .plotting.animation import animate as draw
-
-        draw(obj1["seed"], out / "seed_scenario.gif", fps=10, speed=10.0)
+        tic = time.perf_counter()
+        obj1["seed"].animate(out / "seed_scenario.gif", fps=10, speed=10.0)
+        results["animation"] = {"path": "seed_scenario.gif", "fps": 10, "speed": 10.0,
+                                "wall_time_s": time.perf_counter() - tic}
         md += ["Animation of the seed scenario (10 s of simulated time per second): "
                "[seed_scenario.gif](seed_scenario.gif).", ""]
     md += [

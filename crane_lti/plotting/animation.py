@@ -80,7 +80,7 @@ def animate(
     Parameters
     ----------
     result : SimulationResult
-        Any result of :func:`crane_lti.simulate` (reduced or dependent model).
+        Any result of :func:`crane_lti.simulation.simulate` (reduced or dependent model).
     path : str or Path
         Output file; ``.gif`` (Pillow) or ``.mp4`` (needs ffmpeg).
     fps : int, optional

@@ -1,4 +1,4 @@
-"""Figures 1.1-1.3 of the report from a :class:`~crane_lti.simulate.SimulationResult`.
+"""Figures 1.1-1.3 of the report from a :class:`~crane_lti.simulation.SimulationResult`.
 
 * :func:`plot_coordinates` - figure 1.1, the coordinates (boat blue, arm red, rod
   green); with ``overlay`` (or for a reduced result) the reduced coordinates
