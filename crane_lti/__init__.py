@@ -64,6 +64,14 @@ from .errors import (
     ScenarioError,
     SimulationError,
 )
+from .frequency import (
+    Asymptotes,
+    FrequencyResponse,
+    FrequencySensitivity,
+    asymptotes,
+    frequency_sensitivities,
+    frf,
+)
 from .geometry import COORDS, INPUTS, POINTS, Kinematics
 from .inverse import (
     SampledMotion,
@@ -75,16 +83,10 @@ from .inverse import (
 )
 from .linearize import LinearModel, LinearPlant, equilibrium_residual, linearize
 from .modal import (
-    Asymptotes,
     DiscreteEigenAnalysis,
     EigenAnalysis,
-    FrequencyResponse,
-    FrequencySensitivity,
     UndampedModes,
-    asymptotes,
     eigen_analysis,
-    frequency_sensitivities,
-    frf,
     undamped_modes,
 )
 from .nonlinear import CraneModel

@@ -32,14 +32,9 @@ from .errors import (
     OperatingPointError,
     SimulationError,
 )
+from .frequency import asymptotes, frequency_sensitivities, frf
 from .linearize import equilibrium_residual
-from .modal import (
-    asymptotes,
-    eigen_analysis,
-    frequency_sensitivities,
-    frf,
-    undamped_modes,
-)
+from .modal import eigen_analysis, undamped_modes
 from .nonlinear import CraneModel
 from .params import CraneParams
 from .validation import as_float

@@ -39,8 +39,9 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from ..frequency import FrequencyResponse, frf
 from ..linearize import LinearModel
-from ..modal import EigenAnalysis, FrequencyResponse, eigen_analysis, frf
+from ..modal import EigenAnalysis, eigen_analysis
 from ..validation import as_bool, as_float, as_int, check_names
 from ._plant import as_plant
 from .lqg import LQGController

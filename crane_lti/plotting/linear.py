@@ -201,7 +201,7 @@ def _as_list(responses) -> list:
     # a named StateSpace (e.g. a closed loop) is drawn from all its inputs to all outputs
     from control import StateSpace
 
-    from ..modal import frf
+    from ..frequency import frf
 
     return [frf(r, None, None) if isinstance(r, StateSpace) else r for r in responses]
 
