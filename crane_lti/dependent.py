@@ -358,8 +358,8 @@ def _forces(q, qd, P, H, parts):
 
 
 @njit(cache=True)
-def _kkt(q, qd, u, P, alpha, beta, A, b):
-    """Assemble the 14 x 14 system (1.104) and its right-hand side."""
+def _assemble(q, qd, P):
+    """M, W^T, S, H, h and the convective term w_bar of one state (the kernels' inputs)."""
     M = np.empty((9, 9))
     Wt = np.empty((5, 9))
     S = np.empty((9, 4))
@@ -373,6 +373,13 @@ def _kkt(q, qd, u, P, alpha, beta, A, b):
     _forces(q, qd, P, H, parts)
     _constraints(q, P, h)
     _convective(q, qd, P, w)
+    return M, Wt, S, H, h, w
+
+
+@njit(cache=True)
+def _kkt(q, qd, u, P, alpha, beta, A, b):
+    """Assemble the 14 x 14 system (1.104) and its right-hand side."""
+    M, Wt, S, H, h, w = _assemble(q, qd, P)
     # [M, -W; W^T, 0] [qdd; lambda] = [S u - H; -w_stab]: the sign of (1.85),
     # M qdd + H = S u + W lambda (the block matrix printed in (1.104) has +W, which
     # would flip the sign of lambda)
@@ -420,19 +427,7 @@ def _solve_state(q, qd, u, P, alpha, beta, qdd, lam):
     (Cholesky), then ``qdd = M^-1 (f + W lam)``; ``f = S u - H``,
     ``r = -(w_bar + 2 alpha beta hdot + alpha^2 h)``.
     """
-    M = np.empty((9, 9))
-    Wt = np.empty((5, 9))
-    S = np.empty((9, 4))
-    H = np.empty(9)
-    parts = np.empty((4, 9))
-    h = np.empty(5)
-    w = np.empty(5)
-    _mass_matrix(q, P, M)
-    _jacobian(q, P, Wt)
-    _input_matrix(q, P, S)
-    _forces(q, qd, P, H, parts)
-    _constraints(q, P, h)
-    _convective(q, qd, P, w)
+    M, Wt, S, H, h, w = _assemble(q, qd, P)
     f = np.empty(9)
     for i in range(9):
         acc = -H[i]

@@ -57,7 +57,7 @@ from .discrete import (
     sample_plant,
 )
 from .disturbance import Exosystem, regulator_equations, van_loan
-from .protocol import LinearController, LoopContext
+from .protocol import LinearController, LoopContext, check_context
 from .statefeedback import ACTUATORS
 
 __all__ = [
@@ -500,11 +500,7 @@ class ExactOutputController:
         self._s = np.zeros(self.matrices["A"].shape[0])
         if context is None:
             return
-        if not np.isclose(context.Ts, self.Ts, rtol=1e-9, atol=0.0):
-            raise ValueError(f"the loop runs at Ts = {context.Ts:g} s but the controller was "
-                             f"designed for Ts = {self.Ts:g} s")
-        check_names(self.measured, context.measured, "measured signal")
-        check_names(self.commands, context.commands, "command")
+        check_context(self, context)
 
     def command_deviation(self, xh: np.ndarray) -> np.ndarray:
         """``du = -F x_hat`` with the exact regulated output.

@@ -65,9 +65,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import ConvergenceError, InfeasibleError
-from ..validation import as_array, as_bool, as_float, as_int, check_names
+from ..validation import as_array, as_bool, as_float, as_int
 from ._plant import weight
-from .protocol import LoopContext
+from .protocol import LoopContext, check_context
 
 __all__ = ["MPC", "MPCSolution", "FilterEstimator", "ClippedLinearController"]
 
@@ -656,11 +656,7 @@ class MPC:
         self._u_prev = self.u_op.copy()
         if context is None:
             return
-        if not np.isclose(context.Ts, self.Ts, rtol=1e-9, atol=0.0):
-            raise ValueError(f"the loop runs at Ts = {context.Ts:g} s but the MPC was "
-                             f"designed for Ts = {self.Ts:g} s")
-        check_names(self.measured, context.measured, "measured signal")
-        check_names(self.commands, context.commands, "command")
+        check_context(self, context)
         if context.delay != 0:
             raise ValueError(f"the loop has a computation delay of {context.delay} sample(s); "
                              "this MPC's prediction model has none (augment the model with "
@@ -831,11 +827,7 @@ class ClippedLinearController:
         self.estimator.reset()
         if context is None:
             return
-        if not np.isclose(context.Ts, self.Ts, rtol=1e-9, atol=0.0):
-            raise ValueError(f"the loop runs at Ts = {context.Ts:g} s, the controller was "
-                             f"designed for Ts = {self.Ts:g} s")
-        check_names(self.measured, context.measured, "measured signal")
-        check_names(self.commands, context.commands, "command")
+        check_context(self, context)
         if context.delay != 0:
             raise ValueError(f"the loop has a computation delay of {context.delay} sample(s); "
                              "this controller's estimator assumes none")

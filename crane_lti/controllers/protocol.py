@@ -32,6 +32,7 @@ import numpy as np
 from ..validation import as_array, as_float, check_names
 
 __all__ = [
+    "check_context",
     "DiscreteController",
     "LinearController",
     "LoopContext",
@@ -216,13 +217,7 @@ class LinearController:
         self._du_prev = np.zeros(len(self.commands))
         if context is None:
             return
-        if not np.isclose(context.Ts, self.Ts, rtol=1e-9, atol=0.0):
-            raise ValueError(
-                f"the loop runs at Ts = {context.Ts:g} s but the controller was designed "
-                f"for Ts = {self.Ts:g} s"
-            )
-        check_names(self.measured, context.measured, "measured signal")
-        check_names(self.commands, context.commands, "command")
+        check_context(self, context)
 
     def update(self, k: int, y: np.ndarray, u_applied: np.ndarray) -> np.ndarray:
         """One sample: the total command from the measurement and the applied command.
@@ -271,6 +266,29 @@ class LinearController:
             states=list(self.state_names) if nx else None,
             name="controller",
         )
+
+
+def check_context(controller, context: LoopContext) -> None:
+    """Check a loop's context against a discrete controller (the one check of ``reset``).
+
+    Parameters
+    ----------
+    controller : DiscreteController
+        The controller (its ``Ts``, ``measured`` and ``commands``).
+    context : LoopContext
+        The loop it is reset for.
+
+    Raises
+    ------
+    ValueError
+        If the loop's sample time differs from the controller's (relative 1e-9), or
+        it does not measure every signal or command every input the controller names.
+    """
+    if not np.isclose(context.Ts, controller.Ts, rtol=1e-9, atol=0.0):
+        raise ValueError(f"the loop runs at Ts = {context.Ts:g} s but the controller was "
+                         f"designed for Ts = {controller.Ts:g} s")
+    check_names(controller.measured, context.measured, "measured signal")
+    check_names(controller.commands, context.commands, "command")
 
 
 def as_controller(

@@ -30,7 +30,7 @@ from ..validation import as_float, check_names
 from ._plant import as_plant, max_deviation
 from .discrete import DEFAULT_TS, FORMS, dlqr, kalman_gains, measurement_sigmas, sample_plant
 from .disturbance import regulator_equations
-from .protocol import LoopContext
+from .protocol import LoopContext, check_context
 from .statefeedback import ACTUATORS
 
 __all__ = ["ServoController", "design_servo"]
@@ -140,11 +140,7 @@ class ServoController:
         self._first = True
         if context is None:
             return
-        if not np.isclose(context.Ts, self.Ts, rtol=1e-9, atol=0.0):
-            raise ValueError(f"the loop runs at Ts = {context.Ts:g} s but the controller was "
-                             f"designed for Ts = {self.Ts:g} s")
-        check_names(self.measured, context.measured, "measured signal")
-        check_names(self.commands, context.commands, "command")
+        check_context(self, context)
 
     def update(self, k: int, y: np.ndarray, u_applied: np.ndarray) -> np.ndarray:
         """One sample (see :class:`~crane_lti.controllers.protocol.DiscreteController`).
