@@ -1013,7 +1013,10 @@ def reproduce(
     if animate and obj1["seed"] is not None:
         tic = time.perf_counter()
         obj1["seed"].animate(out / "seed_scenario.gif", fps=10, speed=10.0)
+        from .plotting.animation import frame_times
+
         results["animation"] = {"path": "seed_scenario.gif", "fps": 10, "speed": 10.0,
+                                "frames": len(frame_times(obj1["seed"].t, 10, 10.0)),
                                 "wall_time_s": time.perf_counter() - tic}
         md += ["Animation of the seed scenario (10 s of simulated time per second): "
                "[seed_scenario.gif](seed_scenario.gif).", ""]
