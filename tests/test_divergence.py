@@ -160,3 +160,14 @@ class _no_warning:
 
     def __exit__(self, *exc):
         return False
+
+
+def test_envelope_scales_quoted_in_the_docs(equilibrium_state):
+    """docs/simulation.md: every equilibrium has |th1| < 1.49 < pi/2; the highest natural
+    frequency of the 4-DOF model is 2.25 rad/s, about a tenth of w_max."""
+    eq, _ = equilibrium_state
+    th1 = [abs(e.q[1]) for e in cl.find_equilibria(CM)]
+    assert max(th1) < 1.49 < DEFAULT_ENVELOPE.th1_max
+    w = cl.undamped_modes(cl.linearize(CM, eq)).omega
+    assert round(float(w.max()), 2) == 2.25
+    assert 8 < DEFAULT_ENVELOPE.w_max / w.max() < 10

@@ -65,7 +65,7 @@ class Envelope:
     is a bound on the rates relative to a physical scale: ``v_max`` = 100 m/s is
     about three times the free-fall speed over the crane's 50 m height
     (``sqrt(2 g 50 m)`` = 32 m/s) and ``w_max`` = 20 rad/s is three turns of the arm per
-    second, about ten times the highest natural frequency of the crane (2.2 rad/s).
+    second, about nine times the highest natural frequency of the crane (2.25 rad/s).
 
     Parameters
     ----------
