@@ -169,7 +169,8 @@ def test_dependent_second_order_in_wave_amplitude(op, compensator):
             diff = np.max(np.abs(dep.reduced[:, :4] - red.reduced[:, :4]), axis=0)
             assert np.all(diff <= 1e-6 * swing), (diff, swing)
     r1, r2 = errs[1] / errs[0], errs[2] / errs[1]
-    assert 3.4 < r1 < 4.6 and 3.4 < r2 < 4.6, (errs, r1, r2)
+    # measured: 2.06e-7, 8.25e-7, 3.30e-6 m (ratios 3.998, 4.000); reduced: 8e-8 of the swing
+    assert 3.8 < r1 < 4.2 and 3.8 < r2 < 4.2, (errs, r1, r2)
 
 
 def test_lag_reaches_the_plant_exactly(op):
@@ -344,6 +345,21 @@ def test_bad_arguments(op, gain):
                                                                   outputs=["M", "F"]))
     with pytest.raises(ValueError, match="Ts"):
         cl.simulate(model, (0.0, 1.0), x0, controller=_Sequence({}, tr.u[2:], Ts=0.0))
+
+
+def test_wave_grid_bound():
+    """The wave grid holds WaveForces.forces; its error bound is >= the midpoint error."""
+    from crane_lti.simulation.inputs import InputGrid
+    from crane_lti.simulation.sampled import wave_grid, wave_inputs
+    from crane_lti.waves import hull_wave_forces, jonswap_sea
+
+    wf = hull_wave_forces(jonswap_sea(2.0, 10.0, 3.3, seed=5, n_components=50))
+    for dt in (2e-3, 0.05):
+        g = wave_grid(wf, 0.0, 30.0, dt)
+        ref = InputGrid(wave_inputs(wf), 0.0, 30.0, dt)
+        assert np.allclose(g.U, ref.U, rtol=1e-12, atol=1e-6) and g.dt == ref.dt
+        # an upper bound (the sum of |a_i| terms), not far above (measured: 3.3x)
+        assert ref.error <= g.error <= 10.0 * ref.error, (ref.error, g.error)
 
 
 def test_wave_forces_as_open_loop_inputs():

@@ -238,8 +238,6 @@ def simulate(
             "model must be a DependentModel, a CraneModel or a LinearPlant, got "
             f"{type(model).__name__}"
         )
-    if isinstance(inputs, WaveForces):
-        inputs = wave_inputs(inputs).fn
     sampled = controller is not None and is_sampled(controller)
     if not sampled:
         given = [k for k, v in (("sensors", sensors), ("actuators", actuators),
@@ -267,6 +265,8 @@ def simulate(
         return simulate_sampled(model, x0, inputs, controller, sensors=sensors,
                                 actuators=actuators, delay=delay, seed=seed,
                                 u_initial=u_initial, opts=opts)
+    if isinstance(inputs, WaveForces):
+        inputs = wave_inputs(inputs).fn
     inp = Inputs(inputs, feedback, "input" if controller is None else "disturbance input")
     loop = None
     if controller is not None:

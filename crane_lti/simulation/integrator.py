@@ -250,7 +250,11 @@ def _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, h, F, ytmp, tmp):
     return nev
 
 
-@njit(cache=True, error_model="numpy")
+# not cached on disk: the right-hand side is an argument, and numba's cache key of a
+# function argument is the dispatcher object of one process, so an entry never hits in
+# another process, the index grows with every process, and saving a new entry with
+# stale keys in it fails ("ReferenceError: underlying object has vanished")
+@njit(cache=False, error_model="numpy")
 def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, max_step,
                first_step, max_steps):
     n = y0.shape[0]

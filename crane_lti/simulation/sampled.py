@@ -58,7 +58,8 @@ from .result import SignalGroup, SimulationResult, SolverStats
 from .rhs import dependent_args, dependent_project
 from .runs import RHSFailure, run_scipy
 
-__all__ = ["ACTUATED", "is_sampled", "sampled_rhs", "simulate_sampled", "wave_inputs"]
+__all__ = ["ACTUATED", "is_sampled", "sampled_rhs", "simulate_sampled", "wave_grid",
+           "wave_inputs"]
 
 #: Inputs a controller may command.
 ACTUATED: tuple[str, ...] = ("M", "F")
@@ -106,6 +107,43 @@ def wave_inputs(waves: WaveForces) -> Inputs:
         return out
 
     return Inputs(u, False, "disturbance input")
+
+
+def wave_grid(waves: WaveForces, t0: float, t1: float, dt: float) -> InputGrid:
+    """Wave forces on the uniform input grid, with a bound of the interpolation error.
+
+    The forces come from :meth:`WaveForces.forces` on the equally spaced grid (its fast
+    path). Linear interpolation of ``a cos(w t + p)`` between samples ``dt`` apart errs
+    by at most ``|a| (1 - cos(w dt / 2))`` (at the midpoints), so the error of the sum
+    is at most ``sum_i |a_i| (1 - cos(w_i dt / 2))``; this bound over the largest
+    ``|F_j|`` on the grid is ``error`` (checked against ``INPUT_TOL`` as for any input
+    grid, without evaluating the forces at the midpoints).
+
+    Parameters
+    ----------
+    waves : WaveForces
+        The forces.
+    t0, t1 : float
+        Interval [s].
+    dt : float
+        Largest grid spacing [s].
+
+    Returns
+    -------
+    InputGrid
+        Columns ``Fw1, Fw2`` the forces, ``M, F`` zero.
+    """
+    n_u = max(int(math.ceil((t1 - t0) / dt)), 1) + 1
+    T = np.linspace(t0, t1, n_u)
+    grid = InputGrid.__new__(InputGrid)
+    grid.t0, grid.dt = t0, (t1 - t0) / (n_u - 1)
+    U = np.zeros((n_u, 4))
+    U[:, :2] = waves.forces(T)
+    grid.U = U
+    bound = np.abs(waves.amplitudes) @ (1.0 - np.cos(waves.omegas * grid.dt / 2.0))
+    scale = np.maximum(np.abs(U[:, :2]).max(axis=0), 1e-300)
+    grid.error = float(np.max(np.where(bound > 0, bound / scale, 0.0)))
+    return grid
 
 
 @njit(cache=True)
@@ -315,8 +353,9 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
     cols = [INPUTS.index(c) for c in act.names]  # plant columns, in actuator order
     ctrl_of_act = np.array([list(act.names).index(c) for c in commands], dtype=int)
     dependent = isinstance(model, DependentModel)
-    inp = wave_inputs(inputs) if isinstance(inputs, WaveForces) else Inputs(
-        inputs, False, "disturbance input")
+    waves = inputs if isinstance(inputs, WaveForces) else None
+    inp = wave_inputs(waves) if waves is not None else Inputs(inputs, False,
+                                                              "disturbance input")
     t0, t1 = opts.t0, opts.t1
     N = int(math.floor((t1 - t0) / Ts + 1e-9))
     T_s = t0 + Ts * np.arange(N + 1)
@@ -381,7 +420,8 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
                              f"got method={method!r}")
         grid = None
         if method in COMPILED_METHODS:
-            grid = InputGrid(inp, t0, t1, opts.input_dt)
+            grid = (InputGrid(inp, t0, t1, opts.input_dt) if waves is None
+                    else wave_grid(waves, t0, t1, opts.input_dt))
             if grid.error > INPUT_TOL:
                 msg = (f"the disturbance inputs are not resolved by linear interpolation on "
                        f"a {grid.dt:.3g} s grid: relative error {grid.error:.2e} > "
