@@ -17,6 +17,8 @@ module              job
 ``runs``            run paths: compiled, and scipy's solvers stepped with bounded
                     output and a step limit
 ``feedback``        continuous controllers in the loop (static feedback, LQG)
+``sampled``         the sampled-data loop of discrete controllers (zero-order hold,
+                    sensors, actuators, delay; docs/sampled_loop.md)
 ``result``          :class:`SimulationResult`, :class:`SolverStats`,
                     :class:`SignalGroup` (results/IO)
 ==================  =================================================================
@@ -45,9 +47,11 @@ continuing the step size, appending outputs at requested times" is one call::
                   t_eval=times_in_(t_k, t_k1], first_step=h_prev)
     y_k1, h_prev = r.y_end, r.h_next       # r.t, r.y: the outputs; r.status: a Status
 
-(``post=dependent_project`` adds the projection.) The result of such a loop is a
-:class:`SimulationResult` whose ``signals`` hold the commands, the measured outputs and
-the controller's states at the sampling instants (:class:`SignalGroup`).
+(``post=dependent_project`` adds the projection.) :mod:`.sampled` is that loop:
+``simulate(model, t_span, x0, waves, controller=discrete_controller, sensors=...,
+actuators=..., delay=..., seed=...)``; its :class:`SimulationResult` has the signal
+groups ``commands``, ``applied``, ``saturated``, ``measured`` and
+``controller_states`` at the sampling instants (:class:`SignalGroup`).
 """
 
 from .front import simulate

@@ -6,7 +6,9 @@
 solver's statistics are a typed :class:`SolverStats`. A closed loop adds named signal
 groups (:class:`SignalGroup`, each sampled at its own times): ``"commands"``
 (``M_cmd``, ...), ``"measured"`` (``th2_meas``, ...) and ``"controller_states"``
-(``xhat_y1``, ...), e.g. a sampled-data controller's at its sampling instants.
+(``xhat_y1``, ...); the sampled-data loop (:mod:`.sampled`) records them at its
+sampling instants, with ``"applied"`` (``M_applied``: after saturation and rate limit)
+and ``"saturated"`` (``M_saturated``, ``M_rate_limited``: flags).
 """
 
 from __future__ import annotations
@@ -178,8 +180,9 @@ class SimulationResult:
     reduced_coords : tuple of str
         ``(y1, th1, th2, s)``, the names of the first four columns of ``reduced``.
     signals : mapping of str to SignalGroup
-        Closed loop: ``"commands"``, ``"measured"``, ``"controller_states"`` (empty
-        for an open loop); their names are accepted by ``result[name]``.
+        Closed loop: ``"commands"``, ``"measured"``, ``"controller_states"`` (and for
+        the sampled-data loop ``"applied"``, ``"saturated"``; empty for an open loop);
+        their names are accepted by ``result[name]``.
 
     Notes
     -----
