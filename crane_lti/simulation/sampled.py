@@ -288,8 +288,10 @@ def _default_u_initial(ctrl, model, x0_red: np.ndarray, names: tuple[str, ...]) 
         [INPUTS.index(n) for n in names]]
 
 
-def _check_open_loop(inp: Inputs, T: np.ndarray, cols: list[int]) -> None:
-    U = inp.sample(T)
+def _check_open_loop(inp: Inputs | None, T: np.ndarray, cols: list[int],
+                     U: np.ndarray | None = None) -> None:
+    """Raise if the open-loop inputs are nonzero on a commanded input (at times T)."""
+    U = inp.sample(T) if U is None else U
     bad = np.any(U[:, cols] != 0.0, axis=0)
     if np.any(bad):
         names = [INPUTS[c] for c, b in zip(cols, bad, strict=True) if b]
@@ -431,6 +433,7 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
                 method, grid = "RK45", None
                 extra["input_check"] = msg + "; ran scipy RK45 with exact inputs"
         if grid is not None:
+            _check_open_loop(None, T_s, cols, grid.U)  # also between the samples
             call = _warmup(P, method, project)
             H = np.zeros((5, 4))
             H[0, cols] = 1.0
