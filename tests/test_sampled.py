@@ -354,10 +354,11 @@ def test_wave_grid_bound():
     from crane_lti.waves import hull_wave_forces, jonswap_sea
 
     wf = hull_wave_forces(jonswap_sea(2.0, 10.0, 3.3, seed=5, n_components=50))
-    for dt in (2e-3, 0.05):
-        g = wave_grid(wf, 0.0, 30.0, dt)
-        ref = InputGrid(wave_inputs(wf), 0.0, 30.0, dt)
-        assert np.allclose(g.U, ref.U, rtol=1e-12, atol=1e-6) and g.dt == ref.dt
+    for dt, t0 in ((2e-3, 0.0), (0.05, 7.3)):
+        g = wave_grid(wf, t0, t0 + 30.0, dt)
+        ref = InputGrid(wave_inputs(wf), t0, t0 + 30.0, dt)
+        assert np.max(np.abs(g.U - ref.U)) < 1e-12 * np.abs(ref.U).max()
+        assert g.dt == ref.dt and np.all(g.U[:, 2:] == 0.0)
         # an upper bound (the sum of |a_i| terms), not far above (measured: 3.3x)
         assert ref.error <= g.error <= 10.0 * ref.error, (ref.error, g.error)
 
