@@ -162,6 +162,8 @@ def envelope_index(red, limits):  # pragma: no cover - compiled
 
 #: The default envelope of every simulation.
 DEFAULT_ENVELOPE = Envelope()
+#: :attr:`Envelope.limits` of no envelope (every bound infinite): a guard that never trips.
+NO_LIMITS = np.array([np.inf, -np.inf, np.inf, np.inf, np.inf])
 
 
 @dataclass(frozen=True, eq=False)
