@@ -62,7 +62,7 @@ from ..validation import as_bool, as_float, as_int
 from ..waves import jonswap_spectrum
 from .scenario_file import WaveSpec
 
-__all__ = ["RECIPES", "DesignContext", "build_controller", "design_params"]
+__all__ = ["RECIPES", "DesignContext", "build_controller", "compensator_for", "design_params"]
 
 #: Wave models of the compensator recipes.
 WAVE_MODELS = ("auto", "harmonics", "jonswap", "bias")
@@ -236,7 +236,7 @@ def _noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
 
 # ----------------------------------------------------------------------------- wave models
 _WAVE_KEYS = ("wave_model", "omegas", "jonswap_order", "Hs", "Tp", "gamma", "drift",
-              "input_bias", "bias_drift")
+              "input_bias", "bias_drift", "input_harmonics")
 _DESIGN_KEYS = ("tolerance", "regulated", "noise", "design_params", "form")
 
 
@@ -261,7 +261,10 @@ def wave_model(ctx: DesignContext, params: Mapping):
         The design context.
     params : mapping
         The recipe's parameters (``wave_model``, ``omegas``, ``jonswap_order``, ``Hs``,
-        ``Tp``, ``gamma``, ``drift``, ``input_bias``, ``bias_drift``).
+        ``Tp``, ``gamma``, ``drift``, ``input_bias``, ``bias_drift``,
+        ``input_harmonics``: harmonics on the commands too, at the ``omegas`` above the
+        first, e.g. 0.4 rad/s for the report's waves, where the second-order kinematics
+        and dynamics of the nonlinear crane act; harmonics wave model only).
 
     Returns
     -------
@@ -296,9 +299,15 @@ def wave_model(ctx: DesignContext, params: Mapping):
         omega = np.linspace(0.2 * wp_, 5.0 * wp_, 400)
         force = (p.kw**2 + (p.dw * omega) ** 2) * jonswap_spectrum(omega, Hs, Tp, gamma)
         parts.append(shaping_filter(fit_spectrum(omega, force, order), ("Fw1", "Fw2")))
+    bd = _numbers(params, "bias_drift", [1e5, 1e4][: len(ctx.commands)], len(ctx.commands))
     if _flag(params, "input_bias", True):
-        bd = _numbers(params, "bias_drift", [1e5, 1e4][: len(ctx.commands)], len(ctx.commands))
         parts.append(bias(ctx.commands, drift=bd))
+    if _flag(params, "input_harmonics", False):
+        if kind != "harmonics" or len(omegas) < 2:
+            raise ScenarioError(_key("input_harmonics"), "needs wave_model = 'harmonics' "
+                                "with at least two omegas (the commands get those above "
+                                "the first)")
+        parts.append(harmonics(ctx.commands, omegas[1:], drift=bd))
     return combine(*parts)
 
 
@@ -320,6 +329,27 @@ def _compensator(ctx: DesignContext, params: Mapping, wave: str | None = None):
         noise=_noise(ctx, params), inputs=ctx.commands, regulated=regulated, Q=Q, R=R,
         form=form, delay=ctx.delay)
     return comp
+
+
+def compensator_for(ctx: DesignContext, params: Mapping):
+    """The :class:`~crane_lti.controllers.Compensator` of the ``compensator`` recipe.
+
+    (The recipes return its controller; this is the whole design, e.g. for
+    :func:`~crane_lti.controllers.predicted_rms`.)
+
+    Parameters
+    ----------
+    ctx : DesignContext
+        What to design for.
+    params : mapping
+        The recipe's parameters (``exact_output`` is ignored here).
+
+    Returns
+    -------
+    Compensator
+    """
+    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + ("exact_output",), "compensator")
+    return _compensator(ctx, params)
 
 
 def _recipe_compensator(ctx: DesignContext, params: Mapping):

@@ -309,7 +309,8 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         ``peak_ref``, ``rms_mean``, ``peak_mean``, ``attenuation_db``, ``peak_M``,
         ``peak_F``, ``saturated_fraction``, ``max_h``, ``growth_ratio``, ``stable``),
         ``rms_open`` (open loop RMS ``|P - P_mean|`` [m]), ``peak_open``, ``wave_seed``,
-        ``noise_seed``, ``stroke_hit`` (with stroke limits), ``mpc_failures`` (MPC), and
+        ``noise_seed``, ``stroke_hit`` (with stroke limits), ``mpc_failures``,
+        ``solve_ms_median``, ``solve_ms_p99`` (MPC: QP solve time per sample [ms]), and
         ``series`` (a dict of arrays) when ``seed == spec.series_seed``.
     """
     from ..simulation import simulate
@@ -357,6 +358,9 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         out.update(stroke_hit=rep.hit, stroke_fraction=rep.fraction)
     if hasattr(ctrl, "failures"):
         out["mpc_failures"] = int(ctrl.failures)
+    if hasattr(ctrl, "solve_stats"):
+        st = ctrl.solve_stats()
+        out.update(solve_ms_median=st["median_ms"], solve_ms_p99=st["p99_ms"])
     if spec.series_seed is not None and seed == spec.series_seed:
         series = {
             "t": t, "xP": np.asarray(res["xP"]), "yP": np.asarray(res["yP"]),
