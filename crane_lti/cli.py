@@ -131,7 +131,7 @@ def _run(args) -> int:
         from .report import reproduce
 
         results = reproduce(args.out, params, figures=not args.no_figures,
-                            animate=args.animate)
+                            animate=args.animate, control=args.control)
         print(f"wrote {args.out}/results.json and {args.out}/report.md "
               f"in {results['wall_time_s']:.1f} s")
         return 0
@@ -171,6 +171,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep.add_argument("--out", required=True, help="output folder (created if missing)")
     rep.add_argument("--no-figures", action="store_true", help="skip the figures")
     rep.add_argument("--animate", action="store_true", help="also write seed_scenario.gif")
+    rep.add_argument("--control", choices=("full", "quick", "off"), default="full",
+                     help="load-motion compensation headline: full (600 s runs, 50 sea "
+                          "realizations, MPC at 4 torque limits; a few minutes on 2 cores), "
+                          "quick (short runs) or off")
     eq = sub.add_parser("equilibria", help="list all equilibria (JSON)")
     eq.add_argument("--free-s", action="store_true", help="telescope free (4 DOF)")
     val = sub.add_parser("validate", help="run a closed-loop scenario (TOML) into a folder")

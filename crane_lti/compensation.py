@@ -68,6 +68,8 @@ __all__ = [
     "LEVELS",
     "POSE",
     "TOLERANCE",
+    "TOLERANCE_JONSWAP",
+    "TOLERANCE_MPC",
     "TORQUE_LIMITS",
     "control_results",
     "jonswap_design",
@@ -85,6 +87,15 @@ TORQUE_LIMITS: tuple[float, ...] = (2.0e8, 1.0e8, 7.0e7, 5.0e7)
 #: same controller keeps every ``|z| < 1`` with an unmodelled one-sample computation
 #: delay (with 0.01 m the regulator alone loses that: max |z| 1.71 with the delay).
 TOLERANCE: float = 0.5
+#: Load-point tolerance of the JONSWAP design [m]: the irregular sea is noise-limited, and
+#: the robust 0.5 m costs about 5 dB there (29.5 dB against 35.0 dB on one 300 s run);
+#: this design is not robust to an unmodelled one-sample delay (reported).
+TOLERANCE_JONSWAP: float = 0.01
+#: Load-point tolerance of the saturation study [m] (MPC and the clipped linear design
+#: with the same weights; aggressive, so that the torque limits bind).
+TOLERANCE_MPC: float = 0.01
+#: MPC horizon [samples].
+MPC_HORIZON: int = 20
 #: Sample period of the headline [s].
 TS: float = 0.1
 #: The JONSWAP sea of the scenario.
@@ -193,7 +204,7 @@ def report_design(*, exact: bool = True, tolerance: float = TOLERANCE) -> dict:
 
 
 def jonswap_design(*, Tp: float = SEA["Tp"], exact: bool = True,
-                   tolerance: float = TOLERANCE) -> dict:
+                   tolerance: float = TOLERANCE_JONSWAP) -> dict:
     """Recipe parameters of the JONSWAP compensator (order-4 shaping filter of the forces).
 
     Parameters
@@ -460,8 +471,9 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
     # saturation: MPC and the clipped linear design at each torque limit
     mpc_keys = []
     for lim in level.mpc_limits:
-        par = report_design(exact=False)
+        par = report_design(exact=False, tolerance=TOLERANCE_MPC)
         par.pop("exact_output")
+        par["horizon"] = MPC_HORIZON
         s_mpc = sc(waves="report", parameters=par, recipe="mpc", limit_M=lim)
         add(f"mpc {lim:g}", s_mpc, _design(s_mpc), seed, series=False)
         add(f"clipped {lim:g}", s_mpc, _clipped_design(s_mpc), seed, series=False)
@@ -582,9 +594,10 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
     }
     control["seeds"] = {"root": int(seed), "report_waves": int(seed),
                         "jonswap": int(js_seed), "irregular_waves": [int(s) for s in mc_seeds]}
-    control["design"] = {"tolerance": TOLERANCE, "Ts": TS,
-                         "report_waves": report_design(), "jonswap": jonswap_design(),
-                         "mpc_horizon": 20}
+    control["jonswap_delay_max_abs_z"] = _max_abs_z(d_js, s_js, 1, 0.0)
+    control["design"] = {"Ts": TS, "report_waves": report_design(),
+                         "jonswap": jonswap_design(), "mpc_tolerance": TOLERANCE_MPC,
+                         "mpc_horizon": MPC_HORIZON}
     control["wall_time_s"] = time.perf_counter() - t_start
     loops = {"report_waves": feedback_loop(d_exact.lin, d_exact.linear, name="report waves"),
              "jonswap": feedback_loop(d_js.lin, d_js.linear, name="jonswap")}

@@ -986,6 +986,7 @@ def reproduce(
     figures: bool = True,
     animate: bool = False,
     t_final: float = 300.0,
+    control: str = "off",
 ) -> dict:
     """Reproduce the report's results into ``out_dir``.
 
@@ -1006,6 +1007,10 @@ def reproduce(
         Also write ``seed_scenario.gif``, the animated seed scenario.
     t_final : float, optional
         End of the seed scenario [s].
+    control : str, optional
+        The load-motion compensation headline (``results["control"]``, a section of
+        report.md): ``"off"`` (default here), ``"quick"`` or ``"full"`` (see
+        :mod:`crane_lti.report_control`; the command line runs ``"full"`` by default).
 
     Returns
     -------
@@ -1043,9 +1048,15 @@ def reproduce(
         "",
         _differences_markdown(p1, p2, ctx),
     ]
+    units = UNITS
+    if control != "off":
+        from .report_control import control_section
+
+        results["control"], md_control, units = control_section(params, control, out, figures)
+        md += ["", md_control]
     results["overrides"] = ctx.overrides
     results["claims"] = [c.as_dict() for c in ctx.claims]
-    results["units"] = UNITS
+    results["units"] = units
     results["wall_time_s"] = time.perf_counter() - t0
     (out / "results.json").write_text(json.dumps(_json_clean(results), indent=1))
     (out / "report.md").write_text("\n".join(md) + "\n")
