@@ -140,6 +140,9 @@ class HeadlineLevel:
             as_float(v, "mpc_limits[i]", low=0.0, low_open=True)
 
 
+#: The cases whose time series :func:`control_results` returns (figures).
+HEADLINE_CASES = ("seed_compensation", "seed_compensation_linear", "jonswap_compensation")
+
 #: The levels of ``crane-lti reproduce --control``.
 LEVELS: dict[str, HeadlineLevel] = {
     "quick": HeadlineLevel("quick", 120.0, 2, (2.0e8, 5.0e7)),
@@ -155,6 +158,7 @@ CONTROL_UNITS: dict[str, str] = {
     "control.*.peak_F": "N",
     "control.*.h_norm_max": "m (largest |h(q)| of the dependent model)",
     "control.*.offset": "m (|P_mean - P_ref| over the window)",
+    "control.robustness.*.offset_change": "m (offset minus the nominal case's)",
     "control.*.max_abs_z": "1 (largest |z| of the linearized sampled loop)",
     "control.irregular_waves.rms_open_mean": "m",
     "control.irregular_waves.rms_closed_mean": "m",
@@ -344,8 +348,9 @@ def _summary(out: dict, max_abs_z: float, P_ref=None) -> dict:
     if out.get("diverged"):
         return {"rms_open": None, "rms_closed": None, "attenuation_db": None, "peak_M": None,
                 "peak_F": None, "saturated_fraction": None, "h_norm_max": None,
-                "growth_ratio": None, "offset": None, "max_abs_z": max_abs_z,
-                "stable": False, "error": out["error"]}
+                "growth_ratio": None, "growth_ratio_open": None, "offset": None,
+                "max_abs_z": max_abs_z, "stable": False, "stable_relative": False,
+                "error": out["error"]}
     rec = {"rms_open": out["rms_open"], "rms_closed": out["rms_ref"],
            "attenuation_db": out["attenuation_db"], "peak_M": out["peak_M"],
            "peak_F": out["peak_F"], "saturated_fraction": out["saturated_fraction"],
@@ -364,6 +369,13 @@ def _summary(out: dict, max_abs_z: float, P_ref=None) -> dict:
                    offset=float(np.hypot(*(np.asarray(m.P_mean) - ref))))
     rec["max_abs_z"] = max_abs_z
     rec["stable"] = bool(rec["growth_ratio"] <= STABLE_RATIO and max_abs_z < 1.0)
+    # an irregular sea can itself grow from the third to the last quarter: the growth of
+    # the closed loop relative to the open loop's (same waves) is reported beside it
+    g_open = out.get("growth_ratio_open")
+    rec["growth_ratio_open"] = g_open
+    rec["stable_relative"] = bool(
+        max_abs_z < 1.0 and g_open is not None
+        and rec["growth_ratio"] <= STABLE_RATIO * max(1.0, g_open))
     if "solve_ms_median" in out:
         rec.update(solve_ms_median=out["solve_ms_median"], solve_ms_p99=out["solve_ms_p99"],
                    mpc_failures=out.get("mpc_failures", 0))
@@ -434,17 +446,17 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
     s_exact = sc(waves="report", parameters=report_design(exact=True))
     d_exact = _design(s_exact)
     d_linear = _design(sc(waves="report", parameters=report_design(exact=False)))
-    add("seed_compensation", s_exact, d_exact, seed, series=keep_series)
-    add("seed_compensation_linear", s_exact, d_linear, seed, series=keep_series)
+    add("seed_compensation", s_exact, d_exact, seed, series=True)
+    add("seed_compensation_linear", s_exact, d_linear, seed, series=True)
     s_js = sc(waves="jonswap", parameters=jonswap_design())
     d_js = _design(s_js)
-    add("jonswap_compensation", s_js, d_js, js_seed, series=keep_series)
+    add("jonswap_compensation", s_js, d_js, js_seed, series=True)
 
     # robustness: the same controllers
     P_nominal = operating_point(s_exact).P_ref
     rob: list[str] = []
     s_lag = sc(waves="report", parameters=report_design(), lag=0.1)
-    add("lag 0.1 s", s_lag, d_exact, seed, series=False, lag=0.1)
+    add("lag 0.1 s", s_lag, d_exact, seed, series=True, lag=0.1)
     rob.append("lag 0.1 s")
     for f, txt in ((0.8, "-20 %"), (1.2, "+20 %")):
         true = params.replace(mL=params.mL * f)
@@ -453,19 +465,19 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
         add(f"payload {txt}", s_pay, d_exact, seed, series=True, P_ref=P_nominal)
         rob.append(f"payload {txt}")
     s_del = sc(waves="report", parameters=report_design(), delay=1)
-    add("delay 1 sample", s_del, d_exact, seed, series=False, delay=1)
+    add("delay 1 sample", s_del, d_exact, seed, series=True, delay=1)
     rob.append("delay 1 sample")
-    add("delay 1 sample (redesigned)", s_del, _design(s_del), seed, series=False, delay=1)
+    add("delay 1 sample (redesigned)", s_del, _design(s_del), seed, series=True, delay=1)
     rob.append("delay 1 sample (redesigned)")
     for Tp in (8.0, 12.0):
         key = f"sea Tp {Tp:g} s"
         add(key, sc(waves="jonswap", parameters=jonswap_design(), Tp=Tp), d_js, js_seed,
-            series=False)
+            series=True)
         rob.append(key)
     for Ts in (0.05, 0.2):
         key = f"Ts {Ts:g} s (redesigned)"
         s_ts = sc(waves="report", parameters=report_design(), Ts=Ts)
-        add(key, s_ts, _design(s_ts), seed, series=False)
+        add(key, s_ts, _design(s_ts), seed, series=True)
         rob.append(key)
 
     # saturation: MPC and the clipped linear design at each torque limit
@@ -505,13 +517,13 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
         out = runs[k]
         summaries[k] = _summary(out, z, c["P_ref"])
         summaries[k]["seed"] = int(c["seed"])
-        if keep_series and out.get("series") is not None:
+        if keep_series and k in HEADLINE_CASES and out.get("series") is not None:
             series[k] = out["series"]
 
     def fields(k: str) -> dict:
         keep = ("rms_open", "rms_closed", "attenuation_db", "peak_M", "peak_F",
-                "saturated_fraction", "h_norm_max", "growth_ratio", "offset", "max_abs_z",
-                "stable", "seed")
+                "saturated_fraction", "h_norm_max", "growth_ratio", "growth_ratio_open",
+                "offset", "max_abs_z", "stable", "stable_relative", "seed")
         return {f: summaries[k].get(f) for f in keep}
 
     control: dict = {**head}
@@ -526,13 +538,16 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
         s = _summary(r, z_js)
         table.append({"run": int(r["run"]), "seed": int(r["seed"]),
                       "rms_open": s["rms_open"], "rms_closed": s["rms_closed"],
-                      "attenuation_db": s["attenuation_db"], "stable": s["stable"]})
+                      "attenuation_db": s["attenuation_db"], "growth_ratio": s["growth_ratio"],
+                      "growth_ratio_open": s["growth_ratio_open"], "stable": s["stable"],
+                      "stable_relative": s["stable_relative"]})
     ok = [r for r in table if r["attenuation_db"] is not None]
     att = np.array([r["attenuation_db"] for r in ok], dtype=float)
     ro = np.array([r["rms_open"] for r in ok], dtype=float)
     rc = np.array([r["rms_closed"] for r in ok], dtype=float)
     control["irregular_waves"] = {
         "runs": len(table), "stable_runs": int(sum(r["stable"] for r in table)),
+        "stable_runs_relative": int(sum(r["stable_relative"] for r in table)),
         "rms_open_mean": float(ro.mean()) if ok else None,
         "rms_closed_mean": float(rc.mean()) if ok else None,
         "attenuation_db_min": float(att.min()) if ok else None,
@@ -542,11 +557,17 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
         "table": table,
     }
 
+    off0 = summaries["seed_compensation"]["offset"]
     control["robustness"] = [
         {"case": k, "attenuation_db": summaries[k]["attenuation_db"],
          "stable": summaries[k]["stable"], "rms_closed": summaries[k]["rms_closed"],
-         "offset": summaries[k]["offset"], "max_abs_z": summaries[k]["max_abs_z"],
-         "growth_ratio": summaries[k]["growth_ratio"]}
+         "offset": summaries[k]["offset"],
+         "offset_change": (None if summaries[k]["offset"] is None or off0 is None
+                           else summaries[k]["offset"] - off0),
+         "max_abs_z": summaries[k]["max_abs_z"],
+         "growth_ratio": summaries[k]["growth_ratio"],
+         "growth_ratio_open": summaries[k]["growth_ratio_open"],
+         "stable_relative": summaries[k]["stable_relative"]}
         for k in rob
     ]
 

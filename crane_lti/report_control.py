@@ -142,7 +142,14 @@ def statements(control: Mapping) -> list[Statement]:
     st.append(Statement("irregular stable", "irregular_waves.stable_runs", iw["stable_runs"],
                         iw["runs"], ">=", iw["stable_runs"] >= iw["runs"],
                         f"{iw['stable_runs']} of {iw['runs']} irregular-sea realizations "
-                        "are stable."))
+                        "are stable by the rule (growth ratio <= 1.5, every |z| < 1)."))
+    st.append(Statement("irregular stable relative", "irregular_waves.stable_runs_relative",
+                        iw["stable_runs_relative"], iw["runs"], ">=",
+                        iw["stable_runs_relative"] >= iw["runs"],
+                        f"{iw['stable_runs_relative']} of {iw['runs']} are stable when the "
+                        "growth ratio is judged against the open loop's on the same waves "
+                        "(closed <= 1.5 max(1, open): the sea itself grows in some "
+                        "windows)."))
     rob = control["robustness"]
     n_ok = sum(bool(r["stable"]) for r in rob)
     st.append(Statement("robustness stable", "robustness", n_ok, len(rob), ">=",
@@ -229,18 +236,37 @@ def control_markdown(control: Mapping, figs: Mapping[str, str] | None = None) ->
               f"{_db(iw['attenuation_db_max'])}; RMS open mean {fmt(iw['rms_open_mean'], 4)} m, "
               f"closed mean {_mm(iw['rms_closed_mean'])}.")
     md.append("")
-    for k in ("jonswap mean target", "jonswap mean aim", "irregular stable"):
+    for k in ("jonswap mean target", "jonswap mean aim", "irregular stable",
+              "irregular stable relative"):
         md.append(f"- {sts[k].text}")
+    bad = [r for r in iw["table"] if not r["stable"]]
+    if bad:
+        md.append("- Not stable by the rule: " + "; ".join(
+            f"seed {r['seed']}: growth ratio {fixed(r['growth_ratio'], 3)} (open loop "
+            f"{fixed(r['growth_ratio_open'], 3)})" if r["growth_ratio"] is not None
+            else f"seed {r['seed']}: diverged" for r in bad) + ".")
+    if "jonswap_delay_max_abs_z" in control:
+        z = control["jonswap_delay_max_abs_z"]
+        md.append(f"- The JONSWAP design (load-point tolerance "
+                  f"{fmt(control['design']['jonswap']['tolerance'], 3)} m) with an unmodelled "
+                  f"one-sample delay: max |z| {fixed(z, 4)} of the linearized loop, "
+                  + ("stable." if z < 1 else "NOT stable (the delay cases below use the "
+                     "report's-waves design)."))
     md.append("")
-    md.append("Robustness (the same controllers unless redesigned; payload cases against "
-              "the design's reference P_ref):")
+    md.append("Robustness (the same controllers unless redesigned: the report's-waves design "
+              "for the lag, payload and delay cases, the JONSWAP design for the sea cases; "
+              "payload cases against the design's reference P_ref; offset change = offset "
+              "minus the nominal report's-waves case's):")
     md.append("")
     md += _table(["case", "attenuation [dB]", "RMS closed [mm]", "offset [mm]",
-                  "max |z| (linearized)", "growth ratio", "stable"],
+                  "offset change [mm]", "max \\|z\\| (linearized)", "growth ratio (open loop)",
+                  "stable"],
                  [[r["case"], fixed(r["attenuation_db"], 1) if r["attenuation_db"] is not None
                    else "n/a", _mm(r["rms_closed"]).replace(" mm", ""),
-                   _mm(r["offset"]).replace(" mm", ""), fixed(r["max_abs_z"], 5),
-                   "n/a" if r["growth_ratio"] is None else fixed(r["growth_ratio"], 3),
+                   _mm(r["offset"]).replace(" mm", ""),
+                   _mm(r["offset_change"]).replace(" mm", ""), fixed(r["max_abs_z"], 5),
+                   "n/a" if r["growth_ratio"] is None else
+                   f"{fixed(r['growth_ratio'], 3)} ({fixed(r['growth_ratio_open'], 3)})",
                    "yes" if r["stable"] else "no"] for r in control["robustness"]])
     md += ["", f"- {sts['robustness stable'].text}", ""]
     md.append("How close to the limit (H2 prediction of the linear sampled loop with the wave "

@@ -12,7 +12,7 @@ from crane_lti.cli import main
 @pytest.fixture(scope="module")
 def reproduced(tmp_path_factory):
     out = tmp_path_factory.mktemp("results")
-    assert main(["reproduce", "--out", str(out)]) == 0
+    assert main(["reproduce", "--out", str(out), "--control", "quick"]) == 0
     return out, json.loads((out / "results.json").read_text())
 
 
@@ -114,3 +114,19 @@ def test_results_json_has_no_negative_zero(reproduced):
     out, _ = reproduced
     text = (out / "results.json").read_text()
     assert "-0.0," not in text and "-0.0]" not in text and "-0.0\n" not in text
+
+
+def test_control_headline_in_results_and_report(reproduced):
+    out, res = reproduced
+    c = res["control"]
+    assert c["level"] == "quick" and c["duration"] == 120.0
+    for key in ("seed_compensation", "jonswap_compensation", "irregular_waves", "robustness",
+                "limit", "seeds", "mpc", "statements"):
+        assert key in c, key
+    assert res["units"]["control.mpc.solve_ms_median"] == "ms"
+    md = (out / "report.md").read_text()
+    assert "## Load-motion compensation" in md
+    for s in c["statements"]:
+        assert s["text"] in md
+    for name in ("control_load_point", "control_commands", "control_wave_frf"):
+        assert (out / "figures" / f"{name}.png").is_file()

@@ -47,7 +47,8 @@ def _ours_from_source(results: dict, claim: dict) -> np.ndarray:
 @pytest.fixture(scope="module", params=["mL=1e6", "k1=1.2e6"])
 def overridden(request, tmp_path_factory):
     out = tmp_path_factory.mktemp("set")
-    assert main(["reproduce", "--out", str(out), "--no-figures", "--set", request.param]) == 0
+    assert main(["reproduce", "--out", str(out), "--no-figures", "--set", request.param,
+                 "--control", "off"]) == 0
     results = json.loads((out / "results.json").read_text())
     return request.param, results, (out / "report.md").read_text()
 

@@ -308,7 +308,8 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         The metrics of :class:`~crane_lti.closedloop.Metrics` (``rms_ref``,
         ``peak_ref``, ``rms_mean``, ``peak_mean``, ``attenuation_db``, ``peak_M``,
         ``peak_F``, ``saturated_fraction``, ``max_h``, ``growth_ratio``, ``stable``),
-        ``rms_open`` (open loop RMS ``|P - P_mean|`` [m]), ``peak_open``, ``wave_seed``,
+        ``rms_open`` (open loop RMS ``|P - P_mean|`` [m]), ``peak_open``,
+        ``growth_ratio_open`` (the open loop's growth ratio: the waves' own), ``wave_seed``,
         ``noise_seed``, ``stroke_hit`` (with stroke limits), ``mpc_failures``,
         ``solve_ms_median``, ``solve_ms_p99`` (MPC: QP solve time per sample [ms]), and
         ``series`` (a dict of arrays) when ``seed == spec.series_seed``.
@@ -351,7 +352,7 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
     out.pop("P_mean")
     out.pop("window")
     out.update(rms_open=m_open.rms_mean, peak_open=m_open.peak_mean, wave_seed=seed,
-               noise_seed=noise_seed(seed))
+               noise_seed=noise_seed(seed), growth_ratio_open=m_open.growth_ratio)
     s_range, s_rate = sc.actuators.s_range, sc.actuators.s_rate
     if s_range is not None or s_rate is not None:
         rep = stroke_report(t, res["s"], res["s_dot"], s_range=s_range, max_rate=s_rate)

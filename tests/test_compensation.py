@@ -1,0 +1,226 @@
+"""The compensation headline (crane_lti.compensation, crane_lti.report_control).
+
+Short runs (60 s, 2 sea realizations, 2 torque limits): the structure and the identities
+of ``results["control"]``; the full headline runs in ``crane-lti reproduce``.
+"""
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crane_lti import CraneParams
+from crane_lti.cli import main
+from crane_lti.closedloop import spawn_seeds
+from crane_lti.compensation import (
+    LEVELS,
+    TOLERANCE,
+    HeadlineLevel,
+    _design,
+    _max_abs_z,
+    _scenario,
+    control_results,
+    report_design,
+    trim_check,
+)
+from crane_lti.report_control import (
+    TARGETS,
+    _get,
+    control_markdown,
+    judge,
+    statements,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+LEVEL = HeadlineLevel("test", 60.0, 2, (2e8, 5e7), seed=7)
+CASE_FIELDS = ("rms_open", "rms_closed", "attenuation_db", "peak_M", "peak_F",
+               "saturated_fraction", "h_norm_max")
+
+
+@pytest.fixture(scope="module")
+def headline():
+    control, data = control_results(level=LEVEL, progress=False)
+    return json.loads(json.dumps(control)), data
+
+
+def test_every_key_of_the_issue_is_there(headline):
+    c, _ = headline
+    for k in ("seed_compensation", "seed_compensation_linear", "jonswap_compensation"):
+        assert set(CASE_FIELDS) <= set(c[k]), k
+    assert set(c["irregular_waves"]) >= {"runs", "stable_runs", "rms_open_mean",
+                                         "rms_closed_mean", "attenuation_db_min",
+                                         "attenuation_db_mean"}
+    assert {r["case"] for r in c["robustness"]} == {
+        "lag 0.1 s", "payload -20 %", "payload +20 %", "delay 1 sample",
+        "delay 1 sample (redesigned)", "sea Tp 8 s", "sea Tp 12 s", "Ts 0.05 s (redesigned)",
+        "Ts 0.2 s (redesigned)"}
+    for r in c["robustness"]:
+        assert set(r) >= {"case", "attenuation_db", "stable"}
+    for v in c["limit"].values():
+        assert v["rms_predicted"] > 0 and v["rms_achieved"] > 0
+    mp = c["mpc"]
+    assert mp["limits_M"] == [2e8, 5e7]
+    for k in ("attenuation_db_mpc", "attenuation_db_linear", "stable_mpc", "stable_linear"):
+        assert len(mp[k]) == 2
+    assert mp["solve_ms_p99"] >= mp["solve_ms_median"] > 0
+    assert "trim_infeasible" not in c
+
+
+def test_attenuation_is_the_ratio_of_the_rms(headline):
+    c, _ = headline
+    for k in ("seed_compensation", "seed_compensation_linear", "jonswap_compensation"):
+        r = c[k]
+        assert r["attenuation_db"] == pytest.approx(
+            20 * math.log10(r["rms_open"] / r["rms_closed"]), abs=1e-9)
+        assert r["saturated_fraction"] == 0.0  # the headline designs stay inside the limits
+        assert r["peak_M"] < 2e8 and r["peak_F"] < 3e7
+        assert r["h_norm_max"] < 1e-6
+
+
+def test_the_exact_load_point_beats_the_linear_one(headline):
+    c, _ = headline
+    assert c["seed_compensation"]["attenuation_db"] > c["seed_compensation_linear"][
+        "attenuation_db"]
+    # the same design: the same H2 prediction
+    assert c["limit"]["seed_compensation"]["rms_predicted"] == pytest.approx(
+        c["limit"]["seed_compensation_linear"]["rms_predicted"], rel=1e-12)
+
+
+def test_stable_flag_is_the_issue_rule(headline):
+    c, _ = headline
+    for r in [c["seed_compensation"], c["jonswap_compensation"], *c["robustness"]]:
+        assert r["stable"] == (r["growth_ratio"] <= 1.5 and r["max_abs_z"] < 1.0)
+
+
+def test_monte_carlo_summary_and_seeds(headline):
+    c, _ = headline
+    iw = c["irregular_waves"]
+    seeds = list(spawn_seeds(LEVEL.seed, LEVEL.realizations))
+    assert c["seeds"]["irregular_waves"] == seeds
+    assert [r["seed"] for r in iw["table"]] == seeds
+    att = [r["attenuation_db"] for r in iw["table"]]
+    assert iw["runs"] == 2 and iw["attenuation_db_min"] == min(att)
+    assert iw["attenuation_db_mean"] == pytest.approx(np.mean(att), abs=1e-12)
+    assert iw["rms_open_mean"] == pytest.approx(np.mean([r["rms_open"] for r in iw["table"]]))
+    # the single JONSWAP case is the first realization, rerun with its series
+    assert c["jonswap_compensation"]["seed"] == seeds[0]
+    assert c["jonswap_compensation"]["rms_closed"] == pytest.approx(iw["table"][0]["rms_closed"],
+                                                                    rel=1e-9)
+
+
+def test_payload_cases_are_offset_free(headline):
+    c, _ = headline
+    rob = {r["case"]: r for r in c["robustness"]}
+    for k in ("payload -20 %", "payload +20 %"):
+        # the input-bias states remove the wrong trim (3.2e7 -> -1.8e7 / 8.3e7 N m)
+        assert rob[k]["offset"] < 5e-3, rob[k]
+
+
+def test_statements_recheck_against_their_source(headline):
+    c, _ = headline
+    sts = statements(c)
+    assert sts
+    for s in sts:
+        if s.source != "robustness" and "vs clipped" not in s.key:
+            assert _get(c, s.source) == s.value, s.key
+        assert s.met == judge(s.value, s.relation, s.bound), s.key
+    by = {s.key: s for s in sts}
+    v = c["seed_compensation"]["attenuation_db"]
+    assert by["report waves exact target"].met == (v >= TARGETS["report_waves"][0])
+    md = control_markdown(c)
+    for s in sts:
+        assert s.text in md
+
+
+def test_figures_have_units(headline, tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import re
+
+    import matplotlib.pyplot as plt
+
+    from crane_lti.report_control import control_figures
+
+    _, data = headline
+    drawn = []
+
+    def keep(fig, out, name):
+        drawn.append((name, fig))
+        return f"figures/{name}.png"
+
+    figs = control_figures(data, tmp_path, keep)
+    assert set(figs) == {"control_load_point", "control_commands", "control_load_point_jonswap",
+                         "control_wave_frf"}
+    unit = re.compile(r"\[[^\]]+\]")
+    for name, fig in drawn:
+        for ax in fig.axes:
+            assert unit.search(ax.get_ylabel()), (name, ax.get_ylabel())
+            if ax.get_xlabel():
+                assert unit.search(ax.get_xlabel()), (name, ax.get_xlabel())
+        plt.close(fig)
+
+
+def test_trim_infeasible_is_reported_not_raised():
+    heavy = CraneParams().replace(mL=1e6)
+    bad = trim_check(heavy)
+    assert bad is not None and abs(bad["M"]) > 2e8
+    c, data = control_results(heavy, LEVEL, progress=False)
+    assert c["trim_infeasible"]["M"] == pytest.approx(bad["M"]) and data == {}
+    assert "Not run with these parameters" in control_markdown(c)
+    assert statements(c) == []
+    assert trim_check(CraneParams()) is None
+
+
+def test_the_headline_weights_survive_a_one_sample_delay():
+    """Why TOLERANCE = 0.5 m: with 0.01 m the same controller loses stability."""
+    p = CraneParams()
+    robust = _scenario(p, waves="report", duration=60.0, parameters=report_design())
+    fragile = _scenario(p, waves="report", duration=60.0,
+                        parameters=report_design(tolerance=0.01))
+    assert TOLERANCE == 0.5
+    assert _max_abs_z(_design(robust), robust, 1, 0.0) < 1.0
+    assert _max_abs_z(_design(fragile), fragile, 1, 0.0) > 1.0
+
+
+def test_recipe_equals_the_example_design():
+    """The recipe with input harmonics is examples/design_lqg.py's design."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import design_lqg
+    finally:
+        sys.path.pop(0)
+    comp, _ = design_lqg.design()
+    sc = _scenario(CraneParams(), waves="report", duration=60.0,
+                   parameters=report_design(exact=False, tolerance=0.01))
+    ours = _design(sc).controller
+    ref = comp.controller
+    for k in ("A", "By", "Bu", "C", "Dy", "Du"):
+        a, b = getattr(ours, k), getattr(ref, k)
+        assert np.allclose(a, b, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(b).max())), k
+
+
+def test_levels_and_bad_level():
+    assert LEVELS["full"].duration == 600.0 and LEVELS["full"].realizations == 50
+    assert LEVELS["full"].mpc_limits == (2e8, 1e8, 7e7, 5e7)
+    with pytest.raises(ValueError, match="level must be one of"):
+        control_results(level="medium")
+    with pytest.raises(ValueError, match="duration"):
+        HeadlineLevel("x", 5.0, 1, (2e8,))
+    with pytest.raises(ValueError, match="mpc_limits"):
+        HeadlineLevel("x", 60.0, 1, ())
+
+
+def test_cli_control_option(tmp_path):
+    with pytest.raises(SystemExit, match="--control"):
+        main(["reproduce", "--out", str(tmp_path), "--control", "medium"])
+    out = tmp_path / "heavy"
+    assert main(["reproduce", "--out", str(out), "--no-figures", "--set", "mL=1e6",
+                 "--control", "quick"]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["control"]["level"] == "quick" and "trim_infeasible" in res["control"]
+    assert "control.trim_infeasible.M" in res["units"]
+    assert "Not run with these parameters" in (out / "report.md").read_text()
