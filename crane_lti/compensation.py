@@ -145,7 +145,7 @@ HEADLINE_CASES = ("seed_compensation", "seed_compensation_linear", "jonswap_comp
 
 #: The levels of ``crane-lti reproduce --control``.
 LEVELS: dict[str, HeadlineLevel] = {
-    "quick": HeadlineLevel("quick", 120.0, 2, (2.0e8, 5.0e7)),
+    "quick": HeadlineLevel("quick", 90.0, 2, (2.0e8, 5.0e7)),
     "full": HeadlineLevel("full", 600.0, 50, TORQUE_LIMITS),
 }
 

@@ -223,7 +223,9 @@ def control_markdown(control: Mapping, figs: Mapping[str, str] | None = None) ->
                   f"{fmt(r['h_norm_max'], 2)} | {'yes' if r['stable'] else 'no'} |")
     md.append("")
     for k in ("report waves exact target", "report waves exact aim",
-              "report waves linear target"):
+              "report waves linear target", "report waves linear aim",
+              "seed_compensation stable", "seed_compensation_linear stable",
+              "jonswap_compensation stable"):
         md.append(f"- {sts[k].text}")
     if sc["attenuation_db"] is not None and sl["attenuation_db"] is not None:
         md.append(f"- The exact load point in the loop gains "

@@ -119,7 +119,7 @@ def test_results_json_has_no_negative_zero(reproduced):
 def test_control_headline_in_results_and_report(reproduced):
     out, res = reproduced
     c = res["control"]
-    assert c["level"] == "quick" and c["duration"] == 120.0
+    assert c["level"] == "quick" and c["duration"] == 90.0
     for key in ("seed_compensation", "jonswap_compensation", "irregular_waves", "robustness",
                 "limit", "seeds", "mpc", "statements"):
         assert key in c, key
