@@ -203,7 +203,7 @@ def report_design(*, exact: bool = True, tolerance: float = TOLERANCE) -> dict:
     dict
         ``controller.parameters`` of the ``compensator`` recipe.
     """
-    return {"wave_model": "harmonics", "omegas": [0.2, 0.4], "input_harmonics": True,
+    return {"wave_model": "harmonics", "omegas": [0.2, 0.4], "input_omegas": [0.4],
             "tolerance": float(tolerance), "exact_output": bool(exact)}
 
 
