@@ -63,7 +63,7 @@ from ..validation import as_bool, as_float, as_int
 from ..waves import jonswap_spectrum
 from .scenario_file import WaveSpec
 
-__all__ = ["RECIPES", "DesignContext", "build_controller", "design_params"]
+__all__ = ["RECIPES", "DesignContext", "build_controller", "compensator_for", "design_params"]
 
 #: Wave models of the compensator recipes.
 WAVE_MODELS = ("auto", "harmonics", "jonswap", "bias")
@@ -323,6 +323,27 @@ def _compensator(ctx: DesignContext, params: Mapping, wave: str | None = None):
         noise=_noise(ctx, params), inputs=ctx.commands, regulated=regulated, Q=Q, R=R,
         form=form, delay=ctx.delay)
     return comp
+
+
+def compensator_for(ctx: DesignContext, params: Mapping):
+    """The :class:`~crane_lti.controllers.Compensator` of the ``compensator`` recipe.
+
+    (The recipes return its controller; this is the whole design, e.g. for
+    :func:`~crane_lti.controllers.predicted_rms`.)
+
+    Parameters
+    ----------
+    ctx : DesignContext
+        What to design for.
+    params : mapping
+        The recipe's parameters (``exact_output`` is ignored here).
+
+    Returns
+    -------
+    Compensator
+    """
+    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + ("exact_output",), "compensator")
+    return _compensator(ctx, params)
 
 
 def _recipe_compensator(ctx: DesignContext, params: Mapping):

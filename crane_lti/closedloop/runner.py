@@ -308,10 +308,12 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         The metrics of :class:`~crane_lti.closedloop.Metrics` (``rms_ref``,
         ``peak_ref``, ``rms_mean``, ``peak_mean``, ``attenuation_db``, ``peak_M``,
         ``peak_F``, ``saturated_fraction``, ``max_h``, ``growth_ratio``, ``stable``),
-        ``rms_open`` (open loop RMS ``|P - P_mean|`` [m]), ``peak_open``, ``wave_seed``,
+        ``rms_open`` (open loop RMS ``|P - P_mean|`` [m]), ``peak_open``,
+        ``growth_ratio_open`` (the open loop's growth ratio: the waves' own), ``wave_seed``,
         ``noise_seed``, ``rate_limited_fraction`` (with rate limits; samples in the
         window), ``stroke_hit`` and ``stroke_fraction`` (with stroke limits),
-        ``mpc_failures`` (MPC), and
+        ``mpc_failures``, ``solve_ms_median``, ``solve_ms_p99`` (MPC: QP solve time per
+        sample [ms]), and
         ``series`` (a dict of arrays) when ``seed == spec.series_seed``.
     """
     from ..simulation import simulate
@@ -352,7 +354,7 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
     out.pop("P_mean")
     out.pop("window")
     out.update(rms_open=m_open.rms_mean, peak_open=m_open.peak_mean, wave_seed=seed,
-               noise_seed=noise_seed(seed))
+               noise_seed=noise_seed(seed), growth_ratio_open=m_open.growth_ratio)
     rate = _flags(res, t, "_rate_limited")
     if rate is not None and np.any(np.isfinite(act.rate_limits)):
         sel = (t >= window[0]) & (t <= window[1])
@@ -363,6 +365,9 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         out.update(stroke_hit=rep.hit, stroke_fraction=rep.fraction)
     if hasattr(ctrl, "failures"):
         out["mpc_failures"] = int(ctrl.failures)
+    if hasattr(ctrl, "solve_stats"):
+        st = ctrl.solve_stats()
+        out.update(solve_ms_median=st["median_ms"], solve_ms_p99=st["p99_ms"])
     if spec.series_seed is not None and seed == spec.series_seed:
         series = {
             "t": t, "xP": np.asarray(res["xP"]), "yP": np.asarray(res["yP"]),
