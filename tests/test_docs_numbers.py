@@ -367,3 +367,72 @@ def _check_labels(path: Path) -> None:
     bad = [par[:120] for par in _paragraphs(path)
            if MEASURED.search(par) and not (COMMAND.search(par) and DATE.search(par))]
     assert not bad, f"{path.name}: measured numbers without command and date: {bad}"
+
+
+# ------------------------------------------------------------------ closed_loop_analysis.md
+@pytest.fixture(scope="module")
+def dlqr_loop_cases(pose):
+    """The doc's discrete LQR (Bryson weights) and the six rows of its margin table."""
+    import control
+
+    from crane_lti.controllers import LinearController, feedback_loop
+
+    tr, lin = pose
+    Ts = 0.1
+    Pd = control.sample_system(lin.ss(["M", "F"]), Ts, "zoh")
+    x_max = np.array([0.5, 0.02, 0.05, 0.5] * 2)
+    K, _, _ = control.dlqr(Pd.A, Pd.B, np.diag(x_max**-2), np.diag([2e7**-2, 1e6**-2]))
+    ctrl = LinearController(A=np.zeros((0, 0)), By=np.zeros((0, 8)), C=np.zeros((2, 0)),
+                            Dy=-K, Ts=Ts, measured=lin.states, commands=("M", "F"),
+                            y_op=lin.x0(), u_op=tr.u[2:])
+    cases = {"nominal": feedback_loop(lin, ctrl),
+             "one-sample delay": feedback_loop(lin, ctrl, delay=1),
+             "lag 0.1 s": feedback_loop(lin, ctrl, lag=0.1),
+             "delay and lag": feedback_loop(lin, ctrl, delay=1, lag=0.1)}
+    for name, f in (("payload -20 %", 0.8), ("payload +20 %", 1.2)):
+        model = cl.CraneModel(cl.CraneParams().replace(mL=cl.CraneParams().mL * f))
+        t = cl.trim(model, fixed={"th2": 0.3, "s": 22.0}, free_inputs=("M", "F"))
+        cases[name] = feedback_loop(cl.linearize(model, t.q, t.u), ctrl)
+    return cases
+
+
+def _close(quoted_value: str, value: float) -> bool:
+    """Whether a value rounds to the quoted digits ("inf" for an infinite value)."""
+    if quoted_value == "inf":
+        return bool(np.isinf(value))
+    decimals = len(quoted_value.split(".")[1]) if "." in quoted_value else 0
+    return abs(float(quoted_value) - value) <= 0.5001 * 10.0**-decimals
+
+
+def test_margin_table_of_the_compensation_pose(dlqr_loop_cases):
+    text = (ROOT / "docs" / "closed_loop_analysis.md").read_text()
+    num = r"([\d.]+|inf)"
+    row = re.compile(rf"^\| ([^|]+?) \| ([\d.]+) \| {num} at {num}, {num} s \({num}\), {num} \| "
+                     rf"{num} at {num}, {num} s \({num}\), {num} \| {num} \(\+-{num} dB, "
+                     rf"\+-{num} deg\) \|$", flags=re.M)
+    rows = row.findall(text)
+    assert [r[0] for r in rows] == list(dlqr_loop_cases)
+    for r in rows:
+        loop = dlqr_loop_cases[r[0]]
+        m = loop.margins()
+        got = [np.abs(loop.eigen_analysis().eigenvalues).max()]
+        for i in (0, 1):
+            got += [m.phase_margin[i], m.gain_crossover[i], m.delay_margin[i],
+                    m.delay_margin_samples[i], m.gain_margin_db[i]]
+        got += [m.disk_margin, m.disk_gain_margin_db, m.disk_phase_margin]
+        bad = [(q, float(v)) for q, v in zip(r[1:], got, strict=True) if not _close(q, v)]
+        assert not bad, (r[0], bad)
+
+
+def test_sensitivity_peaks_and_wave_attenuation(dlqr_loop_cases):
+    loop = dlqr_loop_cases["nominal"]
+    w = loop.default_frequencies()
+    quoted("docs/closed_loop_analysis.md", "`||S||_inf = 2.39`, `||T||_inf = 2.42`")
+    peaks = [np.linalg.svd(np.moveaxis(cl.frf(G, None, None, w).H, -1, 0),
+                           compute_uv=False).max()
+             for G in (loop.sensitivity(), loop.complementary_sensitivity())]
+    assert [round(p, 2) for p in peaks] == [2.39, 2.42]
+    quoted("docs/closed_loop_analysis.md", "changes `|Fw -> P|` by only -1.6 to +8.1 dB")
+    att = loop.wave_response(np.array([0.2])).attenuation_db()[..., 0]
+    assert (round(-att.max(), 1), round(-att.min(), 1)) == (-1.6, 8.1) or (
+        round(att.min(), 1), round(att.max(), 1)) == (-1.6, 8.1)
