@@ -436,3 +436,36 @@ def test_sensitivity_peaks_and_wave_attenuation(dlqr_loop_cases):
     att = loop.wave_response(np.array([0.2])).attenuation_db()[..., 0]
     assert (round(-att.max(), 1), round(-att.min(), 1)) == (-1.6, 8.1) or (
         round(att.min(), 1), round(att.max(), 1)) == (-1.6, 8.1)
+
+
+def test_numerical_notes_of_the_loop_analysis(pose, dlqr_loop_cases):
+    import control
+
+    tr, lin = pose
+    Pd = control.sample_system(lin.ss(["M", "F"]), 0.1, "zoh")
+    x_max = np.array([0.5, 0.02, 0.05, 0.5] * 2)
+    K, _, E = control.dlqr(Pd.A, Pd.B, np.diag(x_max**-2), np.diag([2e7**-2, 1e6**-2]))
+    quoted("docs/closed_loop_analysis.md", "differ from `eig(A - B K)` by 7.5e-9 here")
+    gap = np.abs(np.sort_complex(E) - np.sort_complex(np.linalg.eigvals(Pd.A - Pd.B @ K)))
+    assert f"{gap.max():.2g}" == "7.5e-09"
+    quoted("docs/closed_loop_analysis.md", "evaluation is off by tens of percent of a "
+                                           "channel's peak")
+    loop = dlqr_loop_cases["delay and lag"]
+    G, w = loop.closed_loop(), loop.default_frequencies()
+    H = cl.frf(G, None, None, w).H
+    Hp = np.asarray(control.frequency_response(G, w).complex).reshape(H.shape)
+    assert (np.abs(Hp - H).max(axis=-1) / np.abs(H).max(axis=-1)).max() > 0.1
+
+
+def test_recipe_defaults_quoted_in_the_docs():
+    src = (ROOT / "crane_lti" / "closedloop" / "recipes.py").read_text()
+    quoted("docs/validation_engine.md", "`drift` (1e5 N/sqrt(s))")
+    assert '_num(params, "drift", 1e5' in src
+    quoted("docs/validation_engine.md", "`bias_drift` ([1e5, 1e4])")
+    assert '"bias_drift", [1e5, 1e4]' in src
+    quoted("docs/validation_engine.md", "`tolerance` (0.01 m of P")
+    assert '_num(params, "tolerance", 0.01' in src
+    quoted("docs/validation_engine.md", "over 0.2-5 times the peak frequency")
+    assert "np.linspace(0.2 * wp_, 5.0 * wp_" in src
+    quoted("docs/validation_engine.md", "`horizon` (20)")
+    assert re.search(r'"horizon",\s*20\b', src)
