@@ -469,3 +469,48 @@ def test_recipe_defaults_quoted_in_the_docs():
     assert "np.linspace(0.2 * wp_, 5.0 * wp_" in src
     quoted("docs/validation_engine.md", "`horizon` (20)")
     assert re.search(r'"horizon",\s*20\b', src)
+
+
+# ------------------------------------------------------------------ provenance, small facts
+def test_parameter_provenance_identities():
+    """docs/parameters.md: each "pinned" value reproduces the report's (7a)-(7c) number."""
+    p = cl.CraneParams()
+    text = doc("docs/parameters.md")
+    for phrase, ours, printed in (
+            ("M22 = 9762.5e6 = J1 + (m2+m3+mL) h2^2", p.J1 + (p.m2 + p.m3 + p.mL) * p.h2**2,
+             9762.5e6),
+            ("J2 + J3 = 921.5e6", p.J2 + p.J3, 921.5e6),
+            ("200 kw sin 2th1 = kw (b^2 - h1^2) sin 2th1", p.b**2 - p.h1**2, 200.0),
+            ("-10 kw cos th1 = -2 kw h1 cos th1", 2 * p.h1, 10.0),
+            ("M12 = -20e6 sin th1", (p.m2 + p.m3 + p.mL) * p.h2, 20e6),
+            ("625 k1 cos(th1 - th2) = k1 l1^2", p.l1**2, 625.0),
+            ("kw = 32 beta", p.kw / 1e6, 32.0),
+            ("320e6 = g (m1+m2+m3+mL)", p.g * (p.m1 + p.m2 + p.m3 + p.mL), 320e6),
+            ("s0 = l2 + l4", p.l2 + p.l4, p.s0)):
+        assert phrase in text, phrase
+        assert ours == pytest.approx(printed, rel=1e-12), phrase
+
+
+def test_small_quoted_facts(pose):
+    import inspect
+
+    from crane_lti.simulation.options import GUARD_CHUNKS
+    from crane_lti.waves import jonswap_sea
+
+    quoted("docs/waves.md", "`dx ~ h1 th1` (about 5 cm for 0.01 rad of pitch: 0.002 rad at "
+                            "the peak frequency)")
+    dx = cl.CraneParams().h1 * 0.01
+    assert round(dx, 2) == 0.05 and round((2 * np.pi / 10) ** 2 / 10 * dx, 3) == 0.002
+    quoted("docs/waves.md", "(default `L` = the H1-H2 distance, 30 m")
+    assert 2 * cl.CraneParams().b == 30.0
+    quoted("docs/waves.md", "n_components=400")
+    assert inspect.signature(jonswap_sea).parameters["n_components"].default == 400
+    quoted("docs/simulation.md", "the compiled path integrates in 100 chunks")
+    assert GUARD_CHUNKS == 100
+    quoted("docs/closed_loop_analysis.md", "4000 points from 1e-3 rad/s to 100 rad/s or "
+                                           "0.999 pi/Ts")
+    _, lin = pose
+    from crane_lti.controllers import feedback_loop, lqr
+
+    w = feedback_loop(lin, lqr(lin)).default_frequencies()
+    assert (w.size, w[0], w[-1]) == (4000, pytest.approx(1e-3), pytest.approx(100.0))
