@@ -514,3 +514,15 @@ def test_small_quoted_facts(pose):
 
     w = feedback_loop(lin, lqr(lin)).default_frequencies()
     assert (w.size, w[0], w[-1]) == (4000, pytest.approx(1e-3), pytest.approx(100.0))
+
+
+def test_animation_numbers_of_the_benchmark_note():
+    import inspect
+
+    from crane_lti.plotting.animation import animate, frame_times
+
+    quoted("docs/validation.md", "(301 frames, 512 x 384, fps 10, speed 10)")
+    assert len(frame_times(np.arange(0.0, 301.0, 1.0), 10, 10.0)) == 301
+    dpi = inspect.signature(animate).parameters["dpi"].default
+    src = inspect.getsource(animate)
+    assert "figsize=(6.4, 4.8)" in src and (round(6.4 * dpi), round(4.8 * dpi)) == (512, 384)
