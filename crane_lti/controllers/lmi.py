@@ -35,9 +35,16 @@ import numpy as np
 
 from ..errors import ConvergenceError, InfeasibleError
 from ..validation import as_array, as_bool, as_float, as_int, check_names
-from ._plant import active_inputs, as_plant, check_deviations, fmt_eigs, max_deviation, sort_eigs
+from ._plant import active_inputs, as_plant, check_deviations, fmt_eigs, max_deviation
 from .observers import DISTURBANCES
-from .statefeedback import ACTUATORS, StateFeedback, _check_stabilizable, _scaled
+from .statefeedback import (
+    ACTUATORS,
+    StateFeedback,
+    _check_stabilizable,
+    _scale_info,
+    _scaled,
+    _unscale_gain,
+)
 
 __all__ = ["HinfStateFeedback", "lmi_decay", "hinf_state_feedback", "peak_gain",
            "hamiltonian_bound"]
@@ -66,6 +73,32 @@ def _solve(problem, solver: str, solver_options: Mapping | None, what: str) -> f
 
 def _sym(M):
     return 0.5 * (M + M.T)
+
+
+def _gain_problem(cons: list, X, Y, minimize_gain: bool):
+    """The LMI problem on ``cons``, minimizing ``kappa`` with ``[[kappa I, Y], [Y^T, X]] >= 0``.
+
+    Without ``minimize_gain`` a feasibility problem (``kappa`` is None). Appends to ``cons``.
+    """
+    import cvxpy as cp
+
+    if not minimize_gain:
+        return cp.Problem(cp.Minimize(0), cons), None
+    m = Y.shape[0]
+    kappa = cp.Variable()
+    cons.append(_sym(cp.bmat([[kappa * np.eye(m), Y], [Y.T, X]])) >> 0)
+    return cp.Problem(cp.Minimize(kappa), cons), kappa
+
+
+def _lmi_gain(X, Y) -> tuple[np.ndarray, np.ndarray]:
+    """The solved ``X`` (symmetrized) and the scaled gain ``K_s = -Y X^-1``."""
+    Xv = 0.5 * (X.value + X.value.T)
+    return Xv, -np.linalg.solve(Xv, Y.value.T).T
+
+
+def _lyapunov_si(Xv: np.ndarray, Tx: np.ndarray) -> np.ndarray:
+    """``P = X^-1`` in SI units from the scaled ``X``."""
+    return np.linalg.inv(Xv) / np.outer(Tx, Tx)
 
 
 def lmi_decay(
@@ -135,32 +168,22 @@ def lmi_decay(
     Y = cp.Variable((m, n))
     lyap = As @ X + Bs @ Y
     cons = [X >> np.eye(n), _sym(lyap + lyap.T + 2 * alpha * X) << -margin * np.eye(n)]
-    if minimize_gain:
-        kappa = cp.Variable()
-        cons.append(_sym(cp.bmat([[kappa * np.eye(m), Y], [Y.T, X]])) >> 0)
-        problem = cp.Problem(cp.Minimize(kappa), cons)
-    else:
-        kappa = None
-        problem = cp.Problem(cp.Minimize(0), cons)
+    problem, kappa = _gain_problem(cons, X, Y, minimize_gain)
     elapsed = _solve(problem, solver, solver_options, f"lmi_decay(alpha={alpha:g})")
-    Xv = 0.5 * (X.value + X.value.T)
-    Ks = -np.linalg.solve(Xv, Y.value.T).T
-    K = Ks * Tu[:, None] / Tx[None, :]
-    Bu = plant.B[:, plant.input_columns(names)]
-    eigs = sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
+    Xv, Ks = _lmi_gain(X, Y)
+    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
     tol = 1e-6 * max(1.0, alpha)
     if not eigs.real.max() <= -alpha + tol:
         raise ConvergenceError(
             f"lmi_decay: solver {solver} reported optimal but the closed loop has max "
             f"Re(eig) = {eigs.real.max():.6g} > -alpha = {-alpha:g}: {fmt_eigs(eigs)}"
         )
-    P = np.linalg.inv(Xv) / np.outer(Tx, Tx)
+    P = _lyapunov_si(Xv, Tx)
     info = {
         "alpha": alpha, "kappa": None if kappa is None else float(kappa.value),
         "scaled_gain_norm": float(np.linalg.norm(Ks, 2)), "solve_time": elapsed,
         "status": problem.status, "solver": solver,
-        "state_scale": dict(zip(plant.states, Tx.tolist(), strict=True)),
-        "input_scale": dict(zip(names, Tu.tolist(), strict=True)),
+        **_scale_info(plant.states, names, Tx, Tu),
     }
     return StateFeedback(K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs,
                          P=P, Q=None, R=None, method="lmi-decay", plant=plant, info=info)
@@ -447,11 +470,8 @@ def hinf_state_feedback(
     cons = [X >> margin * np.eye(n), _sym(big) << -margin * np.eye(N)]
     problem = cp.Problem(cp.Minimize(gamma), cons)
     elapsed = _solve(problem, solver, solver_options, "hinf_state_feedback")
-    Xv = 0.5 * (X.value + X.value.T)
-    Ks = -np.linalg.solve(Xv, Y.value.T).T
-    K = Ks * Tu[:, None] / Tx[None, :]
-    Bu = plant.B[:, plant.input_columns(names)]
-    eigs = sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
+    Xv, Ks = _lmi_gain(X, Y)
+    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
     if not eigs.real.max() < 0:
         raise ConvergenceError(f"hinf_state_feedback: solver {solver} reported optimal but "
                                f"the closed loop is unstable: {fmt_eigs(eigs)}")
@@ -463,14 +483,13 @@ def hinf_state_feedback(
     if peak > g * (1 + 1e-4) or not ham:
         raise ConvergenceError(f"hinf_state_feedback: achieved norm {peak:.6g} exceeds the "
                                f"LMI bound gamma = {g:.6g}")
-    P = np.linalg.inv(Xv) / np.outer(Tx, Tx)
+    P = _lyapunov_si(Xv, Tx)
     open_peak, _ = peak_gain((As, Bw, Cz, np.zeros((p + m, q))))
     info = {
         "open_loop_peak": open_peak, "solve_time": elapsed, "status": problem.status,
         "solver": solver,
         "hamiltonian_ok": ham, "scaled_gain_norm": float(np.linalg.norm(Ks, 2)),
-        "state_scale": dict(zip(plant.states, Tx.tolist(), strict=True)),
-        "input_scale": dict(zip(names, Tu.tolist(), strict=True)),
+        **_scale_info(plant.states, names, Tx, Tu),
     }
     return HinfStateFeedback(
         K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs, P=P, Q=None,

@@ -40,9 +40,16 @@ import numpy as np
 
 from ..errors import ConvergenceError
 from ..validation import as_float
-from ._plant import Plant, active_inputs, as_plant, check_deviations, fmt_eigs, sort_eigs
-from .lmi import _solve, _sym
-from .statefeedback import ACTUATORS, StateFeedback, _check_stabilizable, _scaled
+from ._plant import Plant, active_inputs, as_plant, check_deviations, fmt_eigs
+from .lmi import _gain_problem, _lmi_gain, _lyapunov_si, _solve, _sym
+from .statefeedback import (
+    ACTUATORS,
+    StateFeedback,
+    _check_stabilizable,
+    _scale_info,
+    _scaled,
+    _unscale_gain,
+)
 
 __all__ = [
     "LMIRegion",
@@ -263,18 +270,11 @@ def synthesize(As_list, Bs_list, regions, *, minimize_gain: bool, margin: float,
         for r in regions:
             d = r.L.shape[0]
             cons.append(_region_lmi(r, X, AX) << -margin * np.eye(d * n))
-    if minimize_gain:
-        kappa = cp.Variable()
-        cons.append(_sym(cp.bmat([[kappa * np.eye(m), Y], [Y.T, X]])) >> 0)
-        problem = cp.Problem(cp.Minimize(kappa), cons)
-    else:
-        kappa = None
-        problem = cp.Problem(cp.Minimize(0), cons)
+    problem, kappa = _gain_problem(cons, X, Y, minimize_gain)
     if solver_options is None and solver == "CLARABEL":
         solver_options = CLARABEL_OPTIONS
     elapsed = _solve(problem, solver, solver_options, what)
-    Xv = 0.5 * (X.value + X.value.T)
-    Ks = -np.linalg.solve(Xv, Y.value.T).T
+    Xv, Ks = _lmi_gain(X, Y)
     info = {"kappa": None if kappa is None else float(kappa.value), "solve_time": elapsed,
             "status": problem.status, "solver": solver}
     return Ks, Xv, info
@@ -436,16 +436,11 @@ def region_state_feedback(
     what = f"region_state_feedback({[r.name for r in regions]})"
     Ks, Xv, info = synthesize([As], [Bs], regions, minimize_gain=minimize_gain, margin=margin,
                               solver=solver, solver_options=solver_options, what=what)
-    K = Ks * Tu[:, None] / Tx[None, :]
-    Bu = plant.B[:, plant.input_columns(names)]
-    eigs = sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
+    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
     info["region_value"] = check_in_regions(eigs, regions, what)
-    info.update(
-        scaled_gain_norm=float(np.linalg.norm(Ks, 2)),
-        state_scale=dict(zip(plant.states, Tx.tolist(), strict=True)),
-        input_scale=dict(zip(names, Tu.tolist(), strict=True)),
-    )
-    P = np.linalg.inv(Xv) / np.outer(Tx, Tx)
+    info.update(scaled_gain_norm=float(np.linalg.norm(Ks, 2)),
+                **_scale_info(plant.states, names, Tx, Tu))
+    P = _lyapunov_si(Xv, Tx)
     return RegionStateFeedback(
         K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs, P=P, Q=None, R=None,
         method="lmi-region", plant=plant, info=info, regions=regions, dt=dt,

@@ -28,8 +28,9 @@ from ..nonlinear import CraneModel
 from ..params import CraneParams
 from ..validation import as_float, check_names
 from ._plant import active_inputs, check_deviations, fmt_eigs, sort_eigs
+from .lmi import _lyapunov_si
 from .regions import LMIRegion, as_design_plant, as_regions, check_in_regions, synthesize
-from .statefeedback import ACTUATORS, StateFeedback, _scaled
+from .statefeedback import ACTUATORS, StateFeedback, _closed_loop_eigs, _scale_info, _scaled
 
 __all__ = [
     "RobustStateFeedback",
@@ -149,8 +150,7 @@ class RobustStateFeedback(StateFeedback):
             raise ValueError(f"the plant has dt = {dt!r}, the design dt = {self.dt!r}")
         if plant.states != self.states:
             raise ValueError(f"the plant's states {plant.states} differ from {self.states}")
-        Bu = plant.B[:, plant.input_columns(self.inputs)]
-        return sort_eigs(np.linalg.eigvals(plant.A - Bu @ self.K))
+        return _closed_loop_eigs(plant, self.inputs, self.K)
 
 
 def robust_region_feedback(
@@ -226,16 +226,12 @@ def robust_region_feedback(
     vertex_eigs = []
     worst = -np.inf
     for k, (p, _) in enumerate(views):
-        Bu = p.B[:, p.input_columns(names)]
-        eigs = sort_eigs(np.linalg.eigvals(p.A - Bu @ K))
+        eigs = _closed_loop_eigs(p, names, K)
         worst = max(worst, check_in_regions(eigs, regions, f"{what} at plants[{k}]"))
         vertex_eigs.append(eigs)
-    info.update(
-        region_value=worst, scaled_gain_norm=float(np.linalg.norm(Ks, 2)),
-        state_scale=dict(zip(first.states, Tx.tolist(), strict=True)),
-        input_scale=dict(zip(names, Tu.tolist(), strict=True)),
-    )
-    P = np.linalg.inv(Xv) / np.outer(Tx, Tx)
+    info.update(region_value=worst, scaled_gain_norm=float(np.linalg.norm(Ks, 2)),
+                **_scale_info(first.states, names, Tx, Tu))
+    P = _lyapunov_si(Xv, Tx)
     return RobustStateFeedback(
         K=K, inputs=tuple(names), states=first.states, eigenvalues=vertex_eigs[0], P=P,
         Q=None, R=None, method="lmi-robust", plant=first, info=info, regions=regions, dt=dt,

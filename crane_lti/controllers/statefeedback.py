@@ -243,6 +243,24 @@ def _scaled(plant: Plant, inputs: list[str], max_states, max_inputs):
     return Tx, Tu, As, Bs
 
 
+def _closed_loop_eigs(plant: Plant, inputs, K: np.ndarray) -> np.ndarray:
+    """Sorted eigenvalues of ``A - B_u K`` (SI gain ``K`` on the actuated ``inputs``)."""
+    Bu = plant.B[:, plant.input_columns(inputs)]
+    return sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
+
+
+def _unscale_gain(plant: Plant, inputs, Ks: np.ndarray, Tx: np.ndarray, Tu: np.ndarray):
+    """The SI gain of a gain ``Ks`` in scaled units, and its closed-loop eigenvalues."""
+    K = Ks * Tu[:, None] / Tx[None, :]
+    return K, _closed_loop_eigs(plant, inputs, K)
+
+
+def _scale_info(states, inputs, Tx: np.ndarray, Tu: np.ndarray) -> dict:
+    """``state_scale`` and ``input_scale`` entries of a design's ``info``."""
+    return {"state_scale": dict(zip(states, Tx.tolist(), strict=True)),
+            "input_scale": dict(zip(inputs, Tu.tolist(), strict=True))}
+
+
 def _check_stabilizable(As, Bs, inputs, full: bool) -> None:
     bad = uncontrollable_modes(As, Bs)
     if full and bad.size:
@@ -343,16 +361,14 @@ def lqr(
         Ks, Ps, _ = control.lqr(As, Bs, Qs, Rs, Ns)
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
         raise ConvergenceError(f"lqr: the Riccati solver failed: {exc}") from exc
-    K = Ks * Tu[:, None] / Tx[None, :]
+    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
     P = Ps / np.outer(Tx, Tx)
-    Bu = plant.B[:, plant.input_columns(names)]
-    eigs = sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
     if not eigs.real.max() < 0:
         raise ConvergenceError(f"lqr: closed loop not stable, eigenvalues {fmt_eigs(eigs)}")
+    Bu = plant.B[:, plant.input_columns(names)]
     info = {
         "riccati_residual": riccati_residual(plant.A, Bu, Q, R, P, N),
-        "state_scale": dict(zip(plant.states, Tx.tolist(), strict=True)),
-        "input_scale": dict(zip(names, Tu.tolist(), strict=True)),
+        **_scale_info(plant.states, names, Tx, Tu),
         "N": N,
     }
     return StateFeedback(K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs,
@@ -430,9 +446,7 @@ def place_poles(
         Ks = np.asarray(control.place(As, Bs, p))
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"place_poles: control.place rejected the poles: {exc}") from exc
-    K = Ks * Tu[:, None] / Tx[None, :]
-    Bu = plant.B[:, plant.input_columns(names)]
-    eigs = sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
+    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
     err = _match_error(eigs, p)
     if err > 1e-6:
         raise ConvergenceError(f"place_poles: achieved {fmt_eigs(eigs)} for requested "
