@@ -35,7 +35,7 @@ from ..errors import ConvergenceError
 from ..linearize import LinearModel
 from ..validation import as_float, as_int, check_names
 from ._plant import Plant, as_plant, fmt_eigs, max_deviation, sort_eigs, weight
-from .statefeedback import ACTUATORS
+from .statefeedback import ACTUATORS, _relative_residual
 
 __all__ = [
     "DEFAULT_TS",
@@ -312,12 +312,11 @@ def dare_residual(A, B, Q, R, P, N=None) -> float:
     N : array_like, shape (n, m), optional
         Cross weight (default zero).
     """
-    A, B, Q, R, P = (np.asarray(v, dtype=float) for v in (A, B, Q, R, P))
-    N = np.zeros(B.shape) if N is None else np.asarray(N, dtype=float)
-    G = A.T @ P @ B + N
-    terms = [A.T @ P @ A, -P, -G @ np.linalg.solve(R + B.T @ P @ B, G.T), Q]
-    scale = max(np.linalg.norm(t) for t in terms)
-    return float(np.linalg.norm(sum(terms)) / scale)
+    def terms(A, B, Q, R, P, N):
+        G = A.T @ P @ B + N
+        return [A.T @ P @ A, -P, -G @ np.linalg.solve(R + B.T @ P @ B, G.T), Q]
+
+    return _relative_residual(terms, A, B, Q, R, P, N)
 
 
 def _solve_dare(solver, args, residual, what: str, rtol: float = 1e-8):

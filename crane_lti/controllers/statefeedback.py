@@ -226,12 +226,23 @@ def riccati_residual(A, B, Q, R, P, N=None) -> float:
     N : array_like, shape (n, m), optional
         Cross weight (default zero).
     """
+    def terms(A, B, Q, R, P, N):
+        PBN = P @ B + N
+        return [A.T @ P, P @ A, -PBN @ np.linalg.solve(R, PBN.T), Q]
+
+    return _relative_residual(terms, A, B, Q, R, P, N)
+
+
+def _relative_residual(terms, A, B, Q, R, P, N=None) -> float:
+    """``||sum(terms)|| / max ||term||`` of a Riccati equation given by ``terms(A, .., N)``.
+
+    The matrices are taken as float arrays; ``N`` None is a zero cross weight.
+    """
     A, B, Q, R, P = (np.asarray(v, dtype=float) for v in (A, B, Q, R, P))
     N = np.zeros(B.shape) if N is None else np.asarray(N, dtype=float)
-    PBN = P @ B + N
-    terms = [A.T @ P, P @ A, -PBN @ np.linalg.solve(R, PBN.T), Q]
-    scale = max(np.linalg.norm(t) for t in terms)
-    return float(np.linalg.norm(sum(terms)) / scale)
+    parts = terms(A, B, Q, R, P, N)
+    scale = max(np.linalg.norm(t) for t in parts)
+    return float(np.linalg.norm(sum(parts)) / scale)
 
 
 def _scaled(plant: Plant, inputs: list[str], max_states, max_inputs):
