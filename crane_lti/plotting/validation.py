@@ -22,6 +22,17 @@ def _legend(ax) -> None:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8)
 
 
+def _finish(fig: Figure, axes, title: str | None) -> Figure:
+    """Grid and outside legend on every axis, time label on the last, the title."""
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        _legend(ax)
+    axes[-1].set_xlabel("t [s]")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
 def plot_load_point(series: Mapping, window=None, *, title: str | None = None) -> Figure:
     """``xP - xP_ref`` and ``yP - yP_ref`` [m], open loop (M, F at trim) versus closed loop.
 
@@ -48,12 +59,7 @@ def plot_load_point(series: Mapping, window=None, *, title: str | None = None) -
         if window is not None:
             ax.axvspan(*window, color="C2", alpha=0.08, label="metric window")
         ax.set_ylabel(f"{name} - {name}_ref [m]")
-        ax.grid(alpha=0.3)
-        _legend(ax)
-    axes[-1].set_xlabel("t [s]")
-    if title:
-        fig.suptitle(title)
-    return fig
+    return _finish(fig, axes, title)
 
 
 def plot_commands(series: Mapping, *, title: str | None = None) -> Figure:
@@ -84,12 +90,7 @@ def plot_commands(series: Mapping, *, title: str | None = None) -> Figure:
             ax.axhline(lim, color="C3", lw=0.8, ls="--", label=f"limit +/-{lim:.3g}")
             ax.axhline(-lim, color="C3", lw=0.8, ls="--")
         ax.set_ylabel(f"{name} [{_UNITS.get(name, '-')}]")
-        ax.grid(alpha=0.3)
-        _legend(ax)
-    axes[-1, 0].set_xlabel("t [s]")
-    if title:
-        fig.suptitle(title)
-    return fig
+    return _finish(fig, axes[:, 0], title)
 
 
 def plot_waves(series: Mapping, *, title: str | None = None) -> Figure:
@@ -120,13 +121,7 @@ def plot_waves(series: Mapping, *, title: str | None = None) -> Figure:
         for j, name in enumerate(("H1", "H2")):
             axes[1].plot(t, eta[:, j], lw=0.7, label=f"elevation at {name}")
         axes[1].set_ylabel("elevation [m]")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        _legend(ax)
-    axes[-1].set_xlabel("t [s]")
-    if title:
-        fig.suptitle(title)
-    return fig
+    return _finish(fig, axes, title)
 
 
 def validation_figures(series: Mapping, out_dir, *, window=None, name: str = "") -> list:
