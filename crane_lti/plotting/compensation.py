@@ -16,6 +16,15 @@ from matplotlib.figure import Figure
 __all__ = ["plot_commands", "plot_load_point"]
 
 
+def _finish(fig: Figure, ax, title: str | None) -> Figure:
+    """One figure legend (the handles of ``ax``) outside on the right, and the title."""
+    h, lab = ax.get_legend_handles_labels()
+    fig.legend(h, lab, loc="outside right upper", fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
 def plot_load_point(series: Mapping[str, Mapping], *, title: str | None = None) -> Figure:
     """``xP - xP_ref`` and ``yP - yP_ref`` over time, open loop and each closed loop.
 
@@ -52,11 +61,7 @@ def plot_load_point(series: Mapping[str, Mapping], *, title: str | None = None) 
             ax.grid(True, lw=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    h, lab = axes[0, 0].get_legend_handles_labels()
-    fig.legend(h, lab, loc="outside right upper", fontsize=8)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    return fig
+    return _finish(fig, axes[0, 0], title)
 
 
 def plot_commands(series: Mapping[str, Mapping], *, title: str | None = None) -> Figure:
@@ -88,8 +93,4 @@ def plot_commands(series: Mapping[str, Mapping], *, title: str | None = None) ->
         ax.set_ylabel(f"{c} applied [{unit}]")
         ax.grid(True, lw=0.3)
     axes[-1].set_xlabel("t [s]")
-    h, lab = axes[0].get_legend_handles_labels()
-    fig.legend(h, lab, loc="outside right upper", fontsize=8)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    return fig
+    return _finish(fig, axes[0], title)
