@@ -35,7 +35,7 @@ from ..errors import ConvergenceError
 from ..linearize import LinearModel
 from ..validation import as_float, as_int, check_names
 from ._plant import Plant, as_plant, fmt_eigs, max_deviation, sort_eigs, weight
-from .statefeedback import ACTUATORS, _relative_residual
+from .statefeedback import ACTUATORS, _relative_residual, _unscale_gain
 
 __all__ = [
     "DEFAULT_TS",
@@ -419,9 +419,8 @@ def dlqr(
     Rs = Ru * np.outer(Tu, Tu)
     Ks, Ps, res = _solve_dare(control.dlqr, (As, Bs, Qs, Rs),
                               lambda P: dare_residual(As, Bs, Qs, Rs, P), "dlqr")
-    K = Ks * Tu[:, None] / Tx[None, :]
+    K, eigs = _unscale_gain(dplant, inputs, Ks, Tx, Tu)
     P = Ps / np.outer(Tx, Tx)
-    eigs = sort_eigs(np.linalg.eigvals(dplant.A - Bu @ K))
     if not np.abs(eigs).max() < 1:
         raise ConvergenceError(f"dlqr: closed loop not stable: {fmt_eigs(eigs)}")
     return DiscreteStateFeedback(

@@ -254,13 +254,16 @@ def _scaled(plant: Plant, inputs: list[str], max_states, max_inputs):
     return Tx, Tu, As, Bs
 
 
-def _closed_loop_eigs(plant: Plant, inputs, K: np.ndarray) -> np.ndarray:
-    """Sorted eigenvalues of ``A - B_u K`` (SI gain ``K`` on the actuated ``inputs``)."""
+def _closed_loop_eigs(plant, inputs, K: np.ndarray) -> np.ndarray:
+    """Sorted eigenvalues of ``A - B_u K`` (SI gain ``K`` on the actuated ``inputs``).
+
+    ``plant`` is a :class:`Plant` or a sampled plant (``A``, ``B``, ``input_columns``).
+    """
     Bu = plant.B[:, plant.input_columns(inputs)]
     return sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
 
 
-def _unscale_gain(plant: Plant, inputs, Ks: np.ndarray, Tx: np.ndarray, Tu: np.ndarray):
+def _unscale_gain(plant, inputs, Ks: np.ndarray, Tx: np.ndarray, Tu: np.ndarray):
     """The SI gain of a gain ``Ks`` in scaled units, and its closed-loop eigenvalues."""
     K = Ks * Tu[:, None] / Tx[None, :]
     return K, _closed_loop_eigs(plant, inputs, K)
