@@ -226,12 +226,23 @@ def riccati_residual(A, B, Q, R, P, N=None) -> float:
     N : array_like, shape (n, m), optional
         Cross weight (default zero).
     """
+    def terms(A, B, Q, R, P, N):
+        PBN = P @ B + N
+        return [A.T @ P, P @ A, -PBN @ np.linalg.solve(R, PBN.T), Q]
+
+    return _relative_residual(terms, A, B, Q, R, P, N)
+
+
+def _relative_residual(terms, A, B, Q, R, P, N=None) -> float:
+    """``||sum(terms)|| / max ||term||`` of a Riccati equation given by ``terms(A, .., N)``.
+
+    The matrices are taken as float arrays; ``N`` None is a zero cross weight.
+    """
     A, B, Q, R, P = (np.asarray(v, dtype=float) for v in (A, B, Q, R, P))
     N = np.zeros(B.shape) if N is None else np.asarray(N, dtype=float)
-    PBN = P @ B + N
-    terms = [A.T @ P, P @ A, -PBN @ np.linalg.solve(R, PBN.T), Q]
-    scale = max(np.linalg.norm(t) for t in terms)
-    return float(np.linalg.norm(sum(terms)) / scale)
+    parts = terms(A, B, Q, R, P, N)
+    scale = max(np.linalg.norm(t) for t in parts)
+    return float(np.linalg.norm(sum(parts)) / scale)
 
 
 def _scaled(plant: Plant, inputs: list[str], max_states, max_inputs):
@@ -241,6 +252,27 @@ def _scaled(plant: Plant, inputs: list[str], max_states, max_inputs):
     As = plant.A * Tx[None, :] / Tx[:, None]
     Bs = plant.B[:, cols] * Tu[None, :] / Tx[:, None]
     return Tx, Tu, As, Bs
+
+
+def _closed_loop_eigs(plant, inputs, K: np.ndarray) -> np.ndarray:
+    """Sorted eigenvalues of ``A - B_u K`` (SI gain ``K`` on the actuated ``inputs``).
+
+    ``plant`` is a :class:`Plant` or a sampled plant (``A``, ``B``, ``input_columns``).
+    """
+    Bu = plant.B[:, plant.input_columns(inputs)]
+    return sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
+
+
+def _unscale_gain(plant, inputs, Ks: np.ndarray, Tx: np.ndarray, Tu: np.ndarray):
+    """The SI gain of a gain ``Ks`` in scaled units, and its closed-loop eigenvalues."""
+    K = Ks * Tu[:, None] / Tx[None, :]
+    return K, _closed_loop_eigs(plant, inputs, K)
+
+
+def _scale_info(states, inputs, Tx: np.ndarray, Tu: np.ndarray) -> dict:
+    """``state_scale`` and ``input_scale`` entries of a design's ``info``."""
+    return {"state_scale": dict(zip(states, Tx.tolist(), strict=True)),
+            "input_scale": dict(zip(inputs, Tu.tolist(), strict=True))}
 
 
 def _check_stabilizable(As, Bs, inputs, full: bool) -> None:
@@ -343,16 +375,14 @@ def lqr(
         Ks, Ps, _ = control.lqr(As, Bs, Qs, Rs, Ns)
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
         raise ConvergenceError(f"lqr: the Riccati solver failed: {exc}") from exc
-    K = Ks * Tu[:, None] / Tx[None, :]
+    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
     P = Ps / np.outer(Tx, Tx)
-    Bu = plant.B[:, plant.input_columns(names)]
-    eigs = sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
     if not eigs.real.max() < 0:
         raise ConvergenceError(f"lqr: closed loop not stable, eigenvalues {fmt_eigs(eigs)}")
+    Bu = plant.B[:, plant.input_columns(names)]
     info = {
         "riccati_residual": riccati_residual(plant.A, Bu, Q, R, P, N),
-        "state_scale": dict(zip(plant.states, Tx.tolist(), strict=True)),
-        "input_scale": dict(zip(names, Tu.tolist(), strict=True)),
+        **_scale_info(plant.states, names, Tx, Tu),
         "N": N,
     }
     return StateFeedback(K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs,
@@ -430,9 +460,7 @@ def place_poles(
         Ks = np.asarray(control.place(As, Bs, p))
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"place_poles: control.place rejected the poles: {exc}") from exc
-    K = Ks * Tu[:, None] / Tx[None, :]
-    Bu = plant.B[:, plant.input_columns(names)]
-    eigs = sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
+    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
     err = _match_error(eigs, p)
     if err > 1e-6:
         raise ConvergenceError(f"place_poles: achieved {fmt_eigs(eigs)} for requested "
