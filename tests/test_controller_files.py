@@ -106,3 +106,13 @@ def test_exact_output_controller_round_trip(lin, tmp_path):
         u = u1
     with pytest.raises(ControllerFileError, match="operating point"):
         load_controller(path, plant=_lin(0.25))
+
+
+def test_numpy_nan_is_not_written_silently():
+    """A numpy NaN or inf is refused like a Python one (not written as NaN/Infinity)."""
+    from crane_lti.controllers.files import _jsonable
+
+    for bad in (float("nan"), np.float64("nan"), np.float32("inf"), [1.0, np.float64("-inf")]):
+        with pytest.raises(ValueError, match="non-finite"):
+            _jsonable(bad)
+    assert _jsonable({"a": np.float64(1.5), "b": [np.int64(2), None]}) == {"a": 1.5, "b": [2, None]}

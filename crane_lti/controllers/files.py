@@ -64,7 +64,7 @@ def _jsonable(obj):
     if isinstance(obj, np.integer):
         return int(obj)
     if isinstance(obj, np.floating):
-        return float(obj)
+        return _jsonable(float(obj))  # through the finite check below
     if obj is None or isinstance(obj, bool | int | float | str):
         if isinstance(obj, float) and not np.isfinite(obj):
             raise ValueError(f"cannot write a non-finite number ({obj!r}) to a controller file")
