@@ -146,3 +146,12 @@ def test_result_animate_draws_the_sea_of_a_run_with_waves(tmp_path):
         res.animate(tmp_path / "x.gif", sea=1.0)
     with pytest.raises(ValueError, match="not both"):
         res.animate(tmp_path / "x.gif", sea=wf, elevation=wf.sea.elevation)
+
+
+def test_drift_floor_legend_counts():
+    """The floor markers' legend says how many samples sit on the floor and how many of
+    them are exact zeros, in words that agree in number."""
+    from crane_lti.plotting.simulation import _floor_label
+
+    assert _floor_label(1, 1) == "1 sample below 2.2e-16 (1 exact zero)"
+    assert _floor_label(289, 0) == "289 samples below 2.2e-16 (0 exact zeros)"

@@ -128,6 +128,13 @@ def plot_multipliers(result):
     return fig
 
 
+def _floor_label(n_low: int, n_zero: int) -> str:
+    """Legend entry of the samples drawn on the floor of figure 1.3."""
+    samples = "1 sample" if n_low == 1 else f"{n_low} samples"
+    zeros = "1 exact zero" if n_zero == 1 else f"{n_zero} exact zeros"
+    return f"{samples} below 2.2e-16 ({zeros})"
+
+
 #: Floor of the logarithmic axis of figure 1.3: values below it (exact zeros
 #: included) are drawn on the floor and said so in the legend.
 DRIFT_FLOOR = float(np.finfo(float).eps)
@@ -177,7 +184,7 @@ def plot_constraints(result, log: bool = True):
             if np.any(low):
                 ax.semilogy(result.t[low], np.full(int(low.sum()), DRIFT_FLOOR), "v",
                             color=f"C{i}", ms=3,
-                            label=f"below 2.2e-16 ({zeros} exact zeros)")
+                            label=_floor_label(int(low.sum()), zeros))
             ax.axhline(DRIFT_FLOOR, color="0.4", ls=":", lw=0.8)
             ax.set_ylim(DRIFT_FLOOR / 3, top)
             ax.set_ylabel(f"|{name}| [{units[i]}]")
