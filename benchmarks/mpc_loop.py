@@ -41,6 +41,7 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     par = report_design(exact=False, tolerance=TOLERANCE_MPC)
     par.pop("exact_output")
+    par.pop("exact_dynamics")
     par["horizon"] = MPC_HORIZON
     sc = _scenario(CraneParams(), waves="report", duration=args.duration, parameters=par,
                    recipe="mpc", limit_M=args.limit)

@@ -160,6 +160,8 @@ CONTROL_UNITS: dict[str, str] = {
     "control.*.offset": "m (|P_mean - P_ref| over the window)",
     "control.robustness.*.offset_change": "m (offset minus the nominal case's)",
     "control.*.max_abs_z": "1 (largest |z| of the linearized sampled loop)",
+    "control.exact_model.*.*.attenuation_db": "dB",
+    "control.exact_model.*.*.rms_closed": "m",
     "control.irregular_waves.rms_open_mean": "m",
     "control.irregular_waves.rms_closed_mean": "m",
     "control.irregular_waves.attenuation_db_*": "dB",
@@ -184,7 +186,8 @@ CONTROL_UNITS: dict[str, str] = {
 
 
 # ----------------------------------------------------------------------------- designs
-def report_design(*, exact: bool = True, tolerance: float = TOLERANCE) -> dict:
+def report_design(*, exact: bool = True, tolerance: float = TOLERANCE,
+                  dynamics: bool | None = None) -> dict:
     """Recipe parameters of the headline compensator for the report's waves.
 
     Bias and 0.2 + 0.4 rad/s harmonics of Fw1, Fw2, input biases and a 0.4 rad/s
@@ -194,9 +197,15 @@ def report_design(*, exact: bool = True, tolerance: float = TOLERANCE) -> dict:
     Parameters
     ----------
     exact : bool, optional
-        Exact load point ``P(q_hat)`` in the loop (default) or the linear ``C_P x``.
+        The exact model in the loop (default: the load point ``P(q_hat)`` of the
+        kinematics and the nonlinear dynamics cancelled on the commands,
+        :class:`~crane_lti.controllers.DynamicsCorrection`) or the linear design
+        (``C_P x``).
     tolerance : float, optional
         Load-point deviation weighted as one [m].
+    dynamics : bool, optional
+        The dynamics correction on its own (default: as ``exact``); ``exact=True,
+        dynamics=False`` is the exact load point with the linear dynamics.
 
     Returns
     -------
@@ -204,11 +213,12 @@ def report_design(*, exact: bool = True, tolerance: float = TOLERANCE) -> dict:
         ``controller.parameters`` of the ``compensator`` recipe.
     """
     return {"wave_model": "harmonics", "omegas": [0.2, 0.4], "input_omegas": [0.4],
-            "tolerance": float(tolerance), "exact_output": bool(exact)}
+            "tolerance": float(tolerance), "exact_output": bool(exact),
+            "exact_dynamics": bool(exact if dynamics is None else dynamics)}
 
 
 def jonswap_design(*, Tp: float = SEA["Tp"], exact: bool = True,
-                   tolerance: float = TOLERANCE_JONSWAP) -> dict:
+                   tolerance: float = TOLERANCE_JONSWAP, dynamics: bool | None = None) -> dict:
     """Recipe parameters of the JONSWAP compensator (order-4 shaping filter of the forces).
 
     Parameters
@@ -216,9 +226,12 @@ def jonswap_design(*, Tp: float = SEA["Tp"], exact: bool = True,
     Tp : float, optional
         Peak period the design assumes [s].
     exact : bool, optional
-        Exact load point in the loop (default).
+        The exact load point and dynamics in the loop (default), as in
+        :func:`report_design`.
     tolerance : float, optional
         Load-point deviation weighted as one [m].
+    dynamics : bool, optional
+        The dynamics correction on its own (default: as ``exact``).
 
     Returns
     -------
@@ -226,7 +239,8 @@ def jonswap_design(*, Tp: float = SEA["Tp"], exact: bool = True,
         ``controller.parameters`` of the ``compensator`` recipe.
     """
     return {"wave_model": "jonswap", "jonswap_order": 4, "Hs": SEA["Hs"], "Tp": float(Tp),
-            "gamma": SEA["gamma"], "tolerance": float(tolerance), "exact_output": bool(exact)}
+            "gamma": SEA["gamma"], "tolerance": float(tolerance), "exact_output": bool(exact),
+            "exact_dynamics": bool(exact if dynamics is None else dynamics)}
 
 
 def _scenario(params: CraneParams, *, waves: str, duration: float, parameters: Mapping,
@@ -451,6 +465,13 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
     s_js = sc(waves="jonswap", parameters=jonswap_design())
     d_js = _design(s_js)
     add("jonswap_compensation", s_js, d_js, js_seed, series=True)
+    # what each exact part gains: the exact load point alone, and the linear design
+    add("seed_compensation_output_only", s_exact,
+        _design(sc(waves="report", parameters=report_design(dynamics=False))), seed,
+        series=False)
+    for key, par in (("jonswap_compensation_output_only", jonswap_design(dynamics=False)),
+                     ("jonswap_compensation_linear", jonswap_design(exact=False))):
+        add(key, s_js, _design(sc(waves="jonswap", parameters=par)), js_seed, series=False)
 
     # robustness: the same controllers
     P_nominal = operating_point(s_exact).P_ref
@@ -485,6 +506,7 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
     for lim in level.mpc_limits:
         par = report_design(exact=False, tolerance=TOLERANCE_MPC)
         par.pop("exact_output")
+        par.pop("exact_dynamics")
         par["horizon"] = MPC_HORIZON
         s_mpc = sc(waves="report", parameters=par, recipe="mpc", limit_M=lim)
         add(f"mpc {lim:g}", s_mpc, _design(s_mpc), seed, series=False)
@@ -530,6 +552,18 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
     control["seed_compensation"] = fields("seed_compensation")
     control["seed_compensation_linear"] = fields("seed_compensation_linear")
     control["jonswap_compensation"] = fields("jonswap_compensation")
+    control["exact_model"] = {
+        waves: {variant: {"attenuation_db": summaries[k]["attenuation_db"],
+                          "rms_closed": summaries[k]["rms_closed"],
+                          "stable": summaries[k]["stable"]}
+                for variant, k in pairs}
+        for waves, pairs in (
+            ("report_waves", (("linear", "seed_compensation_linear"),
+                              ("exact_output", "seed_compensation_output_only"),
+                              ("exact_output_and_dynamics", "seed_compensation"))),
+            ("jonswap", (("linear", "jonswap_compensation_linear"),
+                         ("exact_output", "jonswap_compensation_output_only"),
+                         ("exact_output_and_dynamics", "jonswap_compensation"))))}
 
     # Monte Carlo
     z_js = summaries["jonswap_compensation"]["max_abs_z"]

@@ -126,7 +126,8 @@ def statements(control: Mapping) -> list[Statement]:
         return []
     st: list[Statement] = []
     st += _target(control, "report waves exact", "seed_compensation.attenuation_db",
-                  "report_waves", "Report's waves, exact load point P(q_hat) in the loop")
+                  "report_waves",
+                  "Report's waves, exact load point P(q_hat) and dynamics in the loop")
     st += _target(control, "report waves linear", "seed_compensation_linear.attenuation_db",
                   "report_waves", "Report's waves, linear C_P x in the loop")
     st += _target(control, "jonswap mean", "irregular_waves.attenuation_db_mean", "jonswap",
@@ -215,8 +216,8 @@ def control_markdown(control: Mapping, figs: Mapping[str, str] | None = None) ->
     md += ["| case | RMS open [m] | RMS closed [mm] | attenuation [dB] | peak M [N m] | "
            "peak F [N] | saturated | max \\|h\\| [m] | stable |", "|---|---|---|---|---|---|"
            "---|---|---|"]
-    for name, r in (("report's waves, exact P(q_hat)", sc), ("report's waves, linear C_P x", sl),
-                    (f"JONSWAP (seed {js['seed']})", js)):
+    for name, r in (("report's waves, exact P(q_hat) and dynamics", sc),
+                    ("report's waves, linear C_P x", sl), (f"JONSWAP (seed {js['seed']})", js)):
         md.append(f"| {name} | {fmt(r['rms_open'], 4)} | {fixed(1e3 * r['rms_closed'], 2)} | "
                   f"{fixed(r['attenuation_db'], 1)} | {fmt(r['peak_M'], 3)} | "
                   f"{fmt(r['peak_F'], 3)} | {fixed(100 * r['saturated_fraction'], 1)} % | "
@@ -227,11 +228,26 @@ def control_markdown(control: Mapping, figs: Mapping[str, str] | None = None) ->
               "seed_compensation stable", "seed_compensation_linear stable",
               "jonswap_compensation stable"):
         md.append(f"- {sts[k].text}")
-    if sc["attenuation_db"] is not None and sl["attenuation_db"] is not None:
-        md.append(f"- The exact load point in the loop gains "
-                  f"{fixed(sc['attenuation_db'] - sl['attenuation_db'], 1)} dB over the linear "
-                  "C_P x.")
     md.append("")
+    if "exact_model" in control:
+        md.append("What the exact model in the loop gains (the same weights; exact output = "
+                  "the load point P(q_hat) of the kinematics in the feedback, dynamics = the "
+                  "model's nonlinear dynamics cancelled on M, F):")
+        md.append("")
+        names = {"linear": "linear C_P x", "exact_output": "exact output",
+                 "exact_output_and_dynamics": "exact output and dynamics"}
+        rows = []
+        for waves, label in (("report_waves", "report's waves"),
+                             ("jonswap", f"JONSWAP (seed {js['seed']})")):
+            for variant, r in control["exact_model"][waves].items():
+                rows.append([label, names.get(variant, variant),
+                             "n/a" if r["attenuation_db"] is None
+                             else fixed(r["attenuation_db"], 1),
+                             "n/a" if r["rms_closed"] is None else fixed(1e3 * r["rms_closed"], 2),
+                             "yes" if r["stable"] else "no"])
+        md += _table(["waves", "in the loop", "attenuation [dB]", "RMS closed [mm]", "stable"],
+                     rows)
+        md.append("")
     md.append(f"Irregular seas (JONSWAP Hs 2 m, Tp 10 s, gamma 3.3; {iw['runs']} realizations, "
               f"seeds spawned from SeedSequence({control['seeds']['root']})): attenuation mean "
               f"{_db(iw['attenuation_db_mean'])}, min {_db(iw['attenuation_db_min'])}, max "
@@ -333,9 +349,9 @@ def control_figures(data: Mapping, out: Path | None, save: Callable) -> dict[str
 
     figs: dict[str, str] = {}
     series = data.get("series", {})
-    labels = {"seed_compensation": "report's waves, exact P(q_hat)",
+    labels = {"seed_compensation": "report's waves, exact P(q_hat) and dynamics",
               "seed_compensation_linear": "report's waves, linear C_P x",
-              "jonswap_compensation": "JONSWAP, exact P(q_hat)"}
+              "jonswap_compensation": "JONSWAP, exact P(q_hat) and dynamics"}
     rw = {labels[k]: series[k] for k in ("seed_compensation", "seed_compensation_linear")
           if k in series}
     if rw:

@@ -9,8 +9,9 @@ the second-order kinematics and dynamics of the nonlinear crane act at twice the
 frequency; compensation weights (load point 1 cm against the actuator headroom at the
 trim); regulator-equation feedforward.
 
-Writes the controller file (linear ``C_P x`` regulation) and its exact-output variant
-(the load point ``P(q_hat)`` of the kinematics in the loop), and prints the H2
+Writes the controller file (linear ``C_P x`` regulation) and its exact variant (the load
+point ``P(q_hat)`` of the kinematics in the loop and the model's nonlinear dynamics
+cancelled on M, F: ``exact_output_controller(comp, dynamics=True)``), and prints the H2
 prediction and the attenuation of the linear load point on the sampled linear plant
 driven by the report's waves.
 
@@ -27,11 +28,11 @@ import crane_lti as cl
 from crane_lti.controllers.compensator import (
     ACTUATOR_LIMITS,
     design_compensator,
-    exact_output_controller,
     linear_loop,
     predicted_rms,
 )
 from crane_lti.controllers.disturbance import bias, combine, harmonics
+from crane_lti.controllers.exact import exact_output_controller
 from crane_lti.controllers.files import save_controller
 
 NOISE = {"y1": 0.01, "th1": 3e-4, "th2": 1e-4, "s": 1e-3}
@@ -78,14 +79,16 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="headline_lqg.json", help="controller file to write")
     ap.add_argument("--out-exact", default="headline_lqg_exact.json",
-                    help="controller file of the exact-output variant")
+                    help="controller file of the variant with the exact load point and "
+                         "dynamics")
     ap.add_argument("--Ts", type=float, default=0.1, help="sample period [s]")
     ap.add_argument("--omegas", type=float, nargs="+", default=[0.2, 0.4],
                     help="wave-force harmonics of the disturbance model [rad/s]")
     args = ap.parse_args(argv)
     comp, lin = design(args.Ts, tuple(args.omegas))
     path = save_controller(comp.controller, args.out, plant=lin)
-    path_exact = save_controller(exact_output_controller(comp), args.out_exact, plant=lin)
+    path_exact = save_controller(exact_output_controller(comp, dynamics=True), args.out_exact,
+                                 plant=lin)
     pred = predicted_rms(comp)
     pred_noise = predicted_rms(comp, process=False)
     att = attenuation(comp, lin)

@@ -84,7 +84,7 @@ def test_not_a_controller_file(tmp_path):
 
 
 def test_exact_output_controller_round_trip(lin, tmp_path):
-    from crane_lti.controllers.compensator import exact_output_controller
+    from crane_lti.controllers.exact import exact_output_controller
 
     exo = combine(bias(("Fw1", "Fw2", "M", "F"), drift=1e5), harmonics(drift=1e5))
     ex = exact_output_controller(design_compensator(lin, exo))

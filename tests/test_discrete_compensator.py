@@ -5,17 +5,15 @@ import dataclasses
 import numpy as np
 import pytest
 
-import crane_lti as cl
 from crane_lti.controllers.compensator import (
-    ExactOutputController,
     closed_loop,
     compensation_weights,
     design_compensator,
-    exact_output_controller,
     linear_loop,
     predicted_rms,
 )
 from crane_lti.controllers.disturbance import bias, combine, harmonics
+from crane_lti.controllers.exact import ExactOutputController, exact_output_controller
 from crane_lti.controllers.protocol import DiscreteController, LinearController
 
 NOISE = [0.01, 3e-4, 1e-4, 1e-3]
@@ -33,9 +31,8 @@ def wave_model(input_bias=True):
 
 
 @pytest.fixture(scope="module")
-def lin():
-    model = cl.CraneModel()
-    return cl.linearize(model, cl.trim(model, fixed={"th2": 0.3, "s": 22.0}, u=[5e7, 5e7, 0, 0]))
+def lin(lin_wave_trim):
+    return lin_wave_trim
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,8 @@ def test_design_lqg_writes_a_loadable_controller(tmp_path):
     comp, lin = ns["design"]()
     ctrl = load_controller(out["path"], plant=lin)
     exact = load_controller(out["path_exact"], plant=lin)
-    assert exact.recipe["exact_output"] is True
+    assert exact.recipe["exact_output"] is True and exact.recipe["exact_dynamics"] is True
+    assert exact.dynamics is not None
     assert ctrl.measured == ("y1", "th1", "th2", "s") and ctrl.Ts == 0.1
     assert out["attenuation_db"] > 55.0
     assert out["rms_closed"] == pytest.approx(out["predicted_noise"]["norm"], rel=0.15)

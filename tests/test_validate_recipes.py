@@ -9,12 +9,9 @@ from crane_lti.closedloop.recipes import RECIPES, build_controller
 from crane_lti.closedloop.runner import _context, design_controller, operating_point
 from crane_lti.closedloop.scenario_file import parse_scenario
 from crane_lti.controllers import LoopContext
-from crane_lti.controllers.compensator import (
-    ExactOutputController,
-    compensation_weights,
-    design_compensator,
-)
+from crane_lti.controllers.compensator import compensation_weights, design_compensator
 from crane_lti.controllers.disturbance import bias, combine, harmonics
+from crane_lti.controllers.exact import ExactOutputController
 from crane_lti.controllers.files import (
     ControllerFileError,
     controller_from_dict,
@@ -84,9 +81,10 @@ def test_report_waves_scenario_is_the_headline_design_of_the_example():
     ctrl, lin2 = design_controller(load_scenario(root / "scenarios" / "report_waves.toml"))
     assert isinstance(ctrl, ExactOutputController)
     np.testing.assert_array_equal(lin2.q0, lin.q0)
-    from crane_lti.controllers.compensator import exact_output_controller
+    from crane_lti.controllers.exact import exact_output_controller
 
-    ref = exact_output_controller(comp)
+    ref = exact_output_controller(comp, dynamics=True)
+    assert ctrl.dynamics is not None and "Hw" in ctrl.matrices
     assert set(ref.matrices) == set(ctrl.matrices)
     for k, v in ref.matrices.items():
         np.testing.assert_array_equal(ctrl.matrices[k], v, err_msg=k)

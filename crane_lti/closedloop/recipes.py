@@ -22,10 +22,13 @@ naming ``controller.parameters.<key>`` and the accepted values) and returns the 
     default for JONSWAP waves) or ``"bias"``; ``input_bias`` adds bias states on the
     commands (offset-free under a wrong trim), ``input_omegas`` harmonics on them (what
     the nonlinear crane adds at twice the wave frequency); ``exact_output`` regulates the exact
-    load point ``P(q_hat)`` of the kinematics (:func:`exact_output_controller`).
+    load point ``P(q_hat)`` of the kinematics (:func:`exact_output_controller`);
+    ``exact_dynamics`` also cancels the model's nonlinear dynamics on the commands
+    (:class:`~crane_lti.controllers.DynamicsCorrection`; with or without ``exact_output``).
 ``dlqr``
     Discrete LQR on the load point plus a Kalman filter with a random-walk estimate of
-    the wave forces (and of command biases): the compensator with ``wave_model="bias"``.
+    the wave forces (and of command biases): the compensator with ``wave_model="bias"``
+    (``exact_output``, ``exact_dynamics`` as there).
 ``mpc``
     :class:`~crane_lti.controllers.MPC` on the compensator's sampled model (plant plus
     wave model, its filter-form Kalman gain), bounds = the actuator limits, rate limits
@@ -48,13 +51,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controllers.compensator import (
-    NOISE,
-    compensation_weights,
-    design_compensator,
-    exact_output_controller,
-)
+from ..controllers.compensator import NOISE, compensation_weights, design_compensator
 from ..controllers.disturbance import bias, combine, fit_spectrum, harmonics, shaping_filter
+from ..controllers.exact import exact_output_controller
 from ..controllers.files import load_controller
 from ..errors import ScenarioError
 from ..linearize import LinearModel
@@ -239,6 +238,7 @@ def _noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
 _WAVE_KEYS = ("wave_model", "omegas", "jonswap_order", "Hs", "Tp", "gamma", "drift",
               "input_bias", "bias_drift", "input_omegas")
 _DESIGN_KEYS = ("tolerance", "regulated", "noise", "design_params", "form")
+_EXACT_KEYS = ("exact_output", "exact_dynamics")
 
 
 def _default_omegas(waves: WaveSpec) -> tuple[float, ...]:
@@ -325,6 +325,18 @@ def _compensator(ctx: DesignContext, params: Mapping, wave: str | None = None):
     return comp
 
 
+def _exact(comp, params: Mapping):
+    """The compensator's controller: linear, or with the exact output and/or dynamics."""
+    output = _flag(params, "exact_output", False)
+    dynamics = _flag(params, "exact_dynamics", False)
+    if not (output or dynamics):
+        return comp.controller
+    try:
+        return exact_output_controller(comp, None if output else "linear", dynamics=dynamics)
+    except ValueError as exc:  # the model's inputs cannot represent its dynamics
+        raise ScenarioError(_key("exact_dynamics"), str(exc)) from None
+
+
 def compensator_for(ctx: DesignContext, params: Mapping):
     """The :class:`~crane_lti.controllers.Compensator` of the ``compensator`` recipe.
 
@@ -336,31 +348,25 @@ def compensator_for(ctx: DesignContext, params: Mapping):
     ctx : DesignContext
         What to design for.
     params : mapping
-        The recipe's parameters (``exact_output`` is ignored here).
+        The recipe's parameters (``exact_output`` and ``exact_dynamics`` are ignored here).
 
     Returns
     -------
     Compensator
     """
-    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + ("exact_output",), "compensator")
+    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + _EXACT_KEYS, "compensator")
     return _compensator(ctx, params)
 
 
 def _recipe_compensator(ctx: DesignContext, params: Mapping):
-    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + ("exact_output",), "compensator")
-    comp = _compensator(ctx, params)
-    if _flag(params, "exact_output", False):
-        return exact_output_controller(comp)
-    return comp.controller
+    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + _EXACT_KEYS, "compensator")
+    return _exact(_compensator(ctx, params), params)
 
 
 def _recipe_dlqr(ctx: DesignContext, params: Mapping):
-    _check_keys(params, _DESIGN_KEYS + ("drift", "input_bias", "bias_drift", "exact_output"),
+    _check_keys(params, _DESIGN_KEYS + ("drift", "input_bias", "bias_drift") + _EXACT_KEYS,
                 "dlqr")
-    comp = _compensator(ctx, params, wave="bias")
-    if _flag(params, "exact_output", False):
-        return exact_output_controller(comp)
-    return comp.controller
+    return _exact(_compensator(ctx, params, wave="bias"), params)
 
 
 def _recipe_mpc(ctx: DesignContext, params: Mapping):

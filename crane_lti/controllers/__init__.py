@@ -18,8 +18,10 @@
 * :mod:`.disturbance`: wave-force exosystems (:func:`bias`, :func:`harmonics`,
   :func:`shaping_filter` from :func:`fit_spectrum`), :func:`regulator_equations`.
 * :mod:`.compensator`: :func:`design_compensator` (discrete LQG with the wave model and
-  feedforward), :func:`exact_output_controller`, :func:`predicted_rms`,
-  :func:`linear_loop`.
+  feedforward), :func:`predicted_rms`, :func:`linear_loop`.
+* :mod:`.exact`: :func:`exact_output_controller` (the exact load point in the feedback
+  and, with ``dynamics=True``, the model's nonlinear dynamics cancelled on the commands:
+  :class:`DynamicsCorrection`).
 * :mod:`.servo`: :func:`design_servo` (internal-model servo with anti-windup).
 * :mod:`.files`: :func:`save_controller`, :func:`load_controller`.
 
@@ -32,11 +34,9 @@ from .analysis import FeedbackLoop, LoopMargins, WaveResponse, closed_loop, feed
 from .closedloop import ClosedLoopResult, simulate_closed_loop
 from .compensator import (
     Compensator,
-    ExactOutputController,
     LinearLoopResult,
     compensation_weights,
     design_compensator,
-    exact_output_controller,
     linear_loop,
     predicted_rms,
 )
@@ -57,6 +57,12 @@ from .disturbance import (
     harmonics,
     regulator_equations,
     shaping_filter,
+)
+from .exact import (
+    DynamicsCorrection,
+    ExactOutputController,
+    exact_output_controller,
+    wave_force_map,
 )
 from .files import ControllerFileError, load_controller, save_controller
 from .lmi import HinfStateFeedback, hinf_state_feedback, lmi_decay, peak_gain
@@ -109,6 +115,7 @@ __all__ = [
     "ControllerFileError",
     "DiscreteKalman",
     "DiscreteStateFeedback",
+    "DynamicsCorrection",
     "ExactOutputController",
     "Exosystem",
     "LinearLoopResult",
@@ -123,6 +130,7 @@ __all__ = [
     "dkalman",
     "dlqr",
     "exact_output_controller",
+    "wave_force_map",
     "fit_spectrum",
     "harmonics",
     "linear_loop",

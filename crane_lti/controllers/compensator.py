@@ -25,9 +25,9 @@ driven by the *applied* command, it sees saturation (anti-windup by construction
 computation delay the model's delay states are driven by the controller's own command.
 The input-bias states (``bias(("M", "F"))``) make the loop offset-free under a wrong trim.
 
-:class:`ExactOutputController` runs the same estimator but replaces the linear regulated
-output ``C_z x_hat`` in the feedback by the exact ``z(q_hat)`` of the model's kinematics
-(e.g. the load point P), see :func:`exact_output_controller`.
+:class:`~crane_lti.controllers.exact.ExactOutputController` runs the same estimator with
+the exact load point ``P(q_hat)`` in the feedback and, optionally, the model's nonlinear
+dynamics cancelled on the commands (:mod:`crane_lti.controllers.exact`).
 
 :func:`predicted_rms` is the H2 (covariance) prediction of the regulated outputs of the
 discrete loop with the model's process and measurement noise (discrete Lyapunov equation).
@@ -57,18 +57,16 @@ from .discrete import (
     sample_plant,
 )
 from .disturbance import Exosystem, regulator_equations, van_loan
-from .protocol import LinearController, LoopContext, check_context
+from .protocol import LinearController, LoopContext
 from .statefeedback import ACTUATORS
 
 __all__ = [
     "ACTUATOR_LIMITS",
     "Compensator",
-    "ExactOutputController",
     "LinearLoopResult",
     "closed_loop",
     "compensation_weights",
     "design_compensator",
-    "exact_output_controller",
     "linear_loop",
     "predicted_rms",
 ]
@@ -399,201 +397,6 @@ def _linear_controller(comp: Compensator, recipe: dict) -> LinearController:
     return LinearController(A=Ac, By=By, Bu=Bu, C=Cc, Dy=Dy, Du=Du, Ts=comp.Ts,
                             measured=comp.measured, commands=comp.inputs, y_op=comp.y_op,
                             u_op=comp.u_op, state_names=names, recipe=recipe)
-
-
-# ----------------------------------------------------------------------------- exact outputs
-def _complement_transform(Cz: np.ndarray, n: int) -> tuple[np.ndarray, list[int]]:
-    """T = [Cz; unit rows] invertible, the unit rows chosen greedily among the states."""
-    rows, chosen = list(Cz), []
-    for i in range(n):
-        e = np.zeros(n)
-        e[i] = 1.0
-        trial = np.array(rows + [e])
-        if np.linalg.matrix_rank(trial, tol=1e-9 * np.linalg.norm(trial)) == len(rows) + 1:
-            rows.append(e)
-            chosen.append(i)
-        if len(rows) == n:
-            break
-    T = np.array(rows)
-    if T.shape != (n, n):
-        raise ValueError("the regulated outputs are not independent functions of the state")
-    return T, chosen
-
-
-class ExactOutputController:
-    """The compensator's estimator with the exact regulated output in the feedback.
-
-    The estimator is that of the :class:`Compensator`. The plant-state part of the
-    feedback ``F x_hat`` is written in coordinates ``[z; N x]`` (``z = C_z x``, ``N``
-    unit rows completing an invertible transform ``T``), and the linear
-    ``z = C_z x_hat`` is replaced by ``output_map(x_op + x_hat) - z_op``: with the
-    crane's model the exact load point ``P(q_hat)`` of its kinematics. With a linear
-    ``output_map`` it equals the linear controller. Build it with
-    :func:`exact_output_controller`.
-
-    Parameters
-    ----------
-    matrices : dict
-        ``A, B, C, L, Lu`` (estimator: model, command columns, measurement matrix,
-        filter gain, gain of the fed-back estimate), ``F`` (gain on the augmented
-        estimate), ``Cz`` (regulated outputs on the plant states); arrays.
-    output_map : callable
-        ``output_map(x_total) -> z_total`` for the plant state (totals), e.g.
-        ``lambda x: model.outputs(x, ("xP", "yP"))``.
-    x_op, z_op, y_op, u_op : array_like
-        Operating plant state, regulated outputs, measurements and commands (totals).
-    Ts : float
-        Sample period [s].
-    measured, commands, regulated, state_names : sequence of str
-        Names.
-    delay : int
-        Computation delay of the design model (0 or 1).
-    recipe : dict
-        Design recipe (``"exact_output": True`` is added).
-
-    Attributes
-    ----------
-    matrices : dict
-        The arrays above (written by :func:`save_controller`).
-    """
-
-    def __init__(self, matrices, output_map, x_op, z_op, y_op, u_op, Ts, measured, commands,
-                 regulated, state_names, delay, recipe) -> None:
-        if not callable(output_map):
-            raise TypeError("output_map must be callable: x_total -> z_total")
-        need = ("A", "B", "C", "L", "Lu", "F", "Cz")
-        missing = [k for k in need if k not in matrices]
-        if missing:
-            raise ValueError(f"matrices is missing {missing}")
-        self.matrices = {k: np.asarray(matrices[k], dtype=float) for k in need}
-        m = self.matrices
-        self.output_map = output_map
-        self.Ts = as_float(Ts, "Ts", low=0.0, low_open=True)
-        self.measured, self.commands = tuple(measured), tuple(commands)
-        self.regulated, self.state_names = tuple(regulated), tuple(state_names)
-        self.recipe = dict(recipe, exact_output=True)
-        self.x_op = np.asarray(x_op, dtype=float).reshape(-1)
-        self.z_op = np.asarray(z_op, dtype=float).reshape(-1)
-        self.y_op = np.asarray(y_op, dtype=float).reshape(-1)
-        self.u_op = np.asarray(u_op, dtype=float).reshape(-1)
-        self.delay = int(delay)
-        n = self.x_op.size
-        Cz = m["Cz"]
-        if Cz.shape != (self.z_op.size, n):
-            raise ValueError(f"Cz must have shape ({self.z_op.size}, {n}), got {Cz.shape}")
-        T, _ = _complement_transform(Cz, n)
-        self._n, self._p = n, Cz.shape[0]
-        self._T = T
-        self._Knew = m["F"][:, :n] @ np.linalg.inv(T)
-        self._Frest = m["F"].copy()
-        self._Frest[:, :n] = 0.0
-        self._s = np.zeros(m["A"].shape[0])
-
-    def reset(self, context: LoopContext | None = None) -> None:
-        """Zero the estimator state; check the loop's names and sample period.
-
-        Parameters
-        ----------
-        context : LoopContext, optional
-            The run.
-        """
-        self._s = np.zeros(self.matrices["A"].shape[0])
-        if context is None:
-            return
-        check_context(self, context)
-
-    def command_deviation(self, xh: np.ndarray) -> np.ndarray:
-        """``du = -F x_hat`` with the exact regulated output.
-
-        Parameters
-        ----------
-        xh : numpy.ndarray
-            Augmented estimate (deviations; the plant states first).
-        """
-        n, p = self._n, self._p
-        x = xh[:n]
-        z = np.asarray(self.output_map(self.x_op + x), dtype=float) - self.z_op
-        coords = self._T @ x
-        coords[:p] = z
-        return -self._Knew @ coords - self._Frest @ xh
-
-    def update(self, k: int, y: np.ndarray, u_applied: np.ndarray) -> np.ndarray:
-        """One sample (see :class:`~crane_lti.controllers.protocol.DiscreteController`).
-
-        Parameters
-        ----------
-        k : int
-            Sample index (unused).
-        y : numpy.ndarray
-            Measured totals.
-        u_applied : numpy.ndarray
-            Command applied over the previous sample (totals).
-
-        Returns
-        -------
-        numpy.ndarray
-            Command totals.
-        """
-        m = self.matrices
-        dy = np.asarray(y, dtype=float) - self.y_op
-        du_prev = np.asarray(u_applied, dtype=float) - self.u_op
-        xp = self._s + (m["B"] @ du_prev if self.delay == 0 else 0.0)
-        innov = dy - m["C"] @ xp
-        xh = xp + m["Lu"] @ innov
-        du = self.command_deviation(xh)
-        self._s = m["A"] @ (xp + m["L"] @ innov) + (m["B"] @ du if self.delay else 0.0)
-        return self.u_op + du
-
-    @property
-    def state(self) -> np.ndarray:
-        """Estimator state (as in the linear controller)."""
-        return self._s.copy()
-
-
-def exact_output_controller(compensator: Compensator, output_map=None,
-                            x_op=None) -> ExactOutputController:
-    """The compensator with the regulated outputs computed by the model's exact kinematics.
-
-    Parameters
-    ----------
-    compensator : Compensator
-        From :func:`design_compensator`.
-    output_map : callable, optional
-        ``x_total -> z_total`` (default: the model's ``outputs(x, regulated)``, i.e. the
-        kinematics of :mod:`crane_lti.geometry`; needs a design on a LinearModel).
-    x_op : array_like, optional
-        Operating plant state (default the linearization's).
-
-    Returns
-    -------
-    ExactOutputController
-    """
-    if not isinstance(compensator, Compensator):
-        raise TypeError("compensator must be a Compensator (from design_compensator)")
-    c = compensator
-    src = c.source
-    names = list(c.regulated)
-    if output_map is None:
-        if not isinstance(src, LinearModel):
-            raise TypeError("exact outputs need a Compensator designed on a LinearModel "
-                            "(or an explicit output_map)")
-        model = src.model
-
-        def output_map(x):
-            return model.outputs(x, names)
-
-    if x_op is None:
-        x_op = src.x0() if isinstance(src, LinearModel) else np.zeros(c.plant.plant.n)
-    n = c.plant.plant.n
-    e = c.estimator_matrices()
-    # reorder the augmented model so that the plant states come first (they already do:
-    # plant_index starts with 0..n-1)
-    if not np.array_equal(c.plant_index[:n], np.arange(n)):
-        raise ValueError("unexpected state order of the design model")
-    mats = {**e, "F": c.F, "Cz": c.model.C(c.regulated)[:, :n]}
-    return ExactOutputController(mats, output_map, x_op, c.z_op, c.y_op, c.u_op, c.Ts,
-                                 c.measured, c.inputs, c.regulated,
-                                 c.controller.state_names, c.model.delay, c.controller.recipe)
 
 
 # ----------------------------------------------------------------------------- prediction

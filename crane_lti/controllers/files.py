@@ -1,7 +1,7 @@
 """Controller files: every controller kind of the toolbox as JSON.
 
 Kinds: :class:`LinearController`, the exact-output variant
-(:class:`~crane_lti.controllers.compensator.ExactOutputController`) and
+(:class:`~crane_lti.controllers.exact.ExactOutputController`) and
 :class:`~crane_lti.controllers.mpc.MPC` (its :meth:`~crane_lti.controllers.mpc.MPC.to_dict`
 inside the file). :func:`controller_to_dict` / :func:`controller_from_dict` are the
 in-memory forms (plain dictionaries: how a design travels to Monte Carlo workers);
@@ -13,10 +13,12 @@ the design recipe and a description of the plant it was designed for (states, in
 operating coordinates and inputs). :func:`load_controller` with ``plant=`` checks that
 the plant has the controller's signals and the same operating point.
 
-An :class:`~crane_lti.controllers.compensator.ExactOutputController` is written with
+An :class:`~crane_lti.controllers.exact.ExactOutputController` is written with
 its estimator matrices and names (kind ``"ExactOutputController"``); loading it needs
 ``plant=`` (a :class:`LinearModel`), whose model's exact outputs (the kinematics) it
-uses for the regulated signals.
+uses for the regulated signals, and, for a controller with ``exact_dynamics`` (matrix
+``Hw``), whose model's accelerations it corrects
+(:class:`~crane_lti.controllers.exact.DynamicsCorrection`).
 """
 
 from __future__ import annotations
@@ -100,12 +102,15 @@ def controller_to_dict(ctrl, *, plant: LinearModel | None = None) -> dict:
     -------
     dict
     """
-    from .compensator import ExactOutputController
+    from .exact import ExactOutputController
     from .mpc import MPC
 
     head = {"format": FORMAT, "version": VERSION}
     described = None if plant is None else _plant_description(plant)
     if isinstance(ctrl, ExactOutputController):
+        if ctrl.recipe.get("output_map") == "custom":
+            raise ValueError("cannot write an ExactOutputController with a custom output_map "
+                             "(a file rebuilds only the model's exact or the linear output)")
         doc = {
             **head, "kind": "ExactOutputController",
             "Ts": float(ctrl.Ts), "measured": list(ctrl.measured),
@@ -197,7 +202,7 @@ def _check_plant(doc: dict, plant: LinearModel, path) -> None:
 
 
 def _load_exact(doc: dict, mats: dict, plant, path):
-    from .compensator import ExactOutputController
+    from .exact import DynamicsCorrection, ExactOutputController
 
     if plant is None:
         raise ControllerFileError(f"{path}: an exact-output controller needs plant= (a "
@@ -206,15 +211,36 @@ def _load_exact(doc: dict, mats: dict, plant, path):
         raise ControllerFileError(f"{path}: designed at x_op = {doc['x_op']}, the plant's "
                                   f"operating state is {plant.x0().tolist()}")
     names = check_names(doc["regulated"], plant.model.output_names(), "regulated output")
-    model = plant.model
+    recipe = doc["recipe"] if isinstance(doc["recipe"], dict) else {}
+    kind = recipe.get("output_map", "exact")
+    if kind == "exact":
+        model = plant.model
 
-    def output_map(x):
-        return model.outputs(x, names)
+        def output_map(x):
+            return model.outputs(x, names)
 
+    elif kind == "linear":  # the dynamics correction alone
+        Cz = np.asarray(mats["Cz"], dtype=float)
+        x_op, z_op = np.asarray(doc["x_op"], dtype=float), np.asarray(doc["z_op"], dtype=float)
+
+        def output_map(x):
+            return z_op + Cz @ (np.asarray(x, dtype=float) - x_op)
+
+    else:
+        raise ControllerFileError(f"{path}: recipe.output_map must be 'exact' or 'linear', "
+                                  f"got {kind!r}")
+    dynamics = None
+    if recipe.get("exact_dynamics"):
+        if "Hw" not in mats:
+            raise ControllerFileError(f"{path}: exact_dynamics without the matrix Hw")
+        try:
+            dynamics = DynamicsCorrection(plant, doc["commands"])
+        except ValueError as exc:
+            raise ControllerFileError(f"{path}: {exc}") from None
     return ExactOutputController(
         mats, output_map, doc["x_op"], doc["z_op"], doc["y_op"], doc["u_op"], doc["Ts"],
         doc["measured"], doc["commands"], doc["regulated"], doc["state_names"],
-        doc["delay"], doc["recipe"])
+        doc["delay"], recipe, dynamics=dynamics, output_kind=kind)
 
 
 def controller_from_dict(doc, *, plant: LinearModel | None = None, source="controller"):

@@ -1,0 +1,439 @@
+"""The compensator with the model's exact kinematics and dynamics in the loop.
+
+A :class:`~crane_lti.controllers.compensator.Compensator` is linear: its estimator and
+its gain come from the linearization. Two nonlinear parts of the crane matter for the
+load point P when the boat moves by metres:
+
+* **Exact output.** The regulated output inside the feedback is the exact ``z(q_hat)``
+  of the model's kinematics (the load point ``P(q_hat)``), not ``C_z x_hat``.
+* **Exact dynamics.** The model's equations ``M(q) qdd + H(q, qd) = S(q) u`` differ
+  from the linear ``M0 dqdd + D dqd + K dq = S0 du`` by terms of second order in the
+  motion (centrifugal and Coriolis terms, the gravity and cable moments of the swinging
+  arm, the lever arms of the hull forces). At the estimate ``x_hat``, with the linear
+  design's command ``u_lin`` and the estimated wave forces, the difference is written
+  as an *equivalent input* ``d`` on the wave forces and the commands: the linear model
+  driven by ``du + d`` has the model's accelerations,
+
+  ``M0^-1 (S0 (du + d) - D dqd - K dq) = qdd(q, qd, u)``,
+
+  and the command cancels its part on the actuated directions: ``u = u_lin - d_u``.
+  The estimator is then driven by the linear-equivalent command ``u_applied + d_u``
+  (so it still sees saturation). ``d`` is of second order in the deviations, so the
+  linearized loop (its eigenvalues, margins and the H2 prediction) is that of the
+  linear design.
+
+:func:`exact_output_controller` builds the controller from a compensator;
+:class:`DynamicsCorrection` is the equivalent-input map.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..linearize import LinearModel
+from ..validation import as_array, as_float
+from .compensator import Compensator
+from .protocol import LoopContext, check_context
+
+__all__ = ["DynamicsCorrection", "ExactOutputController", "exact_output_controller",
+           "wave_force_map"]
+
+#: What the output map of an :class:`ExactOutputController` is.
+OUTPUT_KINDS: tuple[str, ...] = ("exact", "linear", "custom")
+#: The wave-force inputs of the crane models.
+WAVE_INPUTS: tuple[str, str] = ("Fw1", "Fw2")
+
+
+def _complement_transform(Cz: np.ndarray, n: int) -> tuple[np.ndarray, list[int]]:
+    """T = [Cz; unit rows] invertible, the unit rows chosen greedily among the states."""
+    rows, chosen = list(Cz), []
+    for i in range(n):
+        e = np.zeros(n)
+        e[i] = 1.0
+        trial = np.array(rows + [e])
+        if np.linalg.matrix_rank(trial, tol=1e-9 * np.linalg.norm(trial)) == len(rows) + 1:
+            rows.append(e)
+            chosen.append(i)
+        if len(rows) == n:
+            break
+    T = np.array(rows)
+    if T.shape != (n, n):
+        raise ValueError("the regulated outputs are not independent functions of the state")
+    return T, chosen
+
+
+class DynamicsCorrection:
+    """The model's nonlinear dynamics as an equivalent input of its linearization.
+
+    For a state ``x = (q, qd)`` and total inputs ``u`` (``Fw1, Fw2, M, F``), the
+    equivalent input ``d`` on the columns ``WAVE_INPUTS + commands`` solves
+
+    ``S0[:, cols] d = M0 qdd(q, qd, u) + D dqd + K dq - S0 du``
+
+    (``qdd`` the model's accelerations, ``dq = q - q0`` etc. the deviations of the
+    linearization ``lin``): the linear model driven by ``du + d`` has the model's
+    accelerations at x. ``d`` vanishes at the operating point with its first
+    derivatives (it is of second order in the deviations).
+
+    Parameters
+    ----------
+    lin : LinearModel
+        The linearization; ``lin.model`` gives the accelerations.
+    commands : sequence of str
+        The controller's commands (columns of the correction besides the wave forces).
+
+    Raises
+    ------
+    TypeError
+        If ``lin`` is not a :class:`~crane_lti.linearize.LinearModel`.
+    ValueError
+        If the wave forces and the commands do not span the coordinates one to one
+        (``S0[:, cols]`` not square or singular).
+    """
+
+    def __init__(self, lin: LinearModel, commands) -> None:
+        if not isinstance(lin, LinearModel):
+            raise TypeError(f"lin must be a LinearModel, got {type(lin).__name__}")
+        commands = tuple(commands)
+        unknown = [c for c in WAVE_INPUTS + commands if c not in lin.inputs]
+        if unknown:
+            raise ValueError(f"inputs {unknown} are not inputs of the model {lin.inputs}")
+        self.lin = lin
+        self.commands = commands
+        self.columns = [lin.inputs.index(c) for c in WAVE_INPUTS + commands]
+        S0 = np.asarray(lin.S, dtype=float)[:, self.columns]
+        if S0.shape[0] != S0.shape[1]:
+            raise ValueError(
+                f"exact dynamics need as many wave forces and commands as coordinates: "
+                f"{lin.n} coordinates {lin.coords}, inputs {WAVE_INPUTS + commands}")
+        cond = np.linalg.cond(S0)
+        if not np.isfinite(cond) or cond > 1e12:
+            raise ValueError(f"the inputs {WAVE_INPUTS + commands} do not reach every "
+                             f"coordinate independently (cond(S0) = {cond:.3g})")
+        self._S0c = S0
+        self._n = lin.n
+        self._command_rows = slice(len(WAVE_INPUTS), len(self.columns))
+
+    def __call__(self, x, u) -> np.ndarray:
+        """Equivalent input ``d`` on ``WAVE_INPUTS + commands`` at state x, inputs u.
+
+        Parameters
+        ----------
+        x : array_like, shape (2n,)
+            State (totals).
+        u : array_like, shape (4,)
+            Inputs ``Fw1, Fw2, M, F`` (totals).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``d`` in the units of the inputs [N, N m].
+        """
+        lin, n = self.lin, self._n
+        x = as_array(x, "x", 2 * n)
+        u = as_array(u, "u", len(lin.inputs))
+        q, qd = x[:n], x[n:]
+        qdd = lin.model.accelerations(q, qd, u)
+        r = (lin.M @ qdd + lin.D @ (qd - lin.qd0) + lin.K @ (q - lin.q0)
+             - lin.S @ (u - lin.u0))
+        return np.linalg.solve(self._S0c, r)
+
+    def command_part(self, d: np.ndarray) -> np.ndarray:
+        """The part of ``d`` on the commands (what the controller cancels).
+
+        Parameters
+        ----------
+        d : numpy.ndarray
+            From :meth:`__call__`.
+        """
+        return d[self._command_rows]
+
+
+class ExactOutputController:
+    """The compensator's estimator with the exact regulated output (and dynamics).
+
+    The estimator is that of the :class:`~crane_lti.controllers.compensator.Compensator`.
+    The plant-state part of the feedback ``F x_hat`` is written in coordinates
+    ``[z; N x]`` (``z = C_z x``, ``N`` unit rows completing an invertible transform
+    ``T``), and the linear ``z = C_z x_hat`` is replaced by
+    ``output_map(x_op + x_hat) - z_op``: with the crane's model the exact load point
+    ``P(q_hat)`` of its kinematics. With a linear ``output_map`` it equals the linear
+    controller. With ``dynamics`` (a :class:`DynamicsCorrection`) the command is
+    ``u_lin - d_u`` and the estimator is driven by ``u_applied + d_u`` (see the module
+    docstring). Build it with :func:`exact_output_controller`.
+
+    Parameters
+    ----------
+    matrices : dict
+        ``A, B, C, L, Lu`` (estimator: model, command columns, measurement matrix,
+        filter gain, gain of the fed-back estimate), ``F`` (gain on the augmented
+        estimate), ``Cz`` (regulated outputs on the plant states); with ``dynamics``
+        also ``Hw`` (the wave forces' deviations from the augmented estimate, (2, n_aug)).
+    output_map : callable
+        ``output_map(x_total) -> z_total`` for the plant state (totals), e.g.
+        ``lambda x: model.outputs(x, ("xP", "yP"))``.
+    x_op, z_op, y_op, u_op : array_like
+        Operating plant state, regulated outputs, measurements and commands (totals).
+    Ts : float
+        Sample period [s].
+    measured, commands, regulated, state_names : sequence of str
+        Names.
+    delay : int
+        Computation delay of the design model (0 or 1).
+    recipe : dict
+        Design recipe (``"output_map"``, ``"exact_output"`` and ``"exact_dynamics"`` are
+        added).
+    dynamics : DynamicsCorrection, optional
+        Cancel the model's nonlinear dynamics on the commands (default: no).
+    output_kind : {"exact", "linear", "custom"}, optional
+        What ``output_map`` is (recorded in the recipe; a controller file rebuilds
+        "exact" and "linear" maps and refuses "custom").
+
+    Attributes
+    ----------
+    matrices : dict
+        The arrays above (written by :func:`~crane_lti.controllers.save_controller`).
+    dynamics : DynamicsCorrection or None
+        The correction.
+    """
+
+    def __init__(self, matrices, output_map, x_op, z_op, y_op, u_op, Ts, measured, commands,
+                 regulated, state_names, delay, recipe, dynamics=None,
+                 output_kind: str = "exact") -> None:
+        if not callable(output_map):
+            raise TypeError("output_map must be callable: x_total -> z_total")
+        need = ("A", "B", "C", "L", "Lu", "F", "Cz") + (("Hw",) if dynamics is not None
+                                                         else ())
+        missing = [k for k in need if k not in matrices]
+        if missing:
+            raise ValueError(f"matrices is missing {missing}")
+        if dynamics is not None and not isinstance(dynamics, DynamicsCorrection):
+            raise TypeError(f"dynamics must be a DynamicsCorrection or None, got "
+                            f"{type(dynamics).__name__}")
+        self.matrices = {k: np.asarray(matrices[k], dtype=float) for k in need}
+        m = self.matrices
+        self.output_map = output_map
+        self.Ts = as_float(Ts, "Ts", low=0.0, low_open=True)
+        self.measured, self.commands = tuple(measured), tuple(commands)
+        self.regulated, self.state_names = tuple(regulated), tuple(state_names)
+        self.dynamics = dynamics
+        if output_kind not in OUTPUT_KINDS:
+            raise ValueError(f"output_kind must be one of {', '.join(OUTPUT_KINDS)}, got "
+                             f"{output_kind!r}")
+        self.recipe = dict(recipe, output_map=output_kind, exact_output=output_kind == "exact",
+                           exact_dynamics=dynamics is not None)
+        self.x_op = np.asarray(x_op, dtype=float).reshape(-1)
+        self.z_op = np.asarray(z_op, dtype=float).reshape(-1)
+        self.y_op = np.asarray(y_op, dtype=float).reshape(-1)
+        self.u_op = np.asarray(u_op, dtype=float).reshape(-1)
+        self.delay = int(delay)
+        n = self.x_op.size
+        Cz = m["Cz"]
+        if Cz.shape != (self.z_op.size, n):
+            raise ValueError(f"Cz must have shape ({self.z_op.size}, {n}), got {Cz.shape}")
+        if dynamics is not None:
+            if tuple(dynamics.commands) != self.commands:
+                raise ValueError(f"dynamics corrects {dynamics.commands}, the controller "
+                                 f"commands {self.commands}")
+            if m["Hw"].shape != (len(WAVE_INPUTS), m["A"].shape[0]):
+                raise ValueError(f"Hw must have shape ({len(WAVE_INPUTS)}, "
+                                 f"{m['A'].shape[0]}), got {m['Hw'].shape}")
+            lin = dynamics.lin
+            if lin.x0().size != n or not np.allclose(lin.x0(), self.x_op, rtol=1e-9,
+                                                     atol=1e-12):
+                raise ValueError("dynamics is linearized at another operating state than "
+                                 "x_op")
+            self._u_full = np.asarray(lin.u0, dtype=float).copy()
+            self._wcols = [lin.inputs.index(c) for c in WAVE_INPUTS]
+            self._ucols = [lin.inputs.index(c) for c in self.commands]
+        T, _ = _complement_transform(Cz, n)
+        self._n, self._p = n, Cz.shape[0]
+        self._T = T
+        self._Knew = m["F"][:, :n] @ np.linalg.inv(T)
+        self._Frest = m["F"].copy()
+        self._Frest[:, :n] = 0.0
+        self._s = np.zeros(m["A"].shape[0])
+        self._d = np.zeros(len(self.commands))
+
+    def reset(self, context: LoopContext | None = None) -> None:
+        """Zero the estimator state; check the loop's names and sample period.
+
+        Parameters
+        ----------
+        context : LoopContext, optional
+            The run.
+        """
+        self._s = np.zeros(self.matrices["A"].shape[0])
+        self._d = np.zeros(len(self.commands))
+        if context is None:
+            return
+        check_context(self, context)
+
+    def command_deviation(self, xh: np.ndarray) -> np.ndarray:
+        """``du = -F x_hat`` with the exact regulated output (the linear design's command).
+
+        Parameters
+        ----------
+        xh : numpy.ndarray
+            Augmented estimate (deviations; the plant states first).
+        """
+        n, p = self._n, self._p
+        x = xh[:n]
+        z = np.asarray(self.output_map(self.x_op + x), dtype=float) - self.z_op
+        coords = self._T @ x
+        coords[:p] = z
+        return -self._Knew @ coords - self._Frest @ xh
+
+    def correction(self, xh: np.ndarray, du: np.ndarray) -> np.ndarray:
+        """The commands' part ``d_u`` of the dynamics correction (zero without dynamics).
+
+        Parameters
+        ----------
+        xh : numpy.ndarray
+            Augmented estimate (deviations).
+        du : numpy.ndarray
+            The linear design's command deviation.
+        """
+        if self.dynamics is None:
+            return np.zeros(len(self.commands))
+        u = self._u_full.copy()
+        u[self._wcols] += self.matrices["Hw"] @ xh
+        u[self._ucols] = self.u_op + du
+        return self.dynamics.command_part(self.dynamics(self.x_op + xh[:self._n], u))
+
+    def update(self, k: int, y: np.ndarray, u_applied: np.ndarray) -> np.ndarray:
+        """One sample (see :class:`~crane_lti.controllers.protocol.DiscreteController`).
+
+        Parameters
+        ----------
+        k : int
+            Sample index (unused).
+        y : numpy.ndarray
+            Measured totals.
+        u_applied : numpy.ndarray
+            Command applied over the previous sample (totals).
+
+        Returns
+        -------
+        numpy.ndarray
+            Command totals.
+        """
+        m = self.matrices
+        dy = np.asarray(y, dtype=float) - self.y_op
+        # the linear-equivalent command of the last sample: applied plus its correction
+        du_prev = np.asarray(u_applied, dtype=float) - self.u_op + self._d
+        xp = self._s + (m["B"] @ du_prev if self.delay == 0 else 0.0)
+        innov = dy - m["C"] @ xp
+        xh = xp + m["Lu"] @ innov
+        du = self.command_deviation(xh)
+        self._d = self.correction(xh, du)
+        self._s = m["A"] @ (xp + m["L"] @ innov) + (m["B"] @ du if self.delay else 0.0)
+        return self.u_op + du - self._d
+
+    @property
+    def state(self) -> np.ndarray:
+        """Estimator state (as in the linear controller)."""
+        return self._s.copy()
+
+
+def wave_force_map(compensator: Compensator) -> np.ndarray:
+    """``Hw``: the wave-force deviations ``(Fw1, Fw2)`` from the augmented estimate.
+
+    Parameters
+    ----------
+    compensator : Compensator
+        The design (its exosystem's signals ``Fw1``, ``Fw2``; zero rows without them).
+
+    Returns
+    -------
+    numpy.ndarray, shape (2, n_aug)
+    """
+    c = compensator
+    Hw = np.zeros((len(WAVE_INPUTS), c.model.n))
+    ex = c.exosystem
+    for j, sig in enumerate(ex.signals):
+        if sig in WAVE_INPUTS:
+            Hw[WAVE_INPUTS.index(sig), c.exo_index] += ex.H[j]
+    return Hw
+
+
+def exact_output_controller(compensator: Compensator, output_map=None, x_op=None, *,
+                            dynamics: bool = False) -> ExactOutputController:
+    """The compensator with the regulated outputs of the model's exact kinematics.
+
+    Parameters
+    ----------
+    compensator : Compensator
+        From :func:`~crane_lti.controllers.design_compensator`.
+    output_map : callable or "linear", optional
+        ``x_total -> z_total``. Default: the model's ``outputs(x, regulated)``, i.e. the
+        kinematics of :mod:`crane_lti.geometry` (needs a design on a LinearModel);
+        ``"linear"``: the linear ``z_op + C_z (x - x_op)`` (with ``dynamics=True``: the
+        dynamics correction alone).
+    x_op : array_like, optional
+        Operating plant state (default the linearization's).
+    dynamics : bool, optional
+        Also cancel the model's nonlinear dynamics on the commands
+        (:class:`DynamicsCorrection`; needs a design on a LinearModel). With a
+        computation delay in the design the correction computed at ``t_k`` goes out
+        with that sample's command, one sample later.
+
+    Returns
+    -------
+    ExactOutputController
+
+    Raises
+    ------
+    TypeError
+        If ``compensator`` is not a Compensator, or the default output map or
+        ``dynamics`` is asked of a design on a ``StateSpace``.
+    """
+    if not isinstance(compensator, Compensator):
+        raise TypeError("compensator must be a Compensator (from design_compensator)")
+    if not isinstance(dynamics, bool | np.bool_):
+        raise TypeError(f"dynamics must be True or False, got {dynamics!r}")
+    c = compensator
+    src = c.source
+    names = list(c.regulated)
+    n = c.plant.plant.n
+    if x_op is None:
+        x_op = src.x0() if isinstance(src, LinearModel) else np.zeros(n)
+    kind = "custom"
+    if isinstance(output_map, str):
+        if output_map != "linear":
+            raise ValueError(f"output_map must be a callable, 'linear' or None, got "
+                             f"{output_map!r}")
+        kind = "linear"
+        Cz_lin = c.model.C(c.regulated)[:, :n]
+        x_lin = np.asarray(x_op, dtype=float).reshape(-1)
+        z_lin = c.z_op
+
+        def output_map(x):
+            return z_lin + Cz_lin @ (np.asarray(x, dtype=float) - x_lin)
+
+    elif output_map is None:
+        kind = "exact"
+        if not isinstance(src, LinearModel):
+            raise TypeError("exact outputs need a Compensator designed on a LinearModel "
+                            "(or an explicit output_map)")
+        model = src.model
+
+        def output_map(x):
+            return model.outputs(x, names)
+
+    if dynamics and not isinstance(src, LinearModel):
+        raise TypeError("dynamics=True needs a Compensator designed on a LinearModel (its "
+                        "model gives the nonlinear accelerations)")
+    e = c.estimator_matrices()
+    # the plant states come first in the augmented model (plant_index starts 0..n-1)
+    if not np.array_equal(c.plant_index[:n], np.arange(n)):
+        raise ValueError("unexpected state order of the design model")
+    mats = {**e, "F": c.F, "Cz": c.model.C(c.regulated)[:, :n]}
+    corr = None
+    if dynamics:
+        mats["Hw"] = wave_force_map(c)
+        corr = DynamicsCorrection(src, c.inputs)
+    return ExactOutputController(mats, output_map, x_op, c.z_op, c.y_op, c.u_op, c.Ts,
+                                 c.measured, c.inputs, c.regulated,
+                                 c.controller.state_names, c.model.delay, c.controller.recipe,
+                                 dynamics=corr, output_kind=kind)

@@ -1,0 +1,75 @@
+"""Where the load-point residual in an irregular sea comes from, and what cancels it.
+
+The JONSWAP compensator of the headline (order-4 shaping filter, tolerance 0.01 m, the
+exact load point ``P(q_hat)`` in the feedback) is run on the 9-coordinate crane with
+and without the dynamics correction (``exact_dynamics``), with and without sensor
+noise, for several significant wave heights. Without noise the residual of the
+exact-output design grows as Hs^2 (second-order dynamics, not the linear loop); the
+correction removes most of it, and with noise the loop is then noise-limited.
+
+    python examples/exact_dynamics_study.py                  # Hs 0.5 1 2, 600 s
+    python examples/exact_dynamics_study.py --hs 2 --duration 120
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from crane_lti.closedloop.runner import RunSpec, run_closed_loop
+from crane_lti.closedloop.scenario_file import parse_scenario
+from crane_lti.compensation import POSE, SEA, TS, jonswap_design
+
+
+def scenario(Hs: float, duration: float, dynamics: bool, noise: bool = True):
+    """The headline JONSWAP case at significant wave height ``Hs`` [m].
+
+    Without ``noise`` the sensors are exact; the design keeps the headline noise (a
+    sensor without noise falls back to it in the recipe).
+    """
+    sea = {**SEA, "Hs": float(Hs)}
+    par = {**jonswap_design(dynamics=dynamics), "Hs": float(Hs)}
+    sensors = {} if noise else {"sensors": {"sigma": 0.0}}
+    return parse_scenario({**sensors,
+        "name": "exact_dynamics_study", "duration": float(duration),
+        "window": [duration / 2, duration], "plant": {"model": "dependent"},
+        "operating_point": dict(POSE),
+        "controller": {"recipe": "compensator", "Ts": TS, "parameters": par},
+        "waves": {"kind": "jonswap", **sea}, "actuators": {"limits": [2e8, 3e7]},
+    })
+
+
+def study(hs=(0.5, 1.0, 2.0), duration: float = 600.0, seed: int = 1) -> list[dict]:
+    """Rows ``{Hs, noise, dynamics, rms_open, rms_closed, attenuation_db}`` [m, dB]."""
+    rows = []
+    for Hs in hs:
+        for noise in (False, True):
+            for dynamics in (False, True):
+                r = run_closed_loop(RunSpec(scenario(Hs, duration, dynamics, noise)), seed)
+                rows.append({"Hs": Hs, "noise": noise, "dynamics": dynamics,
+                             "rms_open": r["rms_open"], "rms_closed": r["rms_ref"],
+                             "attenuation_db": r["attenuation_db"]})
+    return rows
+
+
+def main(argv=None) -> list[dict]:
+    """Run the study and print its table; returns the rows."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hs", type=float, nargs="+", default=[0.5, 1.0, 2.0],
+                    help="significant wave heights [m]")
+    ap.add_argument("--duration", type=float, default=600.0,
+                    help="run length [s]; metrics over its second half")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the sea and the noise")
+    args = ap.parse_args(argv)
+    rows = study(tuple(args.hs), args.duration, args.seed)
+    print("| Hs [m] | sensor noise | exact dynamics | RMS open [m] | RMS closed [mm] | "
+          "attenuation [dB] |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['Hs']:g} | {'yes' if r['noise'] else 'no'} | "
+              f"{'yes' if r['dynamics'] else 'no'} | {r['rms_open']:.3f} | "
+              f"{1e3 * r['rms_closed']:.2f} | {r['attenuation_db']:.1f} |")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,199 @@
+"""The exact-dynamics correction: its defining identity, order, files, recipes and effect."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import crane_lti as cl
+from crane_lti.closedloop.runner import RunSpec, design_controller, run_closed_loop
+from crane_lti.closedloop.scenario_file import parse_scenario
+from crane_lti.controllers import LoopContext
+from crane_lti.controllers.compensator import design_compensator
+from crane_lti.controllers.disturbance import bias, combine, harmonics
+from crane_lti.controllers.exact import (
+    DynamicsCorrection,
+    ExactOutputController,
+    exact_output_controller,
+    wave_force_map,
+)
+from crane_lti.controllers.files import controller_from_dict, controller_to_dict
+from crane_lti.errors import ScenarioError
+
+
+@pytest.fixture(scope="module")
+def lin(lin_wave_trim):
+    return lin_wave_trim
+
+
+@pytest.fixture(scope="module")
+def comp(lin):
+    exo = combine(bias(("Fw1", "Fw2"), drift=1e5), harmonics(("Fw1", "Fw2"), (0.2,), drift=1e5),
+                  bias(("M", "F"), drift=(1e5, 1e4)))
+    return design_compensator(lin, exo)
+
+
+def _state(lin, scale, rng):
+    """A state and inputs away from the operating point by ``scale`` (metres, radians)."""
+    dx = rng.standard_normal(2 * lin.n) * scale * np.array([1, 0.05, 0.05, 1] * 2)
+    du = rng.standard_normal(4) * scale * np.array([1e7, 1e7, 5e7, 1e7])
+    return lin.x0() + dx, lin.u0 + du
+
+
+def test_linear_model_driven_by_du_plus_d_has_the_models_accelerations(lin):
+    corr = DynamicsCorrection(lin, ("M", "F"))
+    rng = np.random.default_rng(1)
+    for scale in (0.1, 1.0, 3.0):
+        x, u = _state(lin, scale, rng)
+        d = corr(x, u)
+        n = lin.n
+        q, qd = x[:n], x[n:]
+        du = u - lin.u0
+        du[corr.columns] += d
+        qdd_lin = np.linalg.solve(lin.M, lin.S @ du - lin.D @ (qd - lin.qd0)
+                                  - lin.K @ (q - lin.q0))
+        qdd = lin.model.accelerations(q, qd, u)
+        np.testing.assert_allclose(qdd_lin, qdd, rtol=1e-9, atol=1e-9 * np.abs(qdd).max())
+        np.testing.assert_array_equal(corr.command_part(d), d[2:])
+
+
+def test_correction_is_of_second_order_and_zero_at_the_operating_point(lin):
+    corr = DynamicsCorrection(lin, ("M", "F"))
+    d0 = corr(lin.x0(), lin.u0)
+    assert np.abs(d0).max() < 1e-6 * np.abs(lin.u0).max()
+    rng = np.random.default_rng(2)
+    dx = rng.standard_normal(2 * lin.n) * np.array([1, 0.05, 0.05, 1] * 2)
+    du = np.array([1e7, -1e7, 3e7, 5e6])
+    eps = 1e-2
+    d1 = corr(lin.x0() + eps * dx, lin.u0 + eps * du)
+    d2 = corr(lin.x0() + 2 * eps * dx, lin.u0 + 2 * eps * du)
+    ratio = np.linalg.norm(d2) / np.linalg.norm(d1)
+    assert ratio == pytest.approx(4.0, rel=0.05)  # quadratic, no linear part
+
+
+def test_correction_of_a_linear_model_is_zero(lin):
+    own = dataclasses.replace(lin, model=lin.plant())  # the linear model as the "model"
+    corr = DynamicsCorrection(own, ("M", "F"))
+    x, u = _state(lin, 2.0, np.random.default_rng(3))
+    assert np.abs(corr(x, u)).max() < 1e-6 * np.abs(u).max()
+
+
+def test_locked_model_has_one_command():
+    model = cl.CraneModel(lock_s=22.0)
+    lin = cl.linearize(model, cl.trim(model, fixed={"th2": 0.3}, u=[5e7, 5e7, 0, 0]))
+    corr = DynamicsCorrection(lin, ("M",))
+    x, u = lin.x0().copy(), lin.u0
+    x[1] += 0.02
+    x[2] += 0.05
+    d = corr(x, u)
+    assert d.shape == (3,) and np.abs(d).max() > 0
+    with pytest.raises(ValueError, match="as many wave forces and commands as coordinates"):
+        DynamicsCorrection(lin, ("M", "F"))
+
+
+def test_bad_input(lin, comp):
+    with pytest.raises(ValueError, match="as many wave forces and commands as coordinates"):
+        DynamicsCorrection(lin, ("M",))
+    with pytest.raises(ValueError, match="not inputs of the model"):
+        DynamicsCorrection(lin, ("M", "torque"))
+    with pytest.raises(TypeError, match="LinearModel"):
+        DynamicsCorrection(lin.ss(), ("M", "F"))
+    with pytest.raises(TypeError, match="dynamics must be True or False"):
+        exact_output_controller(comp, dynamics="yes")
+    with pytest.raises(ValueError, match="output_map must be a callable, 'linear' or None"):
+        exact_output_controller(comp, "exact")
+    ss_comp = design_compensator(lin.ss(outputs=list(lin.states) + ["xP", "yP"]),
+                                 comp.exosystem)
+    with pytest.raises(TypeError, match="dynamics=True needs a Compensator designed on a "
+                       "LinearModel"):
+        exact_output_controller(ss_comp, lambda x: np.zeros(2), np.zeros(8), dynamics=True)
+
+
+def _drive(ctrl, n=40, seed=0, clip=None):
+    rng = np.random.default_rng(seed)
+    ctrl.reset(LoopContext(Ts=0.1, t0=0.0, measured=ctrl.measured, commands=ctrl.commands,
+                           u_initial=np.asarray(ctrl.u_op)))
+    u = np.asarray(ctrl.u_op, dtype=float)
+    out = []
+    for k in range(n):
+        y = ctrl.y_op + rng.standard_normal(4) * [0.5, 0.02, 0.02, 0.5]
+        u = ctrl.update(k, y, u)
+        if clip is not None:
+            u = np.clip(u, -clip, clip)
+        out.append(u)
+    return np.array(out)
+
+
+def test_controller_cancels_the_command_part(comp, lin):
+    plain = exact_output_controller(comp)
+    dyn = exact_output_controller(comp, dynamics=True)
+    assert dyn.recipe["exact_dynamics"] is True and plain.recipe["exact_dynamics"] is False
+    assert dyn.recipe["output_map"] == "exact"
+    xh = np.zeros(comp.model.n)
+    xh[1], xh[2], xh[6] = 0.02, 0.05, 0.01  # th1, th2, th2_dot
+    du = dyn.command_deviation(xh)
+    np.testing.assert_array_equal(du, plain.command_deviation(xh))
+    u = lin.u0.copy()
+    u[:2] += wave_force_map(comp) @ xh
+    u[2:] = comp.u_op + du
+    ref = DynamicsCorrection(lin, ("M", "F"))(lin.x0() + xh[:8], u)[2:]
+    np.testing.assert_allclose(dyn.correction(xh, du), ref, rtol=1e-12)
+    assert np.abs(ref).max() > 1e3  # the correction is not negligible at this pose
+    # driven by the same measurements, the commands differ by the corrections
+    a, b = _drive(plain), _drive(dyn)
+    assert np.abs(a - b).max() > 1e3
+
+
+def test_dynamics_on_the_linear_model_equals_the_controller_without(comp, lin):
+    own = dataclasses.replace(lin, model=lin.plant())
+    c2 = dataclasses.replace(comp, source=own)
+    a = _drive(exact_output_controller(c2, "linear"), clip=None)
+    b = _drive(exact_output_controller(c2, "linear", dynamics=True), clip=None)
+    np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-6 * np.abs(a).max())
+    np.testing.assert_allclose(_drive(comp.controller), a, rtol=1e-9,
+                               atol=1e-6 * np.abs(a).max())
+
+
+@pytest.mark.parametrize("output", [None, "linear"])
+def test_file_round_trip(comp, lin, output):
+    ctrl = exact_output_controller(comp, output, dynamics=True)
+    doc = controller_to_dict(ctrl, plant=lin)
+    assert doc["recipe"]["exact_dynamics"] is True and "Hw" in doc["matrices"]
+    back = controller_from_dict(doc, plant=lin)
+    assert isinstance(back, ExactOutputController) and back.dynamics is not None
+    assert back.recipe["output_map"] == ("exact" if output is None else "linear")
+    np.testing.assert_array_equal(_drive(back), _drive(ctrl))
+
+
+def test_custom_output_map_is_not_written(comp, lin):
+    ctrl = exact_output_controller(comp, lambda x: comp.z_op, dynamics=True)
+    assert ctrl.recipe["output_map"] == "custom"
+    with pytest.raises(ValueError, match="custom output_map"):
+        controller_to_dict(ctrl, plant=lin)
+
+
+def _scenario(dynamics: bool, duration: float = 60.0):
+    return parse_scenario({
+        "name": "exact dynamics", "duration": duration, "window": [duration / 2, duration],
+        "plant": {"model": "reduced"}, "operating_point": {"th2": 0.3, "s": 22.0},
+        "controller": {"recipe": "compensator", "Ts": 0.1, "parameters": {
+            "wave_model": "jonswap", "jonswap_order": 4, "exact_output": True,
+            "exact_dynamics": dynamics}},
+        "waves": {"kind": "jonswap", "Hs": 2.0, "Tp": 10.0, "gamma": 3.3},
+        "sensors": {"sigma": 0.0},
+        "actuators": {"limits": [2e8, 3e7]},
+    })
+
+
+def test_recipe_flag_and_the_residual_of_the_nonlinear_crane():
+    with pytest.raises(ScenarioError, match="controller.parameters.exact_dynamics"):
+        design_controller(parse_scenario({"controller": {"recipe": "compensator",
+                                                         "parameters": {"exact_dynamics": "yes"}}}))
+    on, off = _scenario(True), _scenario(False)
+    ctrl, _ = design_controller(on)
+    assert isinstance(ctrl, ExactOutputController) and ctrl.dynamics is not None
+    r_on = run_closed_loop(RunSpec(on), 7)
+    r_off = run_closed_loop(RunSpec(off), 7)
+    assert r_on["rms_open"] == r_off["rms_open"] > 0.3  # the same sea, metres of motion
+    # without noise the residual is the nonlinear dynamics: the correction removes most
+    assert r_on["rms_ref"] < 0.35 * r_off["rms_ref"]
