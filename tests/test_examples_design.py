@@ -22,3 +22,13 @@ def test_design_lqg_writes_a_loadable_controller(tmp_path):
     assert ctrl.measured == ("y1", "th1", "th2", "s") and ctrl.Ts == 0.1
     assert out["attenuation_db"] > 55.0
     assert out["rms_closed"] == pytest.approx(out["predicted_noise"]["norm"], rel=0.15)
+
+
+def test_exact_dynamics_study_runs_and_the_correction_helps(capsys):
+    ns = runpy.run_path(str(EXAMPLES / "exact_dynamics_study.py"))
+    rows = ns["main"](["--hs", "2", "--duration", "60", "--seed", "3", "--tolerances"])
+    assert len(rows) == 4 and "| Hs [m] |" in capsys.readouterr().out
+    by = {(r["noise"], r["dynamics"]): r for r in rows}
+    assert len({r["rms_open"] for r in rows}) == 1  # the same sea in every run
+    assert by[(False, True)]["rms_closed"] < 0.5 * by[(False, False)]["rms_closed"]
+    assert by[(True, True)]["rms_closed"] < by[(True, False)]["rms_closed"]
