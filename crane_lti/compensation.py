@@ -44,16 +44,16 @@ from .closedloop.montecarlo import run_monte_carlo, spawn_seeds
 from .closedloop.recipes import build_controller, compensator_for
 from .closedloop.runner import (
     RunSpec,
-    _context,
-    _design_lin,
+    design_context,
     design_controller,
+    design_linearization,
     operating_point,
     run_closed_loop,
     with_duration,
 )
 from .closedloop.scenario_file import Scenario, parse_scenario
 from .controllers.analysis import feedback_loop
-from .controllers.compensator import Compensator, _linear_controller, predicted_rms
+from .controllers.compensator import Compensator, linear_controller, predicted_rms
 from .controllers.files import controller_to_dict
 from .controllers.protocol import LinearController
 from .equilibria import trim
@@ -279,13 +279,13 @@ class _Design:
 def _design(scenario: Scenario) -> _Design:
     ctrl, lin = design_controller(scenario)
     c = scenario.controller
-    ctx = _context(scenario, lin)
+    ctx = design_context(scenario, lin)
     comp = compensator_for(ctx, {k: v for k, v in c.parameters.items()
                                  if k not in ("horizon", "on_failure")})
     if c.recipe == "mpc":
         # the MPC's unconstrained first move with the compensator's estimator
         K = ctrl.unconstrained_gain()
-        linear = _linear_controller(replace(comp, F=K), {"name": "mpc_unconstrained"})
+        linear = linear_controller(replace(comp, F=K), {"name": "mpc_unconstrained"})
     else:
         linear = comp.controller
     return _Design(ctrl, comp, linear, controller_to_dict(ctrl, plant=lin), lin)
@@ -296,8 +296,8 @@ def _clipped_design(scenario: Scenario) -> _Design:
     c = scenario.controller
     par = {k: v for k, v in c.parameters.items() if k not in ("horizon", "on_failure")}
     par["exact_output"] = False
-    lin = _design_lin(scenario)
-    ctx = _context(scenario, lin)
+    lin = design_linearization(scenario)
+    ctx = design_context(scenario, lin)
     ctrl = build_controller("compensator", ctx, par)
     comp = compensator_for(ctx, par)
     return _Design(ctrl, comp, comp.controller, controller_to_dict(ctrl, plant=lin), lin)

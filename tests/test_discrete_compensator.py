@@ -302,3 +302,16 @@ def test_shaping_filter_design_prediction_equals_the_full_lyapunov_solution(lin)
     red = predicted_rms(comp_nb)
     np.testing.assert_allclose(full, [red["xP"], red["yP"]], rtol=1e-6)
     assert pred["norm"] > red["norm"] > 0
+
+
+def test_linear_controller_is_the_designs_and_takes_another_gain(comp):
+    from crane_lti.controllers.compensator import linear_controller
+
+    same = linear_controller(comp)
+    for k in ("A", "By", "Bu", "C", "Dy", "Du"):
+        np.testing.assert_array_equal(getattr(same, k), getattr(comp.controller, k))
+    assert same.recipe == comp.controller.recipe
+    other = linear_controller(dataclasses.replace(comp, F=2.0 * comp.F), {"name": "double"})
+    np.testing.assert_array_equal(other.A, comp.controller.A)  # the same estimator
+    np.testing.assert_allclose(other.C, 2.0 * comp.controller.C, rtol=1e-12, atol=0)
+    assert other.recipe == {"name": "double"}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from crane_lti.closedloop.recipes import RECIPES, build_controller
-from crane_lti.closedloop.runner import _context, design_controller, operating_point
+from crane_lti.closedloop.runner import design_context, design_controller, operating_point
 from crane_lti.closedloop.scenario_file import parse_scenario
 from crane_lti.controllers import LoopContext
 from crane_lti.controllers.compensator import compensation_weights, design_compensator
@@ -165,12 +165,12 @@ def test_file_recipe_checks_Ts_and_sensors(tmp_path):
     path = save_controller(ctrl, tmp_path / "c.json", plant=lin)
     sc = scenario(controller={"Ts": 0.2}, parameters={"path": str(path)})
     with pytest.raises(ScenarioError, match="controller.Ts"):
-        build_controller("file", _context(sc, lin), {"path": str(path)})
+        build_controller("file", design_context(sc, lin), {"path": str(path)})
     ok = scenario(parameters={})
-    loaded = build_controller("file", _context(ok, lin), {"path": str(path)})
+    loaded = build_controller("file", design_context(ok, lin), {"path": str(path)})
     assert isinstance(loaded, LinearController)
     with pytest.raises(ScenarioError, match="controller.parameters.path.*no such file"):
-        build_controller("file", _context(ok, lin), {"path": str(tmp_path / "none.json")})
+        build_controller("file", design_context(ok, lin), {"path": str(tmp_path / "none.json")})
 
 
 @pytest.mark.parametrize(

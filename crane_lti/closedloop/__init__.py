@@ -13,7 +13,15 @@ from .montecarlo import (
     spawn_seeds,
 )
 from .recipes import RECIPES, DesignContext, build_controller
-from .runner import OperatingPoint, RunSpec, design_controller, operating_point, run_closed_loop
+from .runner import (
+    OperatingPoint,
+    RunSpec,
+    design_context,
+    design_controller,
+    design_linearization,
+    operating_point,
+    run_closed_loop,
+)
 from .scenario_file import (
     EXECUTORS,
     MODELS,
@@ -54,7 +62,9 @@ __all__ = [
     "build_controller",
     "compensation_sensors",
     "compute_metrics",
+    "design_context",
     "design_controller",
+    "design_linearization",
     "growth_ratio",
     "load_scenario",
     "open_executor",

@@ -45,7 +45,9 @@ from .scenario_file import Scenario
 __all__ = [
     "OperatingPoint",
     "RunSpec",
+    "design_context",
     "design_controller",
+    "design_linearization",
     "noise_seed",
     "operating_point",
     "run_closed_loop",
@@ -169,7 +171,22 @@ def operating_point(scenario: Scenario, params=None) -> OperatingPoint:
     return _trimmed(key)
 
 
-def _context(scenario: Scenario, lin: LinearModel) -> DesignContext:
+def design_context(scenario: Scenario, lin: LinearModel | None = None) -> DesignContext:
+    """What the scenario's recipe designs for: the :class:`DesignContext` of a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    lin : LinearModel, optional
+        The design linearization (default :func:`design_linearization` of the scenario).
+
+    Returns
+    -------
+    DesignContext
+    """
+    if lin is None:
+        lin = design_linearization(scenario)
     sens = scenario.sensors
     act = scenario.actuators.actuators
     c = scenario.controller
@@ -183,7 +200,22 @@ def _context(scenario: Scenario, lin: LinearModel) -> DesignContext:
     )
 
 
-def _design_lin(scenario: Scenario) -> LinearModel:
+def design_linearization(scenario: Scenario) -> LinearModel:
+    """The linearization a scenario's controller is designed on.
+
+    At the scenario's trimmed operating point, for the design parameters
+    (``controller.parameters.design_params`` over the plant's; the plant's own for a
+    controller file).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    LinearModel
+    """
     c = scenario.controller
     params = scenario.params if c.file is not None else design_params(c.parameters,
                                                                       scenario.params)
@@ -210,8 +242,8 @@ def design_controller(scenario: Scenario):
         For an unknown recipe or a bad parameter.
     """
     c = scenario.controller
-    lin = _design_lin(scenario)
-    ctx = _context(scenario, lin)
+    lin = design_linearization(scenario)
+    ctx = design_context(scenario, lin)
     if c.file is not None:
         return build_controller("file", ctx, {"path": str(c.file)}), lin
     return build_controller(c.recipe, ctx, c.parameters), lin
@@ -231,7 +263,7 @@ def _cached_design(key: str, scenario: Scenario) -> str:
 
 def _controller(spec: RunSpec):
     sc = spec.scenario
-    lin = _design_lin(sc)
+    lin = design_linearization(sc)
     if spec.controller is not None:
         doc = spec.controller
     else:

@@ -67,6 +67,7 @@ __all__ = [
     "closed_loop",
     "compensation_weights",
     "design_compensator",
+    "linear_controller",
     "linear_loop",
     "predicted_rms",
 ]
@@ -371,11 +372,30 @@ def design_compensator(
         "operating_point": {"q0": np.asarray(getattr(src, "q0", [])).tolist(),
                             "u0": np.asarray(plant.u0).tolist()},
     }
-    object.__setattr__(comp, "controller", _linear_controller(comp, recipe))
+    object.__setattr__(comp, "controller", linear_controller(comp, recipe))
     return comp
 
 
-def _linear_controller(comp: Compensator, recipe: dict) -> LinearController:
+def linear_controller(comp: Compensator, recipe: dict | None = None) -> LinearController:
+    """The :class:`LinearController` of a compensator: its estimator with its gain ``F``.
+
+    ``design_compensator`` returns it as ``comp.controller``; with another gain (e.g.
+    ``dataclasses.replace(comp, F=K)``, the unconstrained first move of an MPC) it is
+    the same estimator with that feedback.
+
+    Parameters
+    ----------
+    comp : Compensator
+        The design.
+    recipe : dict, optional
+        Recipe recorded on the controller (default ``comp.controller.recipe``).
+
+    Returns
+    -------
+    LinearController
+    """
+    if recipe is None:
+        recipe = dict(comp.controller.recipe)
     e = comp.estimator_matrices()
     A, B, C, L, Lu = e["A"], e["B"], e["C"], e["L"], e["Lu"]
     F = comp.F
