@@ -297,6 +297,13 @@ def control_markdown(control: Mapping, figs: Mapping[str, str] | None = None) ->
                    "n/a" if not v["rms_achieved"] else
                    fixed(v["rms_achieved"] / v["rms_predicted"], 2)]
                   for k, v in control["limit"].items()])
+    below = [k for k, v in control["limit"].items()
+             if v["rms_achieved"] is not None and v["rms_achieved"] < v["rms_predicted"]]
+    if below:
+        md += ["", f"- Achieved below predicted ({', '.join(below)}): in a sea the prediction "
+               "takes the design's own wave model (its shaping filter driven by white noise) "
+               "as the sea, broader than the record; what it predicts from the sensor noise "
+               "alone is the floor of such a loop."]
     md.append("")
     mp = control["mpc"]
     md.append("Saturation: MPC (horizon 20, OSQP, the compensator's wave estimator) and the "
