@@ -44,8 +44,11 @@ as in (1.83)), the rotational damper dt and the motor torque M between boat and 
 
 All per-state kernels are compiled with numba (``cache=True``); the integrator of
 :mod:`crane_lti.simulation` calls them directly (:func:`state_rhs` is the
-compiled right-hand-side interface). :class:`DependentModel` is the Python
-face: batches, names, consistent initial conditions, maps to and from
+compiled right-hand-side interface). :func:`reduced_accelerations` reads the
+same equations in reduced coordinates: the accelerations of ``(y1, th1, th2, s)``
+of the reduced model, compiled (the fast path of
+:class:`crane_lti.controllers.exact.DynamicsCorrection`). :class:`DependentModel` is
+the Python face: batches, names, consistent initial conditions, maps to and from
 ``(y1, th1, th2, s)``.
 """
 
@@ -631,6 +634,95 @@ def _reduced_jacobian(q, R):
 
 
 @njit(cache=True)
+def _from_reduced(q4, qd4, P, y):
+    """Consistent dependent state ``y = (q, qd)`` (18,) of a reduced state (4,), (4,).
+
+    The placement of :mod:`crane_lti.geometry` in the kernels' slots: CM1 = (0, y1);
+    CM2 such that the arm's A2 is on the boat's A; CM3 = CM2 + s e(th2); th3 = th2.
+    The rates are the time derivatives of these positions, so ``h = 0`` and
+    ``W^T qd = 0`` to rounding. :meth:`DependentModel.from_reduced` is the batched
+    Python reference.
+    """
+    for i in range(18):
+        y[i] = 0.0
+    y[1] = q4[0]
+    y[2] = q4[1]
+    y[5] = q4[2]
+    y[8] = q4[2]
+    s, sd = q4[3], qd4[3]
+    w1, w2 = qd4[1], qd4[2]
+    ax, ay = _arm(y, 0, P[_S.AX], P[_S.AY])  # CM1 -> A on the boat
+    bx, by = _arm(y, 1, P[_S.A2X], P[_S.A2Y])  # CM2 -> A2 on the arm
+    ex, ey = _arm(y, 1, 1.0, 0.0)  # e(th2)
+    # positions (x1 = 0 by h1)
+    y[3] = ax - bx
+    y[4] = q4[0] + ay - by
+    y[6] = y[3] + s * ex
+    y[7] = y[4] + s * ey
+    # rates: d/dt R(th) c = th_dot * perp(R(th) c)
+    y[10] = qd4[0]
+    y[11] = w1
+    y[12] = -w1 * ay + w2 * by
+    y[13] = qd4[0] + w1 * ax - w2 * bx
+    y[14] = w2
+    y[15] = y[12] + sd * ex - s * w2 * ey
+    y[16] = y[13] + sd * ey + s * w2 * ex
+    y[17] = w2
+
+
+@njit(cache=True)
+def reduced_accelerations(q4, qd4, u4, P, out):
+    """The reduced model's accelerations ``(y1, th1, th2, s)_ddot`` by the dependent model.
+
+    Compiled, one state: the consistent dependent state of ``(q4, qd4)``
+    (:func:`_from_reduced`), its accelerations by :func:`_solve_state` (no Baumgarte
+    terms: on the manifold they vanish), then the reduced ones: ``y1, th1, th2`` are
+    dependent coordinates; ``s = e(th2) . (r_CM3 - r_CM2)`` (:func:`_slide`) has
+    ``s_ddot = R qdd + Rdot qd`` with ``R`` = :func:`_reduced_jacobian` and
+    ``Rdot qd = 2 w2 n(th2) . (v_CM3 - v_CM2) - w2^2 s``. The same physics as
+    :meth:`crane_lti.CraneModel.accelerations` with a free telescope (tested to
+    rounding). No argument checks: :meth:`DependentModel.reduced_accelerations` is
+    the checked, batched face.
+
+    Parameters
+    ----------
+    q4, qd4 : numpy.ndarray, shape (4,)
+        Reduced coordinates ``(y1, th1, th2, s)`` and rates (float64, contiguous).
+    u4 : numpy.ndarray, shape (4,)
+        Inputs ``(Fw1, Fw2, M, F)``.
+    P : numpy.ndarray, shape (N_KERNEL_PARAMS,)
+        Kernel parameters (:func:`kernel_parameters`).
+    out : numpy.ndarray, shape (4,)
+        Written with the accelerations.
+
+    Returns
+    -------
+    bool
+        False if the system was singular or a result not finite.
+    """
+    y = np.empty(18)
+    _from_reduced(q4, qd4, P, y)
+    q = y[:9]
+    qd = y[9:]
+    qdd = np.empty(9)
+    lam = np.empty(5)
+    ok = _solve_state(q, qd, u4, P, 0.0, 0.0, qdd, lam)
+    R = np.empty((4, 9))
+    _reduced_jacobian(q, R)
+    c2, s2, _, _ = _rod(q)
+    s = _slide(q)[0]
+    w2 = qd[5]
+    nv = -s2 * (qd[6] - qd[3]) + c2 * (qd[7] - qd[4])
+    for i in range(4):
+        acc = 0.0
+        for j in range(9):
+            acc += R[i, j] * qdd[j]
+        out[i] = acc
+    out[3] += 2.0 * w2 * nv - w2 * w2 * s
+    return ok and np.isfinite(out[3])
+
+
+@njit(cache=True)
 def _potential(q, P, out):
     """Gravity and spring energy of one state (sea level, zero-length springs)."""
     g = P[_S.G]
@@ -962,6 +1054,44 @@ class DependentModel:
         rates = np.stack([qd[..., 1], qd[..., 2], qd[..., 2]], axis=-1)
         v = np.concatenate([vel, rates[..., None]], axis=-1).reshape(q.shape[:-1] + (9,))
         return np.concatenate([poses, v], axis=-1)
+
+    def reduced_accelerations(self, q, qd, u=None) -> np.ndarray:
+        """Accelerations of the reduced coordinates ``(y1, th1, th2, s)``, compiled.
+
+        The reduced model's :meth:`crane_lti.CraneModel.accelerations` (free telescope)
+        computed by the dependent model: the consistent dependent state, the 14 x 14
+        system (1.104) without Baumgarte terms, and the second time derivative of
+        ``(y1, th1, th2, s)(q)`` (compiled kernel :func:`reduced_accelerations`, about
+        1 us per state, plus this wrapper's checks).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., 4)
+            Reduced coordinates ``(y1, th1, th2, s)`` and their rates.
+        u : array_like, shape (..., 4), optional
+            Inputs (Fw1, Fw2, M, F); zero if omitted.
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 4)
+
+        Raises
+        ------
+        FloatingPointError
+            If the system of a state is singular or not finite.
+        """
+        q = as_array(q, "q", 4, real=True)
+        qd = as_array(qd, "qd", 4, real=True)
+        u = self._inputs(u, q.shape[:-1])
+        lead = np.broadcast_shapes(q.shape[:-1], qd.shape[:-1], u.shape[:-1])
+        flat = [np.ascontiguousarray(np.broadcast_to(a, lead + (4,)).reshape(-1, 4),
+                                     dtype=float) for a in (q, qd, u)]
+        out = np.empty((flat[0].shape[0], 4))
+        for k in range(out.shape[0]):
+            if not reduced_accelerations(flat[0][k], flat[1][k], flat[2][k], self._P, out[k]):
+                raise FloatingPointError(f"the equations of motion of state {k} are singular "
+                                         "or not finite")
+        return out.reshape(lead + (4,))
 
     def project(self, x, tol: float = 1e-13, max_iter: int = 20) -> np.ndarray:
         """Project states onto the constraint manifold (positions, then velocities).

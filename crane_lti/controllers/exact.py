@@ -30,8 +30,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..dependent import kernel_parameters, reduced_accelerations
 from ..linearize import LinearModel
-from ..validation import as_array, as_float
+from ..nonlinear import CraneModel
+from ..validation import as_array, as_bool, as_float
 from .compensator import Compensator
 from .protocol import LoopContext, check_context
 
@@ -81,6 +83,18 @@ class DynamicsCorrection:
         The linearization; ``lin.model`` gives the accelerations.
     commands : sequence of str
         The controller's commands (columns of the correction besides the wave forces).
+    compiled : bool, optional
+        Compute ``qdd`` by the compiled kernel
+        :func:`crane_lti.dependent.reduced_accelerations` (the dependent model's
+        equations read in reduced coordinates, about 1 us) when ``lin.model`` is a
+        :class:`~crane_lti.CraneModel` with a free telescope (default True); otherwise,
+        and for any other model (a locked telescope, a linear plant), by
+        ``lin.model.accelerations``. Both are the same physics (equal to rounding).
+
+    Attributes
+    ----------
+    compiled : bool
+        Whether the compiled path is used.
 
     Raises
     ------
@@ -91,7 +105,7 @@ class DynamicsCorrection:
         (``S0[:, cols]`` not square or singular).
     """
 
-    def __init__(self, lin: LinearModel, commands) -> None:
+    def __init__(self, lin: LinearModel, commands, compiled: bool = True) -> None:
         if not isinstance(lin, LinearModel):
             raise TypeError(f"lin must be a LinearModel, got {type(lin).__name__}")
         commands = tuple(commands)
@@ -113,6 +127,53 @@ class DynamicsCorrection:
         self._S0c = S0
         self._n = lin.n
         self._command_rows = slice(len(WAVE_INPUTS), len(self.columns))
+        model = lin.model
+        self.compiled = (as_bool(compiled, "compiled") and type(model) is CraneModel
+                         and model.lock_s is None and lin.n == 4 and len(lin.inputs) == 4)
+        if self.compiled:
+            self._setup_compiled(model)
+
+    def _setup_compiled(self, model: CraneModel) -> None:
+        """Constants of the compiled path: ``d = G (z - z0)``, ``z = (qdd, q, qd, u)``.
+
+        ``G = S0[:, cols]^-1 [M, K, D, -S]`` and ``z0 = (0, q0, qd0, u0)``: the
+        residual of :meth:`__call__` with the deviations kept as deviations.
+        """
+        lin, n = self.lin, self._n
+        blocks = np.hstack([np.asarray(a, dtype=float) for a in (lin.M, lin.K, lin.D)]
+                           + [-np.asarray(lin.S, dtype=float)])
+        self._G = np.ascontiguousarray(np.linalg.solve(self._S0c, blocks))
+        self._z0 = np.concatenate([np.zeros(n), np.asarray(lin.q0, dtype=float),
+                                   np.asarray(lin.qd0, dtype=float),
+                                   np.asarray(lin.u0, dtype=float)])
+        self._P = kernel_parameters(model.params)
+        self._z = np.zeros(3 * n + len(lin.inputs))
+        # views into z: the kernel reads q, qd, u and writes qdd in place
+        self._views = (self._z[n:2 * n], self._z[2 * n:3 * n], self._z[3 * n:], self._z[:n])
+        self._shapes = ((2 * n,), (len(lin.inputs),))
+
+    def _compiled_call(self, x, u) -> np.ndarray:
+        """:meth:`__call__` by the compiled accelerations (checks: shape, finiteness)."""
+        n, z = self._n, self._z
+        try:
+            xa = np.asarray(x, dtype=float)
+            ua = np.asarray(u, dtype=float)
+        except (TypeError, ValueError):  # not numeric: as_array below names it
+            xa = ua = None
+        if xa is None or xa.shape != self._shapes[0] or ua.shape != self._shapes[1]:
+            xa = as_array(x, "x", 2 * n, real=True)  # its message for a wrong last axis
+            ua = as_array(u, "u", self._shapes[1][0], real=True)
+            raise ValueError(f"x must have shape {self._shapes[0]} and u shape "
+                             f"{self._shapes[1]}, got {xa.shape} and {ua.shape}")
+        z[n:3 * n] = xa
+        z[3 * n:] = ua
+        q, qd, uz, qdd = self._views
+        if not reduced_accelerations(q, qd, uz, self._P, qdd):
+            as_array(xa, "x")
+            as_array(ua, "u")  # non-finite values: their message
+            raise FloatingPointError("the equations of motion are singular or not finite "
+                                     "at this state")
+        return self._G @ (z - self._z0)
 
     def __call__(self, x, u) -> np.ndarray:
         """Equivalent input ``d`` on ``WAVE_INPUTS + commands`` at state x, inputs u.
@@ -129,6 +190,8 @@ class DynamicsCorrection:
         numpy.ndarray
             ``d`` in the units of the inputs [N, N m].
         """
+        if self.compiled:
+            return self._compiled_call(x, u)
         lin, n = self.lin, self._n
         x = as_array(x, "x", 2 * n)
         u = as_array(u, "u", len(lin.inputs))
