@@ -1,6 +1,8 @@
 """The compiled reduced accelerations (dependent kernels) against the reduced model."""
 
+import copy
 import dataclasses
+import pickle
 
 import numpy as np
 import pytest
@@ -131,3 +133,13 @@ def test_dynamics_correction_compiled_checks_its_arguments(lin):
         fast(np.where(np.arange(8) == 3, np.nan, x), u)
     with pytest.raises(TypeError, match="u must be numeric"):
         fast(x, ["a", "b", "c", "d"])
+
+
+def test_dynamics_correction_survives_pickle_and_copy(lin):
+    fast = DynamicsCorrection(lin, ("M", "F"))
+    x, u = lin.x0() + np.array([0.5, 0.02, -0.03, 0.4, 0.1, 0.0, 0.01, -0.2]), lin.u0 + 1e6
+    ref = fast(x, u)
+    for other in (pickle.loads(pickle.dumps(fast)), copy.deepcopy(fast)):
+        assert other.compiled
+        np.testing.assert_array_equal(other(x, u), ref)
+        np.testing.assert_array_equal(other(lin.x0(), lin.u0), fast(lin.x0(), lin.u0))

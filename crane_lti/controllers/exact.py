@@ -148,8 +148,6 @@ class DynamicsCorrection:
                                    np.asarray(lin.u0, dtype=float)])
         self._P = kernel_parameters(model.params)
         self._z = np.zeros(3 * n + len(lin.inputs))
-        # views into z: the kernel reads q, qd, u and writes qdd in place
-        self._views = (self._z[n:2 * n], self._z[2 * n:3 * n], self._z[3 * n:], self._z[:n])
         self._shapes = ((2 * n,), (len(lin.inputs),))
 
     def _compiled_call(self, x, u) -> np.ndarray:
@@ -167,8 +165,9 @@ class DynamicsCorrection:
                              f"{self._shapes[1]}, got {xa.shape} and {ua.shape}")
         z[n:3 * n] = xa
         z[3 * n:] = ua
-        q, qd, uz, qdd = self._views
-        if not reduced_accelerations(q, qd, uz, self._P, qdd):
+        # the kernel reads q, qd, u from z and writes qdd into it (views made here, so a
+        # pickled or copied correction keeps working)
+        if not reduced_accelerations(z[n:2 * n], z[2 * n:3 * n], z[3 * n:], self._P, z[:n]):
             as_array(xa, "x")
             as_array(ua, "u")  # non-finite values: their message
             raise FloatingPointError("the equations of motion are singular or not finite "
