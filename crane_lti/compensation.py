@@ -495,6 +495,11 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
         add(key, sc(waves="jonswap", parameters=jonswap_design(), Tp=Tp), d_js, js_seed,
             series=True)
         rob.append(key)
+    # the JONSWAP design is not robust to an unmodelled delay: redesigned with it
+    s_js_del = sc(waves="jonswap", parameters=jonswap_design(), delay=1)
+    key = "sea, delay 1 sample (redesigned)"
+    add(key, s_js_del, _design(s_js_del), js_seed, series=True, delay=1)
+    rob.append(key)
     for Ts in (0.05, 0.2):
         key = f"Ts {Ts:g} s (redesigned)"
         s_ts = sc(waves="report", parameters=report_design(), Ts=Ts)
@@ -625,6 +630,9 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
     for k in ("delay 1 sample (redesigned)", "Ts 0.05 s (redesigned)", "Ts 0.2 s (redesigned)"):
         limit[k] = {"rms_predicted": pred(cases[k]["design"], True),
                     "rms_achieved": summaries[k]["rms_closed"]}
+    k = "sea, delay 1 sample (redesigned)"
+    limit[k] = {"rms_predicted": pred(cases[k]["design"], False),
+                "rms_achieved": summaries[k]["rms_closed"]}
     control["limit"] = limit
 
     mpc_rows = [summaries[f"mpc {lim:g}"] for lim in mpc_keys]

@@ -268,8 +268,9 @@ def control_markdown(control: Mapping, figs: Mapping[str, str] | None = None) ->
         md.append(f"- The JONSWAP design (load-point tolerance "
                   f"{fmt(control['design']['jonswap']['tolerance'], 3)} m) with an unmodelled "
                   f"one-sample delay: max |z| {fixed(z, 4)} of the linearized loop, "
-                  + ("stable." if z < 1 else "NOT stable (the delay cases below use the "
-                     "report's-waves design)."))
+                  + ("stable." if z < 1 else "NOT stable (the delay cases below: the "
+                     "report's-waves design, and the JONSWAP design redesigned with the "
+                     "delay in its model)."))
     md.append("")
     md.append("Robustness (the same controllers unless redesigned: the report's-waves design "
               "for the lag, payload and delay cases, the JONSWAP design for the sea cases; "

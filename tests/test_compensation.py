@@ -56,7 +56,7 @@ def test_every_key_of_the_issue_is_there(headline):
     assert {r["case"] for r in c["robustness"]} == {
         "lag 0.1 s", "payload -20 %", "payload +20 %", "delay 1 sample",
         "delay 1 sample (redesigned)", "sea Tp 8 s", "sea Tp 12 s", "Ts 0.05 s (redesigned)",
-        "Ts 0.2 s (redesigned)"}
+        "Ts 0.2 s (redesigned)", "sea, delay 1 sample (redesigned)"}
     for r in c["robustness"]:
         assert set(r) >= {"case", "attenuation_db", "stable"}
     for v in c["limit"].values():
@@ -78,6 +78,23 @@ def test_attenuation_is_the_ratio_of_the_rms(headline):
         assert r["saturated_fraction"] == 0.0  # the headline designs stay inside the limits
         assert r["peak_M"] < 2e8 and r["peak_F"] < 3e7
         assert r["h_norm_max"] < 1e-6
+
+
+def test_exact_model_rows_are_the_cases(headline):
+    c, _ = headline
+    em = c["exact_model"]
+    assert set(em) == {"report_waves", "jonswap"}
+    for waves, full, linear in (("report_waves", "seed_compensation", "seed_compensation_linear"),
+                                ("jonswap", "jonswap_compensation", None)):
+        assert set(em[waves]) == {"linear", "exact_output", "exact_output_and_dynamics"}
+        for k in ("attenuation_db", "rms_closed", "stable"):
+            assert em[waves]["exact_output_and_dynamics"][k] == c[full][k]
+            if linear:
+                assert em[waves]["linear"][k] == c[linear][k]
+    # the exact parts do not lose against the linear design on the same waves
+    for waves in em:
+        assert (em[waves]["exact_output_and_dynamics"]["rms_closed"]
+                < em[waves]["linear"]["rms_closed"])
 
 
 def test_the_exact_load_point_beats_the_linear_one(headline):

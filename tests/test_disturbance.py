@@ -137,3 +137,62 @@ def test_bad_exosystem_input():
         shaping_filter(None)
     with pytest.raises(ValueError, match="repeat"):
         combine(bias(("Fw1",)), bias(("Fw1",)))
+
+
+def test_regulator_equations_do_not_depend_on_the_units():
+    """A diagonal change of units (states over 12 decades, inputs in 1e10 units) gives
+    the same solution in the new units: the equations are solved in balanced coordinates."""
+    rng = np.random.default_rng(4)
+    n, m = 4, 2
+    A = rng.standard_normal((n, n)) * 0.3
+    B = rng.standard_normal((n, m))
+    C = rng.standard_normal((m, n))
+    exo = combine(bias(("Fw1", "Fw2")), harmonics(("Fw1", "Fw2"), (0.2,)))
+    Sd, _ = exo.discrete(0.1)
+    E = rng.standard_normal((n, 2)) @ exo.H
+    Pi, Gamma, _ = regulator_equations(A, B, E, Sd, C)
+    t = 10.0 ** np.linspace(-6, 6, n)  # x = t x'
+    tu = 1e10                          # u = tu u'
+    Pi2, Gamma2, res = regulator_equations(A / t[:, None] * t[None, :], B / t[:, None] * tu,
+                                           E / t[:, None], Sd, C * t[None, :])
+    assert res < 1e-9
+    np.testing.assert_allclose(Pi2 * t[:, None], Pi, rtol=1e-8, atol=1e-10 * np.abs(Pi).max())
+    np.testing.assert_allclose(Gamma2 * tu, Gamma, rtol=1e-8,
+                               atol=1e-10 * np.abs(Gamma).max())
+
+
+def test_regulator_equations_of_a_delayed_plant_with_a_stiff_input():
+    """Delay states x_d+ = u next to a plant driven by B ~ 1e-10 (a command in N m): the
+    case that looked singular (condition 1e13) before the balancing."""
+    rng = np.random.default_rng(5)
+    n, m = 4, 2
+    A = rng.standard_normal((n, n)) * 0.3
+    B = rng.standard_normal((n, m)) * 1e-10
+    C = rng.standard_normal((m, n))
+    Aa = np.block([[A, B], [np.zeros((m, n + m))]])
+    Ba = np.vstack([np.zeros((n, m)), np.eye(m)])
+    Ca = np.hstack([C, np.zeros((m, m))])
+    Sd, _ = shaping_filter(fit_spectrum(np.linspace(0.2, 3.0, 200), jonswap, order=4),
+                           ("Fw1",)).discrete(0.1)
+    E = np.vstack([rng.standard_normal((n, Sd.shape[0])), np.zeros((m, Sd.shape[0]))])
+    Pi, Gamma, res = regulator_equations(Aa, Ba, E, Sd, Ca)
+    assert res < 1e-9
+    scale = max(np.linalg.norm(Pi @ Sd), np.linalg.norm(Ba @ Gamma))
+    assert np.linalg.norm(Pi @ Sd - Aa @ Pi - Ba @ Gamma - E) < 1e-9 * scale
+    assert np.linalg.norm(Ca @ Pi) < 1e-9 * np.linalg.norm(Ca) * np.linalg.norm(Pi)
+
+
+def test_jonswap_compensator_with_a_delay_in_the_design(lin_wave_trim):
+    from crane_lti.controllers.compensator import design_compensator
+
+    p = lin_wave_trim.model.params
+    w = np.linspace(0.2 * 0.628, 5 * 0.628, 400)
+    force = (p.kw**2 + (p.dw * w) ** 2) * jonswap(w)
+    exo = combine(bias(("Fw1", "Fw2"), drift=1e5),
+                  shaping_filter(fit_spectrum(w, force, order=4), ("Fw1", "Fw2")),
+                  bias(("M", "F"), drift=(1e5, 1e4)))
+    for delay in (0, 1):
+        comp = design_compensator(lin_wave_trim, exo, delay=delay)
+        assert comp.info["regulator_residual"] < 1e-9
+        assert np.abs(comp.regulator.eigenvalues).max() < 1
+        assert np.abs(comp.kalman.eigenvalues).max() < 1

@@ -404,7 +404,10 @@ def regulator_equations(A, B, E, S, C, D=None, F=None, *, rtol: float = 1e-9):
 
     With ``u = Gamma w + K (Pi w - x)`` the regulated output ``z = C x + D u + F w``
     goes to zero for every exosystem trajectory, for any stabilizing K. The linear
-    system is solved in Kronecker form after scaling its columns.
+    system is solved in Kronecker form in balanced coordinates (a diagonal similarity
+    of the states from :func:`scipy.linalg.matrix_balance` of ``[[A, B], [C, D]]``, one
+    of the exosystem from that of ``S``; inputs in SI units next to states such as a
+    delayed command would otherwise make it look singular), its rows and columns scaled.
 
     Parameters
     ----------
@@ -448,15 +451,28 @@ def regulator_equations(A, B, E, S, C, D=None, F=None, *, rtol: float = 1e-9):
                          ("C", C, (p, n)), ("D", D, (p, m)), ("F", F, (p, nw))):
         if M.shape != shape:
             raise ValueError(f"{nm} must have shape {shape}, got {M.shape}")
+    if m != p:
+        raise ValueError(f"the regulator equations need as many inputs as regulated "
+                         f"outputs (got {m} inputs, {p} outputs)")
+    A0, B0, E0, S0, C0, D0, F0 = A, B, E, S, C, D, F
+    # balanced coordinates: x = tx x', u = tu u', z = tu z', w = tw w'
+    _, (t, _) = scipy.linalg.matrix_balance(np.block([[A, B], [C, D]]), permute=False,
+                                            separate=True)
+    tx, tu = t[:n], t[n:]
+    _, (tw, _) = scipy.linalg.matrix_balance(S, permute=False, separate=True)
+    A = A / tx[:, None] * tx[None, :]
+    B = B / tx[:, None] * tu[None, :]
+    C = C / tu[:, None] * tx[None, :]
+    D = D / tu[:, None] * tu[None, :]
+    E = E / tx[:, None] * tw[None, :]
+    S = S / tw[:, None] * tw[None, :]
+    F = F / tu[:, None] * tw[None, :]
     In, Iw = np.eye(n), np.eye(nw)
     # column-major vec: vec(Pi S) = (S^T kron I) vec Pi, vec(A Pi) = (I kron A) vec Pi
     top = np.hstack([np.kron(S.T, In) - np.kron(Iw, A), -np.kron(Iw, B)])
     bot = np.hstack([np.kron(Iw, C), np.kron(Iw, D)])
     Mx = np.vstack([top, bot])
     rhs = np.concatenate([E.reshape(-1, order="F"), -F.reshape(-1, order="F")])
-    if Mx.shape[0] != Mx.shape[1]:
-        raise ValueError(f"the regulator equations need as many inputs as regulated "
-                         f"outputs (got {m} inputs, {p} outputs)")
     cs = np.linalg.norm(Mx, axis=0)
     cs = np.where(cs > 0, cs, 1.0)
     rs = np.linalg.norm(Mx, axis=1)
@@ -470,8 +486,9 @@ def regulator_equations(A, B, E, S, C, D=None, F=None, *, rtol: float = 1e-9):
             f"{np.round(np.linalg.eigvals(S), 6).tolist()}"
         )
     sol = np.linalg.solve(Ms, rhs / rs) / cs
-    Pi = sol[: n * nw].reshape((n, nw), order="F")
-    Gamma = sol[n * nw:].reshape((m, nw), order="F")
+    Pi = sol[: n * nw].reshape((n, nw), order="F") * tx[:, None] / tw[None, :]
+    Gamma = sol[n * nw:].reshape((m, nw), order="F") * tu[:, None] / tw[None, :]
+    A, B, E, S, C, D, F = A0, B0, E0, S0, C0, D0, F0
     r1 = Pi @ S - A @ Pi - B @ Gamma - E
     r2 = C @ Pi + D @ Gamma + F
     s1 = max(np.linalg.norm(Pi @ S), np.linalg.norm(A @ Pi), np.linalg.norm(B @ Gamma),
