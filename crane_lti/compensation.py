@@ -6,12 +6,16 @@ y1, th1, th2, s with noise 1 cm, 3e-4 rad, 1e-4 rad, 1 mm; |M| <= 2e8 N m, |F| <
 on the total command; metrics over the second half of each run) on the 9-coordinate
 :class:`~crane_lti.dependent.DependentModel`:
 
-* the report's waves (``1e8 sin^2``): the headline compensator with the exact load point
-  ``P(q_hat)`` in the loop and with the linear ``C_P x``;
+* the report's waves (``1e8 sin^2``): the headline compensator with the exact model in
+  the loop (the load point ``P(q_hat)`` of the kinematics and the nonlinear dynamics
+  cancelled on M, F: :mod:`crane_lti.controllers.exact`) and with the linear ``C_P x``;
 * a JONSWAP sea (Hs 2 m, Tp 10 s, gamma 3.3): one realization and a Monte Carlo of
   irregular-sea realizations (seeds spawned from one ``SeedSequence``, a process pool);
+* ``exact_model``: what each exact part gains (linear, exact output, exact output and
+  dynamics) on both waves;
 * robustness of the same controllers (actuator lag, payload +-20 %, one-sample delay,
-  sea Tp 8 s and 12 s) and redesigns (Ts 0.05 s and 0.2 s, the delay in the design);
+  sea Tp 8 s and 12 s) and redesigns (Ts 0.05 s and 0.2 s, the delay in the design, also
+  for the JONSWAP design);
 * saturation: constrained MPC and the clipped linear design at several torque limits;
 * the H2 prediction (:func:`~crane_lti.controllers.predicted_rms`) beside the achieved RMS.
 

@@ -162,8 +162,9 @@ def test_regulator_equations_do_not_depend_on_the_units():
 
 
 def test_regulator_equations_of_a_delayed_plant_with_a_stiff_input():
-    """Delay states x_d+ = u next to a plant driven by B ~ 1e-10 (a command in N m): the
-    case that looked singular (condition 1e13) before the balancing."""
+    """Delay states x_d+ = u next to a plant driven by B ~ 1e-10 (a command in N m): solved
+    to its residual (an invariance check; the crane case that looked singular before the
+    balancing is the next test)."""
     rng = np.random.default_rng(5)
     n, m = 4, 2
     A = rng.standard_normal((n, n)) * 0.3

@@ -94,8 +94,12 @@ def test_locked_model_has_one_command():
 def test_bad_input(lin, comp):
     with pytest.raises(ValueError, match="as many wave forces and commands as coordinates"):
         DynamicsCorrection(lin, ("M",))
-    with pytest.raises(ValueError, match="not inputs of the model"):
+    with pytest.raises(ValueError, match=r"unknown command name\(s\) \['torque'\]"):
         DynamicsCorrection(lin, ("M", "torque"))
+    with pytest.raises(ValueError, match="commands must be distinct inputs"):
+        DynamicsCorrection(lin, ("M", "M"))
+    with pytest.raises(ValueError, match="one state and one input vector"):
+        DynamicsCorrection(lin, ("M", "F"), compiled=False)(np.zeros((2, 8)), np.zeros((2, 4)))
     with pytest.raises(TypeError, match="LinearModel"):
         DynamicsCorrection(lin.ss(), ("M", "F"))
     with pytest.raises(TypeError, match="dynamics must be True or False"):
@@ -197,3 +201,74 @@ def test_recipe_flag_and_the_residual_of_the_nonlinear_crane():
     assert r_on["rms_open"] == r_off["rms_open"] > 0.3  # the same sea, metres of motion
     # without noise the residual is the nonlinear dynamics: the correction removes most
     assert r_on["rms_ref"] < 0.35 * r_off["rms_ref"]
+
+
+def _reference_run(ctrl, n=30, seed=1, clip=3e6):
+    """The controller's update written out (the module docstring's recursion), saturating."""
+    m = ctrl.matrices
+    rng = np.random.default_rng(seed)
+    ctrl.reset()
+    s = np.zeros(m["A"].shape[0])
+    xh_prev = None
+    u_app = ctrl.u_op.copy()
+    for k in range(n):
+        y = ctrl.y_op + rng.standard_normal(4) * [0.5, 0.02, 0.02, 0.5]
+        u = ctrl.update(k, y, u_app)
+        dy = y - ctrl.y_op
+        if ctrl.delay == 0:
+            du_app = u_app - ctrl.u_op
+            if xh_prev is not None:
+                du_app = du_app + ctrl.correction(xh_prev, du_app)
+            xp = s + m["B"] @ du_app
+        else:
+            xp = s
+        innov = dy - m["C"] @ xp
+        xh = xp + m["Lu"] @ innov
+        du = ctrl.command_deviation(xh)
+        s = m["A"] @ (xp + m["L"] @ innov) + (m["B"] @ du if ctrl.delay else 0.0)
+        d = ctrl.correction(xh if ctrl.delay == 0 else s, du)
+        np.testing.assert_allclose(u, ctrl.u_op + du - d, rtol=1e-12, atol=1e-6)
+        np.testing.assert_allclose(ctrl.state, s, rtol=1e-12, atol=1e-12 * np.abs(s).max())
+        assert np.abs(d).max() > 0  # the correction is active
+        xh_prev = xh
+        u_app = np.clip(u, ctrl.u_op - clip, ctrl.u_op + clip)  # saturation: applied != u
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+def test_update_is_the_documented_recursion(lin, comp, delay):
+    c = comp if delay == 0 else design_compensator(lin, comp.exosystem, delay=1)
+    dyn = exact_output_controller(c, dynamics=True)
+    assert dyn.delay == delay
+    _reference_run(dyn)
+    # reset clears the state and the last correction: the same run again
+    a, b = _drive(dyn, seed=4), _drive(dyn, seed=4)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_old_controller_files_load_without_the_new_recipe_keys(comp, lin):
+    doc = controller_to_dict(exact_output_controller(comp), plant=lin)
+    for k in ("output_map", "exact_dynamics"):
+        doc["recipe"].pop(k)
+    doc["plant"].pop("params")
+    back = controller_from_dict(doc, plant=lin)
+    assert back.dynamics is None and back.recipe["output_map"] == "exact"
+    np.testing.assert_array_equal(_drive(back), _drive(exact_output_controller(comp)))
+
+
+def test_controller_files_refuse_a_bad_recipe_or_another_model(comp, lin):
+    from crane_lti.controllers.files import ControllerFileError
+
+    doc = controller_to_dict(exact_output_controller(comp, dynamics=True), plant=lin)
+    bad = {**doc, "recipe": {**doc["recipe"], "exact_dynamics": "no"}}
+    with pytest.raises(ControllerFileError, match="recipe.exact_dynamics must be true or "
+                       "false"):
+        controller_from_dict(bad, plant=lin)
+    with pytest.raises(ControllerFileError, match="recipe of an exact-output controller"):
+        controller_from_dict({**doc, "recipe": None}, plant=lin)
+    # the same trim, other damping: the controller's dynamics would silently change
+    other = cl.linearize(lin.model.replace(dw=2.0 * lin.model.params.dw),
+                         cl.trim(lin.model.replace(dw=2.0 * lin.model.params.dw),
+                                 fixed={"th2": 0.3, "s": 22.0}, u=[5e7, 5e7, 0, 0]))
+    np.testing.assert_allclose(other.q0, lin.q0, rtol=1e-9)
+    with pytest.raises(ControllerFileError, match=r"other parameters than the plant's: \['dw'\]"):
+        controller_from_dict(doc, plant=other)

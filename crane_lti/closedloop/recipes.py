@@ -333,8 +333,9 @@ def _exact(comp, params: Mapping):
         return comp.controller
     try:
         return exact_output_controller(comp, None if output else "linear", dynamics=dynamics)
-    except ValueError as exc:  # the model's inputs cannot represent its dynamics
-        raise ScenarioError(_key("exact_dynamics"), str(exc)) from None
+    except ValueError as exc:  # e.g. the model's inputs cannot represent its dynamics
+        raise ScenarioError(_key("exact_dynamics" if dynamics else "exact_output"),
+                            str(exc)) from None
 
 
 def compensator_for(ctx: DesignContext, params: Mapping):

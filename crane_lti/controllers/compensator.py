@@ -72,6 +72,19 @@ __all__ = [
     "predicted_rms",
 ]
 
+def __getattr__(name: str):
+    # the exact-output controller moved to crane_lti.controllers.exact
+    if name in ("ExactOutputController", "exact_output_controller"):
+        import warnings
+
+        from . import exact
+
+        warnings.warn(f"crane_lti.controllers.compensator.{name} moved to "
+                      f"crane_lti.controllers.exact.{name}", DeprecationWarning, stacklevel=2)
+        return getattr(exact, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 #: Actuator limits of the compensation scenario (total command): |M| [N m], |F| [N].
 ACTUATOR_LIMITS: dict[str, float] = {"M": 2.0e8, "F": 3.0e7}
 #: Default measured outputs and their noise standard deviations (per sample).

@@ -17,10 +17,13 @@ load point P when the boat moves by metres:
   ``M0^-1 (S0 (du + d) - D dqd - K dq) = qdd(q, qd, u)``,
 
   and the command cancels its part on the actuated directions: ``u = u_lin - d_u``.
-  The estimator is then driven by the linear-equivalent command ``u_applied + d_u``
-  (so it still sees saturation). ``d`` is of second order in the deviations, so the
-  linearized loop (its eigenvalues, margins and the H2 prediction) is that of the
-  linear design.
+  The estimator is then driven by the linear-equivalent command ``u_applied + d_u``,
+  with ``d_u`` evaluated at the applied command and the estimate of that sample (so it
+  sees saturation); with a computation delay in the design the estimator's delay
+  states are driven by the controller's own linear command, and the correction is
+  evaluated at the prediction of the sample where the command acts. ``d`` is of
+  second order in the deviations, so the linearized loop (its eigenvalues, margins and
+  the H2 prediction) is that of the linear design.
 
 :func:`exact_output_controller` builds the controller from a compensator;
 :class:`DynamicsCorrection` is the equivalent-input map.
@@ -33,7 +36,7 @@ import numpy as np
 from ..dependent import kernel_parameters, reduced_accelerations
 from ..linearize import LinearModel
 from ..nonlinear import CraneModel
-from ..validation import as_array, as_bool, as_float
+from ..validation import as_array, as_bool, as_float, as_int, check_names
 from .compensator import Compensator
 from .protocol import LoopContext, check_context
 
@@ -108,10 +111,10 @@ class DynamicsCorrection:
     def __init__(self, lin: LinearModel, commands, compiled: bool = True) -> None:
         if not isinstance(lin, LinearModel):
             raise TypeError(f"lin must be a LinearModel, got {type(lin).__name__}")
-        commands = tuple(commands)
-        unknown = [c for c in WAVE_INPUTS + commands if c not in lin.inputs]
-        if unknown:
-            raise ValueError(f"inputs {unknown} are not inputs of the model {lin.inputs}")
+        commands = tuple(check_names(commands, lin.inputs, "command"))
+        if len(set(commands)) != len(commands) or set(commands) & set(WAVE_INPUTS):
+            raise ValueError(f"commands must be distinct inputs other than the wave forces "
+                             f"{WAVE_INPUTS}, got {commands}")
         self.lin = lin
         self.commands = commands
         self.columns = [lin.inputs.index(c) for c in WAVE_INPUTS + commands]
@@ -194,6 +197,9 @@ class DynamicsCorrection:
         lin, n = self.lin, self._n
         x = as_array(x, "x", 2 * n)
         u = as_array(u, "u", len(lin.inputs))
+        if x.ndim != 1 or u.ndim != 1:
+            raise ValueError(f"x and u must be one state and one input vector, shapes "
+                             f"({2 * n},) and ({len(lin.inputs)},); got {x.shape}, {u.shape}")
         q, qd = x[:n], x[n:]
         qdd = lin.model.accelerations(q, qd, u)
         r = (lin.M @ qdd + lin.D @ (qd - lin.qd0) + lin.K @ (q - lin.q0)
@@ -221,8 +227,8 @@ class ExactOutputController:
     ``output_map(x_op + x_hat) - z_op``: with the crane's model the exact load point
     ``P(q_hat)`` of its kinematics. With a linear ``output_map`` it equals the linear
     controller. With ``dynamics`` (a :class:`DynamicsCorrection`) the command is
-    ``u_lin - d_u`` and the estimator is driven by ``u_applied + d_u`` (see the module
-    docstring). Build it with :func:`exact_output_controller`.
+    ``u_lin - d_u`` and the estimator is driven by ``u_applied + d_u(u_applied)`` (see
+    the module docstring). Build it with :func:`exact_output_controller`.
 
     Parameters
     ----------
@@ -288,8 +294,11 @@ class ExactOutputController:
         self.z_op = np.asarray(z_op, dtype=float).reshape(-1)
         self.y_op = np.asarray(y_op, dtype=float).reshape(-1)
         self.u_op = np.asarray(u_op, dtype=float).reshape(-1)
-        self.delay = int(delay)
+        self.delay = as_int(delay, "delay", low=0, high=1)
         n = self.x_op.size
+        if matrices["A"].shape[0] < n:
+            raise ValueError(f"x_op has {n} states, more than the estimator's "
+                             f"{matrices['A'].shape[0]}")
         Cz = m["Cz"]
         if Cz.shape != (self.z_op.size, n):
             raise ValueError(f"Cz must have shape ({self.z_op.size}, {n}), got {Cz.shape}")
@@ -316,6 +325,7 @@ class ExactOutputController:
         self._Frest[:, :n] = 0.0
         self._s = np.zeros(m["A"].shape[0])
         self._d = np.zeros(len(self.commands))
+        self._xh: np.ndarray | None = None
 
     def reset(self, context: LoopContext | None = None) -> None:
         """Zero the estimator state; check the loop's names and sample period.
@@ -327,6 +337,7 @@ class ExactOutputController:
         """
         self._s = np.zeros(self.matrices["A"].shape[0])
         self._d = np.zeros(len(self.commands))
+        self._xh = None
         if context is None:
             return
         check_context(self, context)
@@ -382,14 +393,23 @@ class ExactOutputController:
         """
         m = self.matrices
         dy = np.asarray(y, dtype=float) - self.y_op
-        # the linear-equivalent command of the last sample: applied plus its correction
-        du_prev = np.asarray(u_applied, dtype=float) - self.u_op + self._d
-        xp = self._s + (m["B"] @ du_prev if self.delay == 0 else 0.0)
+        if self.delay == 0:
+            # the linear-equivalent input of the last sample: the applied command (after
+            # saturation) plus the correction at it, at the estimate of that sample
+            du_app = np.asarray(u_applied, dtype=float) - self.u_op
+            if self._xh is not None:
+                du_app = du_app + self.correction(self._xh, du_app)
+            xp = self._s + m["B"] @ du_app
+        else:  # the delay states are driven by the controller's own (linear) command
+            xp = self._s
         innov = dy - m["C"] @ xp
         xh = xp + m["Lu"] @ innov
         du = self.command_deviation(xh)
-        self._d = self.correction(xh, du)
         self._s = m["A"] @ (xp + m["L"] @ innov) + (m["B"] @ du if self.delay else 0.0)
+        # the correction where the command acts: at x[k|k], or with a design delay at the
+        # prediction x[k+1|k] (the command goes out over [t_k+1, t_k+2))
+        self._xh = xh
+        self._d = self.correction(xh if self.delay == 0 else self._s, du)
         return self.u_op + du - self._d
 
     @property
@@ -449,6 +469,9 @@ def exact_output_controller(compensator: Compensator, output_map=None, x_op=None
     TypeError
         If ``compensator`` is not a Compensator, or the default output map or
         ``dynamics`` is asked of a design on a ``StateSpace``.
+    ValueError
+        For an ``output_map`` string other than ``"linear"``, or (``dynamics``) a model
+        whose wave forces and commands do not reach its coordinates one to one.
     """
     if not isinstance(compensator, Compensator):
         raise TypeError("compensator must be a Compensator (from design_compensator)")

@@ -81,9 +81,13 @@ def _matrix(M: np.ndarray) -> dict:
 
 def _plant_description(plant) -> dict:
     if isinstance(plant, LinearModel):
-        return {"states": list(plant.states), "inputs": list(plant.inputs),
-                "outputs": list(plant.model.output_names()),
-                "q0": [float(v) for v in plant.q0], "u0": [float(v) for v in plant.u0]}
+        out = {"states": list(plant.states), "inputs": list(plant.inputs),
+               "outputs": list(plant.model.output_names()),
+               "q0": [float(v) for v in plant.q0], "u0": [float(v) for v in plant.u0]}
+        params = getattr(plant.model, "params", None)
+        if params is not None and hasattr(params, "as_dict"):
+            out["params"] = {k: float(v) for k, v in params.as_dict().items()}
+        return out
     raise TypeError(f"plant must be a LinearModel, got {type(plant).__name__}")
 
 
@@ -211,7 +215,24 @@ def _load_exact(doc: dict, mats: dict, plant, path):
         raise ControllerFileError(f"{path}: designed at x_op = {doc['x_op']}, the plant's "
                                   f"operating state is {plant.x0().tolist()}")
     names = check_names(doc["regulated"], plant.model.output_names(), "regulated output")
-    recipe = doc["recipe"] if isinstance(doc["recipe"], dict) else {}
+    recipe = doc["recipe"]
+    if not isinstance(recipe, dict):
+        raise ControllerFileError(f"{path}: the recipe of an exact-output controller must be "
+                                  f"a table, got {type(recipe).__name__}")
+    for key in ("exact_output", "exact_dynamics"):
+        if key in recipe and not isinstance(recipe[key], bool):
+            raise ControllerFileError(f"{path}: recipe.{key} must be true or false, got "
+                                      f"{recipe[key]!r}")
+    stored = (doc.get("plant") or {}).get("params")
+    own = getattr(plant.model, "params", None)
+    if stored is not None and own is not None and hasattr(own, "as_dict"):
+        differ = sorted(k for k, v in own.as_dict().items()
+                        if k in stored and not np.isclose(stored[k], v, rtol=1e-12, atol=0))
+        if differ:
+            raise ControllerFileError(
+                f"{path}: the controller's model (its kinematics and dynamics) was designed "
+                f"with other parameters than the plant's: {differ} (stored "
+                f"{[stored[k] for k in differ]}, plant {[own.as_dict()[k] for k in differ]})")
     kind = recipe.get("output_map", "exact")
     if kind == "exact":
         model = plant.model
@@ -230,7 +251,7 @@ def _load_exact(doc: dict, mats: dict, plant, path):
         raise ControllerFileError(f"{path}: recipe.output_map must be 'exact' or 'linear', "
                                   f"got {kind!r}")
     dynamics = None
-    if recipe.get("exact_dynamics"):
+    if recipe.get("exact_dynamics", False):
         if "Hw" not in mats:
             raise ControllerFileError(f"{path}: exact_dynamics without the matrix Hw")
         try:
