@@ -92,7 +92,7 @@ TORQUE_LIMITS: tuple[float, ...] = (2.0e8, 1.0e8, 7.0e7, 5.0e7)
 #: delay (with 0.01 m the regulator alone loses that: max |z| 1.71 with the delay).
 TOLERANCE: float = 0.5
 #: Load-point tolerance of the JONSWAP design [m]: the robust 0.5 m costs about 9 dB in
-#: the sea (35.1 against 44.0 dB on one 600 s run, ``examples/exact_dynamics_study.py``);
+#: the sea (35.1 against 44.1 dB on one 600 s run, ``examples/exact_dynamics_study.py``);
 #: this design is not robust to an unmodelled one-sample delay (reported).
 TOLERANCE_JONSWAP: float = 0.01
 #: Load-point tolerance of the saturation study [m] (MPC and the clipped linear design
