@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import crane_lti as cl
-from crane_lti.closedloop.runner import RunSpec, design_controller, run_closed_loop
+from crane_lti.closedloop.runner import design_controller
 from crane_lti.closedloop.scenario_file import parse_scenario
 from crane_lti.controllers import LoopContext
 from crane_lti.controllers.compensator import design_compensator
@@ -176,31 +176,19 @@ def test_custom_output_map_is_not_written(comp, lin):
         controller_to_dict(ctrl, plant=lin)
 
 
-def _scenario(dynamics: bool, duration: float = 60.0):
-    return parse_scenario({
-        "name": "exact dynamics", "duration": duration, "window": [duration / 2, duration],
-        "plant": {"model": "reduced"}, "operating_point": {"th2": 0.3, "s": 22.0},
-        "controller": {"recipe": "compensator", "Ts": 0.1, "parameters": {
-            "wave_model": "jonswap", "jonswap_order": 4, "exact_output": True,
-            "exact_dynamics": dynamics}},
-        "waves": {"kind": "jonswap", "Hs": 2.0, "Tp": 10.0, "gamma": 3.3},
-        "sensors": {"sigma": 0.0},
-        "actuators": {"limits": [2e8, 3e7]},
-    })
-
-
-def test_recipe_flag_and_the_residual_of_the_nonlinear_crane():
+def test_recipe_flag():
     with pytest.raises(ScenarioError, match="controller.parameters.exact_dynamics"):
         design_controller(parse_scenario({"controller": {"recipe": "compensator",
                                                          "parameters": {"exact_dynamics": "yes"}}}))
-    on, off = _scenario(True), _scenario(False)
-    ctrl, _ = design_controller(on)
+    sc = parse_scenario({"controller": {"recipe": "compensator", "parameters": {
+        "wave_model": "jonswap", "exact_dynamics": True}}})
+    ctrl, lin = design_controller(sc)
     assert isinstance(ctrl, ExactOutputController) and ctrl.dynamics is not None
-    r_on = run_closed_loop(RunSpec(on), 7)
-    r_off = run_closed_loop(RunSpec(off), 7)
-    assert r_on["rms_open"] == r_off["rms_open"] > 0.3  # the same sea, metres of motion
-    # without noise the residual is the nonlinear dynamics: the correction removes most
-    assert r_on["rms_ref"] < 0.35 * r_off["rms_ref"]
+    assert ctrl.recipe["output_map"] == "linear"  # the correction alone
+    both, _ = design_controller(parse_scenario({"controller": {"recipe": "dlqr", "parameters": {
+        "exact_output": True, "exact_dynamics": True}}}))
+    assert both.recipe["output_map"] == "exact" and both.dynamics is not None
+    # the effect on the nonlinear crane: tests/test_examples_design.py (the study script)
 
 
 def _reference_run(ctrl, n=30, seed=1, clip=3e6):
