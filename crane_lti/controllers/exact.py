@@ -41,7 +41,7 @@ from .compensator import Compensator
 from .protocol import LoopContext, check_context
 
 __all__ = ["DynamicsCorrection", "ExactOutputController", "exact_output_controller",
-           "wave_force_map"]
+           "exact_output_map", "linear_output_map", "wave_force_map"]
 
 #: What the output map of an :class:`ExactOutputController` is.
 OUTPUT_KINDS: tuple[str, ...] = ("exact", "linear", "custom")
@@ -65,6 +65,44 @@ def _complement_transform(Cz: np.ndarray, n: int) -> tuple[np.ndarray, list[int]
     if T.shape != (n, n):
         raise ValueError("the regulated outputs are not independent functions of the state")
     return T, chosen
+
+
+def exact_output_map(model, names):
+    """``x_total -> z_total``: the regulated outputs ``names`` of the model's kinematics.
+
+    Parameters
+    ----------
+    model : SecondOrderSystem
+        E.g. a :class:`~crane_lti.CraneModel` (its ``outputs(x, names)``).
+    names : sequence of str
+        Regulated outputs, e.g. ``("xP", "yP")``.
+    """
+    names = list(names)
+
+    def output_map(x):
+        return model.outputs(x, names)
+
+    return output_map
+
+
+def linear_output_map(Cz, x_op, z_op):
+    """``x_total -> z_total``: the linear ``z_op + C_z (x - x_op)``.
+
+    Parameters
+    ----------
+    Cz : array_like, shape (p, n)
+        Regulated outputs on the plant states.
+    x_op, z_op : array_like
+        Operating state and regulated outputs (totals).
+    """
+    Cz = np.asarray(Cz, dtype=float)
+    x_op = np.asarray(x_op, dtype=float).reshape(-1)
+    z_op = np.asarray(z_op, dtype=float).reshape(-1)
+
+    def output_map(x):
+        return z_op + Cz @ (np.asarray(x, dtype=float) - x_op)
+
+    return output_map
 
 
 class DynamicsCorrection:
@@ -127,31 +165,23 @@ class DynamicsCorrection:
         if not np.isfinite(cond) or cond > 1e12:
             raise ValueError(f"the inputs {WAVE_INPUTS + commands} do not reach every "
                              f"coordinate independently (cond(S0) = {cond:.3g})")
-        self._S0c = S0
-        self._n = lin.n
+        n = self._n = lin.n
         self._command_rows = slice(len(WAVE_INPUTS), len(self.columns))
+        # d = G (z - z0), z = (qdd, q, qd, u), G = S0[:, cols]^-1 [M, K, D, -S],
+        # z0 = (0, q0, qd0, u0): the residual above with the deviations as deviations
+        blocks = np.hstack([np.asarray(a, dtype=float) for a in (lin.M, lin.K, lin.D)]
+                           + [-np.asarray(lin.S, dtype=float)])
+        self._G = np.ascontiguousarray(np.linalg.solve(S0, blocks))
+        self._z0 = np.concatenate([np.zeros(n), np.asarray(lin.q0, dtype=float),
+                                   np.asarray(lin.qd0, dtype=float),
+                                   np.asarray(lin.u0, dtype=float)])
+        self._z = np.zeros(3 * n + len(lin.inputs))
+        self._shapes = ((2 * n,), (len(lin.inputs),))
         model = lin.model
         self.compiled = (as_bool(compiled, "compiled") and type(model) is CraneModel
                          and model.lock_s is None and lin.n == 4 and len(lin.inputs) == 4)
         if self.compiled:
-            self._setup_compiled(model)
-
-    def _setup_compiled(self, model: CraneModel) -> None:
-        """Constants of the compiled path: ``d = G (z - z0)``, ``z = (qdd, q, qd, u)``.
-
-        ``G = S0[:, cols]^-1 [M, K, D, -S]`` and ``z0 = (0, q0, qd0, u0)``: the
-        residual of :meth:`__call__` with the deviations kept as deviations.
-        """
-        lin, n = self.lin, self._n
-        blocks = np.hstack([np.asarray(a, dtype=float) for a in (lin.M, lin.K, lin.D)]
-                           + [-np.asarray(lin.S, dtype=float)])
-        self._G = np.ascontiguousarray(np.linalg.solve(self._S0c, blocks))
-        self._z0 = np.concatenate([np.zeros(n), np.asarray(lin.q0, dtype=float),
-                                   np.asarray(lin.qd0, dtype=float),
-                                   np.asarray(lin.u0, dtype=float)])
-        self._P = kernel_parameters(model.params)
-        self._z = np.zeros(3 * n + len(lin.inputs))
-        self._shapes = ((2 * n,), (len(lin.inputs),))
+            self._P = kernel_parameters(model.params)
 
     def _compiled_call(self, x, u) -> np.ndarray:
         """:meth:`__call__` by the compiled accelerations (checks: shape, finiteness)."""
@@ -200,11 +230,8 @@ class DynamicsCorrection:
         if x.ndim != 1 or u.ndim != 1:
             raise ValueError(f"x and u must be one state and one input vector, shapes "
                              f"({2 * n},) and ({len(lin.inputs)},); got {x.shape}, {u.shape}")
-        q, qd = x[:n], x[n:]
-        qdd = lin.model.accelerations(q, qd, u)
-        r = (lin.M @ qdd + lin.D @ (qd - lin.qd0) + lin.K @ (q - lin.q0)
-             - lin.S @ (u - lin.u0))
-        return np.linalg.solve(self._S0c, r)
+        qdd = lin.model.accelerations(x[:n], x[n:], u)
+        return self._G @ (np.concatenate([qdd, x, u]) - self._z0)
 
     def command_part(self, d: np.ndarray) -> np.ndarray:
         """The part of ``d`` on the commands (what the controller cancels).
@@ -489,22 +516,13 @@ def exact_output_controller(compensator: Compensator, output_map=None, x_op=None
             raise ValueError(f"output_map must be a callable, 'linear' or None, got "
                              f"{output_map!r}")
         kind = "linear"
-        Cz_lin = c.model.C(c.regulated)[:, :n]
-        x_lin = np.asarray(x_op, dtype=float).reshape(-1)
-        z_lin = c.z_op
-
-        def output_map(x):
-            return z_lin + Cz_lin @ (np.asarray(x, dtype=float) - x_lin)
-
+        output_map = linear_output_map(c.model.C(c.regulated)[:, :n], x_op, c.z_op)
     elif output_map is None:
         kind = "exact"
         if not isinstance(src, LinearModel):
             raise TypeError("exact outputs need a Compensator designed on a LinearModel "
                             "(or an explicit output_map)")
-        model = src.model
-
-        def output_map(x):
-            return model.outputs(x, names)
+        output_map = exact_output_map(src.model, names)
 
     if dynamics and not isinstance(src, LinearModel):
         raise TypeError("dynamics=True needs a Compensator designed on a LinearModel (its "

@@ -206,7 +206,12 @@ def _check_plant(doc: dict, plant: LinearModel, path) -> None:
 
 
 def _load_exact(doc: dict, mats: dict, plant, path):
-    from .exact import DynamicsCorrection, ExactOutputController
+    from .exact import (
+        DynamicsCorrection,
+        ExactOutputController,
+        exact_output_map,
+        linear_output_map,
+    )
 
     if plant is None:
         raise ControllerFileError(f"{path}: an exact-output controller needs plant= (a "
@@ -235,18 +240,9 @@ def _load_exact(doc: dict, mats: dict, plant, path):
                 f"{[stored[k] for k in differ]}, plant {[own.as_dict()[k] for k in differ]})")
     kind = recipe.get("output_map", "exact")
     if kind == "exact":
-        model = plant.model
-
-        def output_map(x):
-            return model.outputs(x, names)
-
+        output_map = exact_output_map(plant.model, names)
     elif kind == "linear":  # the dynamics correction alone
-        Cz = np.asarray(mats["Cz"], dtype=float)
-        x_op, z_op = np.asarray(doc["x_op"], dtype=float), np.asarray(doc["z_op"], dtype=float)
-
-        def output_map(x):
-            return z_op + Cz @ (np.asarray(x, dtype=float) - x_op)
-
+        output_map = linear_output_map(mats["Cz"], doc["x_op"], doc["z_op"])
     else:
         raise ControllerFileError(f"{path}: recipe.output_map must be 'exact' or 'linear', "
                                   f"got {kind!r}")
