@@ -1,5 +1,9 @@
 """crane_lti: control design and linear analysis of a floating telescopic crane."""
 
+# first: points numba's cache at the user cache folder before any compiled function
+# of the package is defined (crane_lti.cache)
+from . import cache  # noqa: F401  isort: skip
+
 from ._simulate_module import install as _install_simulate_module
 from .closedloop import (
     Actuators,

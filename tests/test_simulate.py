@@ -185,7 +185,7 @@ def test_scipy_methods_and_compiled_agree(x0):
     te = np.linspace(0.0, 20.0, 21)
     base = simulate(dm, (0.0, 20.0), x0, seed_inputs(), t_eval=te, rtol=1e-10, atol=1e-10,
                     input_dt=1e-3)
-    assert base.stats["method"] == "dopri5"
+    assert base.stats["method"] == "dop853"  # "auto" on an open-loop dependent model
     for method in ("RK45", "DOP853", "Radau"):
         r = simulate(dm, (0.0, 20.0), x0, seed_inputs(), t_eval=te, method=method, rtol=1e-9,
                      atol=1e-9)

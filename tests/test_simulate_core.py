@@ -43,9 +43,15 @@ def test_result_is_frozen_compares_by_identity_and_unpacks(short):
     assert t is short.t and q is short.q
     st = short.stats
     assert isinstance(st, SolverStats)
-    assert st.method == "dopri5" and st.t_reached == 2.0 and st.n_rejected >= 0
+    assert st.method == "dop853" and st.t_reached == 2.0 and st.n_rejected >= 0  # "auto"
     assert st["nrejected"] == st.n_rejected and "nfev" in st and st.get("bogus") is None
-    assert st.nfev == 2 + 6 * (st.nsteps + st.n_rejected)  # 6 new stages per attempt
+    # 12 new evaluations per attempt (stages 2-12 and the derivative at the new point),
+    # 3 extra stages of the dense output in each step that holds an output time (t = 1,
+    # t = 2: two steps), 2 for the initial state and the initial step selection
+    assert st.nfev == 2 + 12 * (st.nsteps + st.n_rejected) + 3 * 2
+    dp5 = simulate(DM, (0.0, 2.0), seed_initial_state(), seed_inputs(), t_eval=[0.0, 1.0, 2.0],
+                   method="dopri5").stats
+    assert dp5.nfev == 2 + 6 * (dp5.nsteps + dp5.n_rejected)  # 6 new stages per attempt
     with pytest.raises(ValueError, match="unknown solver statistic"):
         st["bogus"]
 

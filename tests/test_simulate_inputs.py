@@ -44,7 +44,7 @@ def test_smooth_inputs_pass_the_check_off_grid(x0):
     t = np.linspace(0.0, 60.0, 7) + 0.0013  # off the 2 ms input grid
     t[-1] = 60.0
     res = cl.simulate(dm, (0.0, 60.0), x0, seed_inputs(), t_eval=t)
-    assert res.stats["method"] == "dopri5"
+    assert res.stats["method"] == "dop853"  # "auto" on an open-loop dependent model
     assert res.stats["input_interp_error"] < 1e-6
     # the applied inputs off the grid equal the exact inputs to the interpolation error
     np.testing.assert_allclose(res.u, seed_inputs()(t), rtol=0, atol=1e-6 * 1e8)

@@ -34,7 +34,8 @@ magnitude): if it does not resolve the inputs, ``"auto"`` runs scipy's RK45 with
 exact inputs instead and a compiled method raises. ``"RK45"``, ``"DOP853"``,
 ``"Radau"``, ``"BDF"``, ``"LSODA"`` step scipy's solvers with the compiled model
 kernels and the exact Python inputs (also the path of closed loops ``u(t, x)`` and of
-controllers). ``"auto"`` (default) is ``"dopri5"`` when it can, else ``"RK45"``.
+controllers). ``"auto"`` (default) is ``"dop853"`` when it can, else ``"RK45"`` (the
+sampled-data loop: ``"dopri5"``).
 
 Sampled-data loops (the interface for them)
 -------------------------------------------

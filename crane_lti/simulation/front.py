@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -162,8 +163,11 @@ def simulate(
     method : str, optional
         One of :data:`~crane_lti.simulation.options.METHODS`: ``"dopri5"`` /
         ``"dop853"`` compiled (dependent model, open loop, gridded inputs), a scipy
-        method with the exact inputs, or ``"auto"`` (``"dopri5"`` when it can, else
-        ``"RK45"``). See :mod:`crane_lti.simulation`.
+        method with the exact inputs, or ``"auto"`` (``"dop853"`` for an open-loop
+        dependent model whose inputs resolve on the input grid: at the same tolerance
+        it errs 2.7 times less than ``"dopri5"`` on the seed scenario and is faster,
+        docs/simulation.md; else ``"RK45"``; a sampled-data loop: ``"dopri5"``). See
+        :mod:`crane_lti.simulation`.
     rtol : float, optional
         Relative tolerance (>= 100 eps).
     atol : float or array_like, optional
@@ -319,7 +323,7 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
     method = opts.method
     auto = method == "auto"
     if auto:
-        method = "RK45" if closed else "dopri5"
+        method = "RK45" if closed else "dop853"
     if project and method not in COMPILED_METHODS:
         raise ValueError(
             f"stabilization={stab!r} needs method='dopri5' or 'dop853' (projection after "
@@ -342,9 +346,9 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
             extra["input_check"] = msg + "; ran scipy RK45 with exact inputs"
             grid = None
     if grid is not None:
-        opts_m = _with_method(opts, method)
+        opts = _with_method(opts, method)
         run = run_compiled(dependent_rhs, dependent_project if project else None,
-                           dependent_args(P, a, b, grid, opts.projection_tol), x0d, opts_m,
+                           dependent_args(P, a, b, grid, opts.projection_tol), x0d, opts,
                            _reduce_dependent, dependent_guard)
         U = grid.at(run.t)
         extra.update(input_dt=grid.dt, input_interp_error=grid.error,
@@ -402,8 +406,6 @@ def _reduce_dependent(z: np.ndarray) -> np.ndarray:
 
 
 def _with_method(opts: SimOptions, method: str) -> SimOptions:
-    from dataclasses import replace
-
     return replace(opts, method=method)
 
 

@@ -7,17 +7,19 @@ RMS error norm, safety factor 0.9, step factors in [0.2, 10], initial step of
 ``10 |nextafter(t, inf) - t|``, the two embedded estimates of DOP853 and the same
 dense output), but runs the whole time loop in numba.
 
-The loop and the dense output take the right-hand side, the post-step map and the
-guard as first-class function arguments, so they are not cached on disk: numba keys a
-cached specialization by the identity of those dispatchers, which differs in every
-process, so a cache would never hit, would grow by one entry per process, and fails
-to save once it holds a function that no longer exists (for example a test's toy
-right-hand side). They compile once per process (a few seconds); the right-hand sides
-themselves are cached.
+The time loop is written once (:mod:`crane_lti.simulation.loop`) over the right-hand
+side, the post-step map and the guard as module globals; :func:`compiled_loop` makes
+one compiled loop per such triple. For the package's own right-hand sides the loop is
+a generated module in the cache folder, cached on disk by numba, so a new process
+(a notebook kernel, a pool worker, a CLI call) loads it in well under a second instead
+of compiling it; a right-hand side from elsewhere (a user's, a test's) compiles once
+per process. (Passing the right-hand side as a first-class argument, as before, made
+every process compile: numba keys such a specialization by the dispatcher object of
+one process and refuses to cache a dispatcher passed as a value.)
 
 Interface
 ---------
-The right-hand side is any ``numba.njit`` function, passed as a first-class argument::
+The right-hand side is any ``numba.njit`` function::
 
     @njit
     def rhs(t, y, args, dy) -> bool:   # writes y'(t) into dy; False if not finite
@@ -40,13 +42,21 @@ over, and only the requested output times are stored (bounded memory).
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
+import os
+import sys
+import types
 from enum import IntEnum
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 from scipy.integrate import RK45
 from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from ..cache import loops_dir
+from .rk import no_guard, no_post
 
 __all__ = [
     "Tableau",
@@ -56,6 +66,7 @@ __all__ = [
     "Status",
     "IntegratorResult",
     "integrate",
+    "compiled_loop",
 ]
 
 
@@ -171,295 +182,97 @@ class IntegratorResult(NamedTuple):
     n_post: int
 
 
-@njit(cache=True)
-def _norm(x):
-    """RMS norm as scipy's ``common.norm``: ``|x|_2 / sqrt(n)``, with BLAS ``dot``."""
-    return np.sqrt(np.dot(x, x)) / x.shape[0] ** 0.5
+def _loop_text() -> str:
+    return (Path(__file__).with_name("loop.py")).read_text(encoding="utf-8")
 
 
-@njit(cache=True)
-def _no_post(y, args):  # pragma: no cover - compiled
-    return 0
+def _importable(fn) -> tuple[str, str] | None:
+    """``(module, name)`` of a dispatcher defined at the top of a crane_lti module."""
+    py = getattr(fn, "py_func", None)
+    mod = getattr(py, "__module__", "") or ""
+    name = getattr(py, "__name__", "")
+    if not mod.startswith("crane_lti.") or getattr(sys.modules.get(mod), name, None) is not fn:
+        return None
+    return mod, name
 
 
-@njit(cache=True)
-def _no_guard(t, y, args, limits):  # pragma: no cover - compiled
-    return True
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
 
 
-@njit(cache=True)
-def _combine(K, coef, s, y, h, out, tmp):
-    """out = y + h * sum_{j<s} coef[j] K[j], summed by BLAS as scipy's ``rk_step``."""
-    np.dot(K[:s].T, coef[:s], tmp)
-    for i in range(y.shape[0]):
-        out[i] = y[i] + tmp[i] * h
+def _cached_loop(names: tuple[tuple[str, str], ...]):
+    """The loop module of package functions: a generated file, cached by numba."""
+    imports = "\n".join(f"from {m} import {n} as {alias}"
+                         for (m, n), alias in zip(names, ("rhs", "post", "guard"), strict=True))
+    text = _loop_text()
+    text = text.replace(_FUNCTIONS, imports).replace(_CACHE_OFF, "CACHE = True")
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    modname = f"crane_lti_loop_{names[0][1]}_{digest}"
+    if modname in sys.modules:
+        return sys.modules[modname]
+    path = loops_dir() / f"{modname}.py"
+    if not path.exists() or path.read_text(encoding="utf-8") != text:
+        _write_atomic(path, text)
+    spec = importlib.util.spec_from_file_location(modname, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[modname] = module
+    spec.loader.exec_module(module)
+    return module
 
 
-@njit(cache=True)
-def _error_norm(tab, K, h, scale, err5, err3):
-    # the operations of RungeKutta._estimate_error_norm / DOP853._estimate_error_norm
-    n = scale.shape[0]
-    np.dot(K.T, tab.E, err5)
-    if tab.kind == 0:
-        for i in range(n):
-            err5[i] = err5[i] * h / scale[i]
-        return _norm(err5)
-    np.dot(K.T, tab.E3, err3)
-    for i in range(n):
-        err5[i] /= scale[i]
-        err3[i] /= scale[i]
-    e5 = np.sqrt(np.dot(err5, err5)) ** 2
-    e3 = np.sqrt(np.dot(err3, err3)) ** 2
-    if e5 == 0.0 and e3 == 0.0:
-        return 0.0
-    return abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * scale.shape[0])
+def _memory_loop(rhs, post, guard):
+    """The loop module of other functions: executed in memory, compiled per process."""
+    module = types.ModuleType(f"crane_lti_loop_{getattr(rhs, '__name__', 'rhs')}")
+    module.__dict__.update(rhs=rhs, post=post, guard=guard)
+    code = _loop_text().replace(_FUNCTIONS, "").replace("from __future__ import annotations", "")
+    exec(compile(code, "<crane_lti integrator loop>", "exec"), module.__dict__)  # noqa: S102
+    return module
 
 
-@njit
-def _dense(tab, rhs, args, KX, t, y, ynew, fnew, h, theta, out, F):
-    """Dense output at t + theta h into out (KX holds the step's stages)."""
-    n = y.shape[0]
-    if tab.kind == 0:
-        for i in range(n):
-            acc = 0.0
-            for j in range(tab.P.shape[0]):
-                p = tab.P[j]
-                acc += KX[j, i] * theta * (p[0] + theta * (p[1] + theta * (p[2] + theta * p[3])))
-            out[i] = y[i] + h * acc
-        return
-    # DOP853: the interpolating polynomial F (7, n), built once per step by _dop_prepare
-    for i in range(n):
-        v = 0.0
-        for k in range(F.shape[0] - 1, -1, -1):
-            v += F[k, i]
-            if (F.shape[0] - 1 - k) % 2 == 0:
-                v *= theta
-            else:
-                v *= 1.0 - theta
-        out[i] = v + y[i]
+def compiled_loop(rhs, post=None, guard=None):
+    """The compiled integrator loop of one right-hand side, post-step map and guard.
 
+    One loop per triple and process (memoized). For functions defined at the top of a
+    ``crane_lti`` module the loop is a generated module in the cache folder
+    (:func:`crane_lti.cache.loops_dir`) that numba caches on disk, so a new process
+    loads it instead of compiling it; for other functions it compiles once per process
+    (see :mod:`crane_lti.simulation.loop`).
 
-@njit
-def _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, h, F, ytmp, tmp):
-    """Extra stages and the interpolant of a DOP853 step; returns evaluations or -1."""
-    n = y.shape[0]
-    ns = tab.A.shape[0] + 1
-    nev = 0
-    for m in range(tab.A_extra.shape[0]):
-        s = ns + m
-        _combine(KX, tab.A_extra[m], s, y, h, ytmp, tmp)
-        ok = rhs(t + tab.C_extra[m] * h, ytmp, args, KX[s])
-        nev += 1
-        if not ok:
-            return -1
-    for i in range(n):
-        dy = ynew[i] - y[i]
-        F[0, i] = dy
-        F[1, i] = h * KX[0, i] - dy
-        F[2, i] = 2.0 * dy - h * (fnew[i] + KX[0, i])
-    for r in range(tab.P.shape[0]):
-        for i in range(n):
-            acc = 0.0
-            for j in range(KX.shape[0]):
-                acc += tab.P[r, j] * KX[j, i]
-            F[3 + r, i] = h * acc
-    return nev
+    Parameters
+    ----------
+    rhs : numba dispatcher
+        ``rhs(t, y, args, dy) -> bool``.
+    post : numba dispatcher, optional
+        ``post(y, args) -> int``; default none.
+    guard : numba dispatcher, optional
+        ``guard(t, y, args, limits) -> bool``; default none.
 
-
-# not cached on disk: the right-hand side is an argument, and numba's cache key of a
-# function argument is the dispatcher object of one process, so an entry never hits in
-# another process, the index grows with every process, and saving a new entry with
-# stale keys in it fails ("ReferenceError: underlying object has vanished")
-@njit(error_model="numpy")
-def _integrate(rhs, post, use_post, tab, y0, t0, t1, t_eval, args, rtol, atol, max_step,
-               first_step, max_steps, guard, limits):
-    n = y0.shape[0]
-    ns = tab.A.shape[0]
-    n_ext = ns + 1 + tab.A_extra.shape[0]
-    KX = np.empty((n_ext, n))
-    K = KX[:ns + 1]
-    F = np.empty((7, n))
-    y = y0.copy()
-    ytmp = np.empty(n)
-    ynew = np.empty(n)
-    fnew = np.empty(n)
-    scale = np.empty(n)
-    tmp = np.empty(n)
-    tmp2 = np.empty(n)
-    dense = t_eval.shape[0] > 0
-    cap = t_eval.shape[0] if dense else 1024
-    T_out = np.empty(cap)
-    Y_out = np.empty((cap, n))
-    n_out = 0
-    i_eval = 0
-    nfev = 0
-    nsteps = 0
-    nrej = 0
-    npost = 0
-    t = t0
-    status = 0
-    h = 0.0
-    if use_post:
-        it = post(y, args)
-        if it < 0:
-            return T_out[:0], Y_out[:0], 3, t, y, h, nfev, nsteps, nrej, npost
-        npost += it
-    if not guard(t, y, args, limits):  # the initial state is the partial result
-        if not dense or t_eval[0] <= t0:
-            T_out[0] = t0
-            Y_out[0] = y
-            return T_out[:1], Y_out[:1], 6, t, y, h, nfev, nsteps, nrej, npost
-        return T_out[:0], Y_out[:0], 6, t, y, h, nfev, nsteps, nrej, npost
-    ok = rhs(t, y, args, K[0])
-    nfev += 1
-    if not ok:
-        return T_out[:0], Y_out[:0], 2, t, y, h, nfev, nsteps, nrej, npost
-    if dense:
-        while i_eval < t_eval.shape[0] and t_eval[i_eval] <= t0:
-            T_out[n_out] = t_eval[i_eval]
-            Y_out[n_out] = y
-            n_out += 1
-            i_eval += 1
+    Returns
+    -------
+    numba dispatcher
+        ``run(use_post, tableau, y0, t0, t1, t_eval, args, rtol, atol, max_step,
+        first_step, max_steps, limits)`` returning the raw tuple of
+        :func:`integrate`'s fields.
+    """
+    post = no_post if post is None else post
+    guard = no_guard if guard is None else guard
+    key = (rhs, post, guard)
+    if key in _LOOPS:
+        return _LOOPS[key]
+    names = tuple(_importable(f) for f in key)
+    if all(n is not None for n in names):
+        module = _cached_loop(names)
     else:
-        T_out[0] = t0
-        Y_out[0] = y
-        n_out = 1
-    interval = t1 - t0
-    if first_step > 0.0:
-        h = first_step
-    else:  # scipy.integrate._ivp.common.select_initial_step
-        for i in range(n):
-            scale[i] = atol[i] + abs(y[i]) * rtol
-        d0 = _norm(y / scale)
-        d1 = _norm(K[0] / scale)
-        if d0 < 1e-5 or d1 < 1e-5:
-            h0 = 1e-6
-        else:
-            h0 = 0.01 * d0 / d1
-        h0 = min(h0, interval)
-        for i in range(n):
-            ytmp[i] = y[i] + h0 * K[0, i]
-        rhs(t + h0, ytmp, args, K[1])
-        nfev += 1
-        d2 = _norm((K[1] - K[0]) / scale) / h0
-        if d1 <= 1e-15 and d2 <= 1e-15:
-            h1 = max(1e-6, h0 * 1e-3)
-        else:
-            h1 = (0.01 / max(d1, d2)) ** (1.0 / (tab.error_order + 1))
-        h = min(100.0 * h0, h1, interval, max_step)
-    exponent = -1.0 / (tab.error_order + 1)
-    while t < t1:
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
-        if h > max_step:
-            h = max_step
-        elif h < min_step:
-            h = min_step
-        rejected = False
-        factor = 1.0
-        while True:
-            if nsteps + nrej >= max_steps:
-                status = 4
-                break
-            if not h >= min_step:
-                status = 1
-                break
-            t_new = t + h
-            if t_new > t1:
-                t_new = t1
-            hs = t_new - t
-            h = abs(hs)
-            bad = False
-            for s in range(1, ns):
-                _combine(K, tab.A[s], s, y, hs, ytmp, tmp)
-                ok = rhs(t + tab.C[s] * hs, ytmp, args, K[s])
-                nfev += 1
-                if not ok:
-                    bad = True
-                    break
-            if not bad:
-                _combine(K, tab.B, ns, y, hs, ynew, tmp)
-                ok = rhs(t + hs, ynew, args, K[ns])
-                nfev += 1
-                bad = not ok
-            if bad:
-                err = np.inf
-            else:
-                for i in range(n):
-                    scale[i] = atol[i] + max(abs(y[i]), abs(ynew[i])) * rtol
-                err = _error_norm(tab, K, hs, scale, tmp, tmp2)
-            if err < 1.0:
-                if err == 0.0:
-                    factor = 10.0
-                else:
-                    factor = min(10.0, 0.9 * err ** exponent)
-                if rejected:
-                    factor = min(1.0, factor)
-                break
-            nrej += 1
-            rejected = True
-            if np.isfinite(err):
-                h *= max(0.2, 0.9 * err ** exponent)
-            else:
-                h *= 0.2
-        if status != 0:
-            break
-        for i in range(n):
-            fnew[i] = K[ns, i]
-        if dense and i_eval < t_eval.shape[0] and t_eval[i_eval] <= t_new:
-            if tab.kind == 1:
-                nev = _dop_prepare(tab, rhs, args, KX, t, y, ynew, fnew, hs, F, ytmp, tmp)
-                if nev < 0:
-                    status = 2
-                    break
-                nfev += nev
-            while i_eval < t_eval.shape[0] and t_eval[i_eval] <= t_new:
-                theta = (t_eval[i_eval] - t) / hs
-                _dense(tab, rhs, args, KX, t, y, ynew, fnew, hs, theta, Y_out[n_out], F)
-                T_out[n_out] = t_eval[i_eval]
-                if use_post:
-                    if post(Y_out[n_out], args) < 0:
-                        status = 3
-                        break
-                n_out += 1
-                i_eval += 1
-            if status != 0:
-                break
-        y[:] = ynew
-        t = t_new
-        nsteps += 1
-        if use_post:
-            it = post(y, args)
-            if it < 0:
-                status = 3
-                break
-            npost += it
-        if not guard(t, y, args, limits):
-            status = 6
-        if use_post and status == 0:
-            ok = rhs(t, y, args, K[0])
-            nfev += 1
-            if not ok:
-                status = 2
-                break
-        elif not use_post:
-            K[0] = fnew
-        if not dense:
-            if n_out == T_out.shape[0]:
-                T2 = np.empty(2 * n_out)
-                Y2 = np.empty((2 * n_out, n))
-                T2[:n_out] = T_out
-                Y2[:n_out] = Y_out
-                T_out = T2
-                Y_out = Y2
-            T_out[n_out] = t
-            Y_out[n_out] = y
-            n_out += 1
-        if status != 0:
-            break
-        h *= factor
-    if status == 0 and dense and n_out != t_eval.shape[0]:
-        status = 5
-    return T_out[:n_out], Y_out[:n_out], status, t, y, h, nfev, nsteps, nrej, npost
+        module = _memory_loop(rhs, post, guard)
+    _LOOPS[key] = module.run
+    return module.run
+
+
+_FUNCTIONS = "rhs = post = guard = None  # <functions>"
+_CACHE_OFF = "CACHE = False  # <cache>"
+_LOOPS: dict = {}
 
 
 def integrate(rhs, tableau: Tableau, y0, t0: float, t1: float, args, *, rtol: float,
@@ -512,11 +325,11 @@ def integrate(rhs, tableau: Tableau, y0, t0: float, t1: float, args, *, rtol: fl
     y0 = np.ascontiguousarray(y0, dtype=float)
     atol = np.array(np.broadcast_to(np.asarray(atol, dtype=float), y0.shape))  # writable
     te = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
-    out = _integrate(rhs, _no_post if post is None else post, post is not None, tableau, y0,
-                     float(t0), float(t1), te, args, float(rtol), atol,
-                     float(max_step), 0.0 if first_step is None else float(first_step),
-                     int(max_steps), _no_guard if guard is None else guard,
-                     np.zeros(0) if limits is None else np.ascontiguousarray(limits, float))
+    lim = np.zeros(0) if limits is None else np.ascontiguousarray(limits, float)
+    run = compiled_loop(rhs, post, guard)
+    out = run(post is not None, tableau, y0, float(t0), float(t1), te, args, float(rtol), atol,
+              float(max_step), 0.0 if first_step is None else float(first_step),
+              int(max_steps), lim)
     T, Y, status, t_end, y_end, h_next, nfev, nsteps, nrej, npost = out
     return IntegratorResult(T, Y, Status(int(status)), float(t_end), y_end, float(h_next),
                             int(nfev), int(nsteps), int(nrej), int(npost))

@@ -52,7 +52,7 @@ from ..linearize import LinearPlant
 from ..validation import as_array, as_int, check_names
 from ..waves import WaveForces
 from .inputs import INPUT_TOL, InputGrid, Inputs, interp_inputs
-from .integrator import TABLEAUS, Status, _integrate, _no_post
+from .integrator import TABLEAUS, Status, compiled_loop
 from .options import COMPILED_METHODS, NO_LIMITS, SCIPY_METHODS, SimOptions
 from .result import SignalGroup, SimulationResult, SolverStats
 from .rhs import dependent_args, dependent_guard, dependent_project
@@ -212,27 +212,27 @@ _WARM: dict = {}
 
 
 def _warmup(P: np.ndarray, method: str, project: bool):
-    """Compile (or load from the cache) the integrator on :func:`sampled_rhs` once per
-    process; returns the callable of the compiled specialization."""
+    """Compile (or load from the cache) the integrator loop of :func:`sampled_rhs` once
+    per process; returns the callable of the compiled specialization."""
     key = (method, project)
     if key in _WARM:
         return _WARM[key]
     y = DependentModel().from_reduced(np.array([0.0, 0.0, 0.0, 20.0]))
     grid = InputGrid.constant(np.zeros(4), 0.0, 1e-3)
     args = dependent_args(P, 10.0, 1.0, grid) + (np.zeros((5, 4)),)
-    post = dependent_project if project else _no_post
+    run = compiled_loop(sampled_rhs, dependent_project if project else None, dependent_guard)
     call = None
     for te in (np.empty(0), np.array([5e-4])):
-        example = (sampled_rhs, post, project, TABLEAUS[method], y, 0.0, 1e-3, te, args, 1e-6,
-                   np.full(18, 1e-6), np.inf, 0.0, 100, dependent_guard, NO_LIMITS)
-        _integrate(*example)
+        example = (project, TABLEAUS[method], y, 0.0, 1e-3, te, args, 1e-6,
+                   np.full(18, 1e-6), np.inf, 0.0, 100, NO_LIMITS)
+        run(*example)
         # the compiled specialization itself: calling it skips numba's typing of the
-        # arguments (about 30 us per call for the function arguments), the same code
+        # arguments on every sample period, the same code
         try:
-            sig = tuple(_integrate.typeof_pyval(v) for v in example)
-            call = _integrate.overloads[sig].entry_point
+            sig = tuple(run.typeof_pyval(v) for v in example)
+            call = run.overloads[sig].entry_point
         except (AttributeError, KeyError):  # pragma: no cover - numba internals moved
-            call = _integrate
+            call = run
     _WARM[key] = call
     return call
 
@@ -671,7 +671,6 @@ class _CompiledStepper:
         contiguous = list(cols) == list(range(cols[0], cols[0] + len(cols)))
         self.cols = slice(cols[0], cols[0] + len(cols)) if contiguous else cols
         self.call, self.project = call, project
-        self.post = dependent_project if project else _no_post
         self.h = 0.0 if opts.first_step is None else float(opts.first_step)
         self.atol = np.ascontiguousarray(np.broadcast_to(opts.atol, (18,)), dtype=float)
         self.none = np.empty(0)
@@ -694,9 +693,9 @@ class _CompiledStepper:
         H[4, 0] = ta
         st = self.stats
         T, Yo, status, t_end, y_end, h_next, nfev, nsteps, nrej, npost = self.call(
-            sampled_rhs, self.post, self.project, self.tab, y, float(ta), float(tb),
+            self.project, self.tab, y, float(ta), float(tb),
             inner if inner.size else self.none, self.args, o.rtol, self.atol, o.max_step,
-            self.h, int(o.max_steps - st[1] - st[2]), dependent_guard, self.limits)
+            self.h, int(o.max_steps - st[1] - st[2]), self.limits)
         st[0] += nfev
         st[1] += nsteps
         st[2] += nrej
