@@ -340,3 +340,34 @@ def test_every_output_time_reached(x0):
     res = simulate(DependentModel(), (0.0, 0.3), x0, seed_inputs(), t_eval=np.linspace(0, 0.3, 7),
                    stabilization="projection")
     assert res.t.size == 7 and res.max_abs_h < 1e-12
+
+
+def test_default_method_error_as_documented():
+    """docs/simulation.md's table of the default method: auto is DOP853 at 1e-8, and the
+    errors and drifts quoted there (two digits) hold to 15 % (an integrator's error
+    moves with its step sequence, which a last-bit difference can shift by a step)."""
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[1] / "docs" / "simulation.md").read_text()
+    dm = DependentModel()
+    x0, u, te = seed_initial_state(), seed_inputs(), np.arange(0.0, 301.0)
+    tight = simulate(dm, (0.0, 300.0), x0, u, t_eval=te, method="dop853", rtol=1e-11,
+                     atol=1e-11)
+    ref = tight.reduced[:, :4]
+    scale = np.ptp(ref, axis=0)
+    rows = {"DP5, 1e-8": ("dopri5", 1e-8), "**DOP853, 1e-8": ("auto", None),
+            "DOP853, 1e-7": ("dop853", 1e-7)}
+    for label, (method, tol) in rows.items():
+        kw = {} if tol is None else dict(rtol=tol, atol=tol)
+        r = simulate(dm, (0.0, 300.0), x0, u, t_eval=te, method=method, **kw)
+        err = float(np.max(np.abs(r.reduced[:, :4] - ref) / scale))
+        m = re.search(re.escape(label) + r"[^|]*\| ([0-9.e+-]+) \| ([0-9.e+-]+) \| ([0-9,]+) \|",
+                      doc)
+        assert m, f"row {label!r} missing in docs/simulation.md"
+        q_err, q_drift, q_nfev = float(m[1]), float(m[2]), int(m[3].replace(",", ""))
+        assert abs(err - q_err) < 0.15 * q_err, (label, err, q_err)
+        assert abs(r.max_abs_h - q_drift) < 0.15 * q_drift, (label, r.max_abs_h, q_drift)
+        assert abs(r.stats.nfev - q_nfev) < 0.02 * q_nfev, (label, r.stats.nfev, q_nfev)
+        if method == "auto":
+            assert r.stats.method == "dop853" and r.stats.rtol == 1e-8
