@@ -13,11 +13,14 @@ the default method) twice. Every printed line but the last is one case; the last
 is one JSON object ``{"import_s", "first_simulate_s", "second_simulate_s", "cache"}``
 per case, as ``{"empty": {...}, "warm": {...}}``.
 
-Run: ``python benchmarks/cold_start.py``.
+Run: ``python benchmarks/cold_start.py``; ``--source DIR`` runs the children on the
+checkout in DIR instead (e.g. an older commit, ``git worktree add DIR <commit>``), for a
+comparison in one sitting.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -39,25 +42,29 @@ print(json.dumps({"import_s": round(t1 - t0, 3), "first_simulate_s": round(t2 - 
 """
 
 
-def run_case(cache_dir: str, label: str) -> dict:
+def run_case(cache_dir: str, label: str, source: str | None = None) -> dict:
     """One fresh process with ``NUMBA_CACHE_DIR=cache_dir``; its timings."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    if source:
+        env["PYTHONPATH"] = os.pathsep.join([source, env.get("PYTHONPATH", "")])
     out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True,
-                         text=True, check=True, timeout=1800)
+                         text=True, check=True, timeout=1800, cwd=source or None)
     row = json.loads(out.stdout.strip().splitlines()[-1])
     row["cache"] = label
     return row
 
 
-def main() -> dict:
+def main(source: str | None = None) -> dict:
     """Both cases, empty then warm, in one temporary cache folder."""
     with tempfile.TemporaryDirectory(prefix="crane_lti_cold_") as tmp:
-        empty = run_case(tmp, "empty")
+        empty = run_case(tmp, "empty", source)
         print(json.dumps(empty), flush=True)
-        warm = run_case(tmp, "warm")
+        warm = run_case(tmp, "warm", source)
         print(json.dumps(warm), flush=True)
     return {"empty": empty, "warm": warm}
 
 
 if __name__ == "__main__":
-    print(json.dumps(main()))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--source", help="a checkout to run instead of the installed package")
+    print(json.dumps(main(ap.parse_args().source)))
