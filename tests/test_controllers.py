@@ -17,6 +17,7 @@ from crane_lti import (
     trim,
 )
 from crane_lti.controllers._plant import MAX_DEVIATION
+from crane_lti.controllers.sdp import ACCEPTED_STATUSES, CERTIFICATE_RTOL
 
 
 # ----------------------------------------------------------------------------- fixtures
@@ -278,13 +279,25 @@ def test_lmi_decay_rate(which, request):
     lin = request.getfixturevalue(which)
     alpha = 0.3
     fb = ct.lmi_decay(lin, alpha)
-    assert fb.eigenvalues.real.max() <= -alpha + 1e-6
-    assert fb.info["status"] == "optimal"
-    # the returned P certifies the rate: A_cl^T P + P A_cl + 2 alpha P <= 0
+    # CLARABEL's status is "optimal" or "optimal_inaccurate" depending on the BLAS
+    # kernel; either is returned only with a verified certificate
+    assert fb.info["status"] in ACCEPTED_STATUSES
+    assert fb.info["certificate_residual"] <= CERTIFICATE_RTOL
+    assert fb.info["certified_alpha"] >= alpha
+    # the returned P certifies the rate, checked here in SI units independently of the
+    # design's own check: P > 0 and A_cl^T P + P A_cl + 2 alpha P <= 0
     Acl = fb.A_cl
     W = Acl.T @ fb.P + fb.P @ Acl + 2 * alpha * fb.P
     d = 1 / np.sqrt(np.diag(fb.P))
-    assert np.linalg.eigvalsh(W * np.outer(d, d)).max() <= 1e-7
+    assert np.linalg.eigvalsh(fb.P * np.outer(d, d)).min() > 0
+    worst = np.linalg.eigvalsh(W * np.outer(d, d)).max()
+    assert worst <= 0, (
+        f"lambda_max = {worst:.3g}: the LMI is posed at alpha + 1e-5, which leaves about "
+        "-5e-6 here; rounding of W in this scaling is ~1e-13")
+    # so the rate holds: the eigenvalue error is ~eps ||A_cl|| cond(V) < 1e-12 (cond(V)
+    # ~50), far below the ~1e-5 the back-off leaves
+    assert fb.eigenvalues.real.max() <= -alpha + 1e-10
+    # the gain bound: [[kappa I, Y], [Y^T, X]] >= 0 holds to CERTIFICATE_RTOL relative
     assert fb.info["scaled_gain_norm"] <= np.sqrt(fb.info["kappa"]) * (1 + 1e-6)
 
 
@@ -326,6 +339,8 @@ def test_hinf_state_feedback_gamma(which, request):
     lin = request.getfixturevalue(which)
     h = ct.hinf_state_feedback(lin, disturbances=("Fw1", "Fw2"), performance=("yP", "th1"))
     assert h.eigenvalues.real.max() < 0
+    assert h.info["status"] in ACCEPTED_STATUSES
+    assert h.info["certificate_residual"] <= CERTIFICATE_RTOL
     T = h.performance_loop()
     assert T.input_labels == ["Fw1", "Fw2"]
     peak, _ = ct.peak_gain(T, n_points=4000)

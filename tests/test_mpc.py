@@ -9,6 +9,7 @@ import pytest
 from crane_lti.controllers import DiscreteController, LoopContext
 from crane_lti.controllers.mpc import MPC, FilterEstimator
 from crane_lti.controllers.robust import trimmed_linearization
+from crane_lti.controllers.sdp import solve_certified
 from crane_lti.errors import ConvergenceError, InfeasibleError
 
 TS = 0.1
@@ -93,8 +94,9 @@ def test_matches_an_independent_cvxpy_formulation(design):
         cost += 1e3 * cp.sum_squares(E[k]) + 10.0 * cp.sum(E[k])
     cost += cp.quad_form(X[N], 0.5 * (mpc.P + mpc.P.T))
     problem = cp.Problem(cp.Minimize(cost), cons)
-    problem.solve(solver="CLARABEL")
-    assert problem.status == "optimal"
+    # "optimal" or "optimal_inaccurate" depending on the BLAS kernel: the comparisons
+    # below need a feasible reference, which the certificate verifies
+    solve_certified(problem, "CLARABEL", None, "the reference QP")
     def cost_of(plan):  # the cost by simulation, slack = violation
         x, c = x0.copy(), 0.0
         for k in range(N):

@@ -14,6 +14,7 @@ from crane_lti.controllers.regions import (
     disk_region,
     region_state_feedback,
 )
+from crane_lti.controllers.sdp import ACCEPTED_STATUSES, CERTIFICATE_RTOL
 from crane_lti.errors import ConvergenceError, InfeasibleError
 
 TOL = 1e-6
@@ -56,7 +57,10 @@ def test_decay_region(lin, alpha):
     assert np.linalg.eigvals(lin.A).real.max() > -alpha  # not met by the open loop
     fb = region_state_feedback(lin, decay_region(alpha))
     assert _eigs(fb).real.max() <= -alpha + TOL
-    assert fb.info["status"] == "optimal"
+    # "optimal" or "optimal_inaccurate" (BLAS-kernel dependent), either with its
+    # certificate verified
+    assert fb.info["status"] in ACCEPTED_STATUSES
+    assert fb.info["certificate_residual"] <= CERTIFICATE_RTOL
 
 
 def test_cone_region(lin):

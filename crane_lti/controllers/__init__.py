@@ -9,6 +9,9 @@
 * :mod:`.regions`: :func:`region_state_feedback` (poles in LMI regions: decay rate,
   damping cone, disk and intersections; continuous or discrete).
 * :mod:`.robust`: :func:`robust_region_feedback` (one gain for a polytope of plants).
+* :mod:`.sdp`: :func:`~crane_lti.controllers.sdp.solve_certified`, the one solve of every LMI
+  design above: "optimal" or "optimal_inaccurate" accepted only with a verified
+  certificate (the constraints at the returned point).
 * :mod:`.mpc`: :class:`MPC` (constrained MPC, OSQP, with a filter-form estimator).
 * :mod:`.closedloop`: :func:`simulate_closed_loop` on the nonlinear model.
 * :mod:`.analysis`: :func:`feedback_loop` / :func:`closed_loop` (continuous or sampled

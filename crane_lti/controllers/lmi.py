@@ -22,21 +22,29 @@ deviations, so that CLARABEL sees numbers of order one. The H-infinity ``gamma``
 therefore the dimensionless gain from normalized wave forces to normalized
 performance. Gains are returned in SI units. SCS was seen to report "optimal" with
 a destabilizing gain, hence CLARABEL and an eigenvalue check after every solve.
+
+**Certificates.** Every solve goes through :func:`~crane_lti.controllers.sdp.solve_certified`:
+the solver's point is accepted, at status "optimal" or "optimal_inaccurate" (which of
+the two CLARABEL reports depends on the machine's BLAS kernel), only when it meets
+every constraint to :data:`~crane_lti.controllers.sdp.CERTIFICATE_RTOL`.
+:func:`lmi_decay` poses its LMI at ``alpha + DECAY_BACKOFF max(1, alpha)`` and then
+proves the rate at ``alpha`` itself from the returned ``X, Y``
+(:func:`decay_certificate`).
 """
 
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConvergenceError, InfeasibleError
+from ..errors import ConvergenceError
 from ..validation import as_array, as_bool, as_float, as_int, check_names
 from ._plant import active_inputs, as_plant, check_deviations, fmt_eigs, max_deviation
 from .observers import DISTURBANCES
+from .sdp import solve_certified
 from .statefeedback import (
     ACTUATORS,
     StateFeedback,
@@ -46,29 +54,20 @@ from .statefeedback import (
     _unscale_gain,
 )
 
-__all__ = ["HinfStateFeedback", "lmi_decay", "hinf_state_feedback", "peak_gain",
-           "hamiltonian_bound"]
+__all__ = ["DECAY_BACKOFF", "HinfStateFeedback", "decay_certificate", "lmi_decay",
+           "hinf_state_feedback", "peak_gain", "hamiltonian_bound"]
 
 #: Default performance outputs of the H-infinity design: load height and pitch.
 PERFORMANCE: tuple[str, ...] = ("yP", "th1")
 
-
-def _solve(problem, solver: str, solver_options: Mapping | None, what: str) -> float:
-    import cvxpy as cp
-
-    t0 = time.perf_counter()
-    try:
-        problem.solve(solver=solver, **dict(solver_options or {}))
-    except cp.error.SolverError as exc:
-        raise ConvergenceError(f"{what}: solver {solver} failed: {exc}") from exc
-    elapsed = time.perf_counter() - t0
-    if problem.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        raise InfeasibleError(f"{what}: solver {solver} returned status {problem.status!r}: "
-                              "the specification cannot be met", problem.status, solver)
-    if problem.status != cp.OPTIMAL:
-        raise ConvergenceError(f"{what}: solver {solver} returned status {problem.status!r} "
-                               "(infeasible or inaccurate)")
-    return elapsed
+#: :func:`lmi_decay` poses its LMI at ``alpha + DECAY_BACKOFF * max(1, alpha)`` and
+#: verifies it at ``alpha``. The gain-minimizing design sits on the boundary
+#: ``max Re(eig) = -alpha``, and CLARABEL's point meets the LMI only to its accuracy:
+#: up to 9e-6 in the LMI's units on the crane (``||X||`` up to 6e4, relative residual
+#: 7e-11), which is up to 4e-6 1/s in the decay rate, on one side or the other
+#: depending on the BLAS kernel. With ``X >= I`` the back-off leaves the LMI at
+#: ``alpha`` a slack of at least ``2 DECAY_BACKOFF``, twice the largest residual seen.
+DECAY_BACKOFF: float = 1e-5
 
 
 def _sym(M):
@@ -101,6 +100,44 @@ def _lyapunov_si(Xv: np.ndarray, Tx: np.ndarray) -> np.ndarray:
     return np.linalg.inv(Xv) / np.outer(Tx, Tx)
 
 
+def decay_certificate(A: np.ndarray, B: np.ndarray, X: np.ndarray, Y: np.ndarray,
+                      alpha: float) -> float:
+    """The decay rate that an LMI point ``(X, Y)`` proves for ``K = -Y X^-1``.
+
+    With ``M = A X + B Y + (A X + B Y)^T + 2 alpha X`` and ``mu`` its largest
+    eigenvalue plus the rounding bound of evaluating it (``n eps`` times the sizes of
+    its terms), every eigenvalue ``lambda`` of ``A - B K`` (left eigenvector ``w``)
+    has ``2 (Re lambda + alpha) w^* X w = w^* M w <= mu |w|^2``, so
+    ``Re lambda <= -alpha + mu / (2 lambda_max(X))`` when ``mu <= 0`` and
+    ``<= -alpha + mu / (2 lambda_min(X))`` otherwise.
+
+    Parameters
+    ----------
+    A, B : numpy.ndarray
+        State and input matrices (scaled units of the LMI).
+    X, Y : numpy.ndarray
+        The point (``X`` symmetric positive definite).
+    alpha : float
+        The decay rate the inequality is evaluated at [1/s].
+
+    Returns
+    -------
+    float
+        The proven rate (``>= alpha`` exactly when the decay LMI at ``alpha`` holds
+        with ``X > 0``); ``-inf`` if ``X`` is not positive definite.
+    """
+    X = 0.5 * (X + X.T)
+    lam_x = np.linalg.eigvalsh(X)
+    if not lam_x[0] > 0:
+        return -math.inf
+    AX = A @ X + B @ Y
+    M = AX + AX.T + 2 * alpha * X
+    rounding = X.shape[0] * np.finfo(float).eps * (
+        2 * np.linalg.norm(A @ X, 2) + 2 * np.linalg.norm(B @ Y, 2) + 2 * alpha * lam_x[-1])
+    mu = float(np.linalg.eigvalsh(0.5 * (M + M.T))[-1]) + rounding
+    return alpha - mu / (2 * (lam_x[-1] if mu <= 0 else lam_x[0]))
+
+
 def lmi_decay(
     lin,
     alpha: float,
@@ -129,7 +166,9 @@ def lmi_decay(
         the gain can be large.
     margin : float, optional
         The strict inequality is imposed as ``<= -margin I`` (scaled units), in
-        (0, 1e-2].
+        (0, 1e-2]. The LMI is posed at ``alpha + DECAY_BACKOFF max(1, alpha)``
+        (:data:`DECAY_BACKOFF`, 1e-5) so that the rate ``alpha`` itself is proven
+        despite the solver's residual.
     max_states, max_inputs : mapping, optional
         Maximum-deviation overrides for the scaling.
     solver : str, optional
@@ -141,16 +180,22 @@ def lmi_decay(
     -------
     StateFeedback
         ``method="lmi-decay"``; ``P = X^-1`` in SI units is a Lyapunov matrix of the
-        closed loop; ``info`` holds ``alpha``, ``kappa`` (bound on the squared
-        scaled gain), ``scaled_gain_norm``, ``solve_time`` [s] and ``status``.
+        closed loop (``A_cl^T P + P A_cl + 2 alpha P <= 0``); ``info`` holds ``alpha``,
+        ``kappa`` (bound on the squared scaled gain), ``scaled_gain_norm``,
+        ``solve_time`` [s], ``status`` ("optimal" or "optimal_inaccurate"),
+        ``certificate_residual`` (the largest relative constraint residual) and
+        ``certified_alpha`` (the rate the returned ``X, Y`` prove, ``>= alpha``).
 
     Raises
     ------
     ValueError
         Bad ``alpha``, unknown names, a plant that is not stabilizable.
+    InfeasibleError
+        The solver finds the LMI infeasible (``alpha`` not achievable).
     ConvergenceError
-        If the solver status is not optimal (e.g. ``alpha`` not achievable) or the
-        closed loop misses the decay rate.
+        Any other status, a point that fails the certificate
+        (:func:`~crane_lti.controllers.sdp.solve_certified`) or does not prove the rate
+        ``alpha``, or a closed loop that misses it.
     """
     import cvxpy as cp
 
@@ -167,22 +212,31 @@ def lmi_decay(
     X = cp.Variable((n, n), symmetric=True)
     Y = cp.Variable((m, n))
     lyap = As @ X + Bs @ Y
-    cons = [X >> np.eye(n), _sym(lyap + lyap.T + 2 * alpha * X) << -margin * np.eye(n)]
+    posed = alpha + DECAY_BACKOFF * max(1.0, alpha)
+    cons = [X >> np.eye(n), _sym(lyap + lyap.T + 2 * posed * X) << -margin * np.eye(n)]
     problem, kappa = _gain_problem(cons, X, Y, minimize_gain)
-    elapsed = _solve(problem, solver, solver_options, f"lmi_decay(alpha={alpha:g})")
+    what = f"lmi_decay(alpha={alpha:g})"
+    run = solve_certified(problem, solver, solver_options, what)
     Xv, Ks = _lmi_gain(X, Y)
+    certified = decay_certificate(As, Bs, Xv, Y.value, alpha)
+    if not certified >= alpha:
+        raise ConvergenceError(
+            f"{what}: solver {solver} returned status {run.status!r} but its X, Y prove "
+            f"only the decay rate {certified:.8g} < alpha = {alpha:g} (the decay LMI at "
+            f"alpha is violated; certificate residual {run.residual:.3g})")
     K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
     tol = 1e-6 * max(1.0, alpha)
     if not eigs.real.max() <= -alpha + tol:
         raise ConvergenceError(
-            f"lmi_decay: solver {solver} reported optimal but the closed loop has max "
+            f"lmi_decay: solver {solver} reported {run.status!r} but the closed loop has max "
             f"Re(eig) = {eigs.real.max():.6g} > -alpha = {-alpha:g}: {fmt_eigs(eigs)}"
         )
     P = _lyapunov_si(Xv, Tx)
     info = {
         "alpha": alpha, "kappa": None if kappa is None else float(kappa.value),
-        "scaled_gain_norm": float(np.linalg.norm(Ks, 2)), "solve_time": elapsed,
-        "status": problem.status, "solver": solver,
+        "scaled_gain_norm": float(np.linalg.norm(Ks, 2)), "solve_time": run.solve_time,
+        "status": run.status, "solver": solver, "certificate_residual": run.residual,
+        "certified_alpha": certified,
         **_scale_info(plant.states, names, Tx, Tu),
     }
     return StateFeedback(K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs,
@@ -419,6 +473,7 @@ def hinf_state_feedback(
     -------
     HinfStateFeedback
         ``method="hinf"``, ``gamma``, ``peak`` (grid), ``info["solve_time"]``,
+        ``info["status"]``, ``info["certificate_residual"]``,
         ``info["hamiltonian_ok"]`` (norm below ``gamma (1 + 1e-4)``),
         ``info["open_loop_peak"]`` (the same norm with ``K = 0``).
 
@@ -427,8 +482,10 @@ def hinf_state_feedback(
     ValueError
         Unknown or overlapping names, bad weights, unstabilizable plant.
     ConvergenceError
-        If the solver status is not optimal, the closed loop is not stable, or the
-        evaluated norm exceeds ``gamma`` by more than 1e-4 (relative).
+        If the solver status is neither "optimal" nor "optimal_inaccurate", its point
+        fails the certificate (:func:`~crane_lti.controllers.sdp.solve_certified`), the
+        closed loop is not stable, or the evaluated norm exceeds ``gamma`` by more than
+        1e-4 (relative).
     """
     import cvxpy as cp
 
@@ -469,12 +526,13 @@ def hinf_state_feedback(
     N = n + q + p + m
     cons = [X >> margin * np.eye(n), _sym(big) << -margin * np.eye(N)]
     problem = cp.Problem(cp.Minimize(gamma), cons)
-    elapsed = _solve(problem, solver, solver_options, "hinf_state_feedback")
+    run = solve_certified(problem, solver, solver_options, "hinf_state_feedback")
     Xv, Ks = _lmi_gain(X, Y)
     K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
     if not eigs.real.max() < 0:
-        raise ConvergenceError(f"hinf_state_feedback: solver {solver} reported optimal but "
-                               f"the closed loop is unstable: {fmt_eigs(eigs)}")
+        raise ConvergenceError(f"hinf_state_feedback: solver {solver} reported "
+                               f"{run.status!r} but the closed loop is unstable: "
+                               f"{fmt_eigs(eigs)}")
     g = float(gamma.value)
     Acl_s = As - Bs @ Ks
     Ccl_s = Cz - Dzu @ Ks
@@ -486,8 +544,8 @@ def hinf_state_feedback(
     P = _lyapunov_si(Xv, Tx)
     open_peak, _ = peak_gain((As, Bw, Cz, np.zeros((p + m, q))))
     info = {
-        "open_loop_peak": open_peak, "solve_time": elapsed, "status": problem.status,
-        "solver": solver,
+        "open_loop_peak": open_peak, "solve_time": run.solve_time, "status": run.status,
+        "solver": solver, "certificate_residual": run.residual,
         "hamiltonian_ok": ham, "scaled_gain_norm": float(np.linalg.norm(Ks, 2)),
         **_scale_info(plant.states, names, Tx, Tu),
     }

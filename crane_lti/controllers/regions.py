@@ -27,7 +27,10 @@ which leaves the region membership unchanged) and, after every solve, the closed
 eigenvalues are checked against each region's characteristic function ``f_D``: a
 solver that reports "optimal" with a gain that misses the region (SCS was seen to)
 raises :class:`~crane_lti.errors.ConvergenceError`; an infeasible specification raises
-:class:`~crane_lti.errors.InfeasibleError` with the solver status.
+:class:`~crane_lti.errors.InfeasibleError` with the solver status. The solve is
+:func:`~crane_lti.controllers.sdp.solve_certified`: "optimal" and "optimal_inaccurate" are
+accepted only when the returned point meets every region LMI to its certificate
+tolerance.
 """
 
 from __future__ import annotations
@@ -41,7 +44,8 @@ import numpy as np
 from ..errors import ConvergenceError
 from ..validation import as_float
 from ._plant import Plant, active_inputs, as_plant, check_deviations, fmt_eigs
-from .lmi import _gain_problem, _lmi_gain, _lyapunov_si, _solve, _sym
+from .lmi import _gain_problem, _lmi_gain, _lyapunov_si, _sym
+from .sdp import solve_certified
 from .statefeedback import (
     ACTUATORS,
     StateFeedback,
@@ -257,7 +261,8 @@ def synthesize(As_list, Bs_list, regions, *, minimize_gain: bool, margin: float,
     X : numpy.ndarray
         Scaled Lyapunov matrix.
     info : dict
-        ``kappa``, ``solve_time``, ``status``, ``solver``.
+        ``kappa``, ``solve_time``, ``status``, ``solver``, ``certificate_residual``
+        (:func:`~crane_lti.controllers.sdp.solve_certified`).
     """
     import cvxpy as cp
 
@@ -273,10 +278,11 @@ def synthesize(As_list, Bs_list, regions, *, minimize_gain: bool, margin: float,
     problem, kappa = _gain_problem(cons, X, Y, minimize_gain)
     if solver_options is None and solver == "CLARABEL":
         solver_options = CLARABEL_OPTIONS
-    elapsed = _solve(problem, solver, solver_options, what)
+    run = solve_certified(problem, solver, solver_options, what)
     Xv, Ks = _lmi_gain(X, Y)
-    info = {"kappa": None if kappa is None else float(kappa.value), "solve_time": elapsed,
-            "status": problem.status, "solver": solver}
+    info = {"kappa": None if kappa is None else float(kappa.value),
+            "solve_time": run.solve_time, "status": run.status, "solver": solver,
+            "certificate_residual": run.residual}
     return Ks, Xv, info
 
 
