@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from tolerance import assert_same_commands
 
 import crane_lti as cl
 from crane_lti.controllers.compensator import design_compensator
@@ -41,11 +42,12 @@ def test_round_trip_is_bit_exact(ctrl, lin, tmp_path):
     assert (back.measured, back.commands, back.state_names) == (
         ctrl.measured, ctrl.commands, ctrl.state_names)
     assert back.recipe == json.loads(json.dumps(ctrl.recipe))
-    # and it runs identically
+    # and it runs the same (to the last bits: the loaded arrays may have another layout)
     ctrl.reset()
     back.reset()
     y = ctrl.y_op + 0.01
-    np.testing.assert_array_equal(ctrl.update(0, y, ctrl.u_op), back.update(0, y, back.u_op))
+    assert_same_commands(back.update(0, y, back.u_op), ctrl.update(0, y, ctrl.u_op),
+                         what="loaded vs designed LinearController")
 
 
 def test_static_gain_round_trip(tmp_path):
@@ -99,11 +101,17 @@ def test_exact_output_controller_round_trip(lin, tmp_path):
     back.reset()
     rng = np.random.default_rng(0)
     u = ex.u_op.copy()
+    runs = []
     for k in range(20):
         y = ex.y_op + rng.standard_normal(4) * [0.5, 0.02, 0.05, 0.5]
         u1, u2 = ex.update(k, y, u), back.update(k, y, u)
-        np.testing.assert_array_equal(u1, u2)
+        runs.append((u1, u2))
         u = u1
+    # the stored matrices are bit-exact (above); the runs agree to the last bits only:
+    # the design's B is F-ordered and its Cz strided, the loaded ones C-ordered, and
+    # OpenBLAS sums the two layouts in another order on some kernels (6e-16 seen)
+    designed, loaded = (np.array(r) for r in zip(*runs, strict=True))
+    assert_same_commands(loaded, designed, what="loaded vs designed ExactOutputController")
     with pytest.raises(ControllerFileError, match="operating point"):
         load_controller(path, plant=_lin(0.25))
 
@@ -116,3 +124,24 @@ def test_numpy_nan_is_not_written_silently():
         with pytest.raises(ValueError, match="non-finite"):
             _jsonable(bad)
     assert _jsonable({"a": np.float64(1.5), "b": [np.int64(2), None]}) == {"a": 1.5, "b": [2, None]}
+
+
+def test_run_tolerance_still_sees_a_single_precision_copy(ctrl):
+    """RUN_RTOL (1e-9) lets the last bits differ but not a float32 copy of the matrices."""
+    import dataclasses
+
+    rounded = dataclasses.replace(ctrl, **{k: getattr(ctrl, k).astype(np.float32).astype(float)
+                                           for k in ("A", "By", "Bu", "C", "Dy", "Du")})
+
+    def run(c):
+        c.reset()
+        rng = np.random.default_rng(3)
+        u, out = c.u_op, []
+        for k in range(20):
+            u = c.update(k, c.y_op + rng.standard_normal(c.y_op.size) * 0.01, u)
+            out.append(u)
+        return np.array(out)
+
+    assert_same_commands(run(ctrl), run(ctrl))
+    with pytest.raises(AssertionError, match="runs differ by"):
+        assert_same_commands(run(rounded), run(ctrl), what="float32 copy")

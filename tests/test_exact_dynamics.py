@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from tolerance import assert_same_commands
 
 import crane_lti as cl
 from crane_lti.closedloop.runner import design_controller
@@ -166,7 +167,9 @@ def test_file_round_trip(comp, lin, output):
     back = controller_from_dict(doc, plant=lin)
     assert isinstance(back, ExactOutputController) and back.dynamics is not None
     assert back.recipe["output_map"] == ("exact" if output is None else "linear")
-    np.testing.assert_array_equal(_drive(back), _drive(ctrl))
+    # the same matrices in another layout: equal to the last bits (2.5e-12 seen per
+    # command value, 2.4e-14 of a command's scale)
+    assert_same_commands(_drive(back), _drive(ctrl), what=f"file round trip, {output}")
 
 
 def test_custom_output_map_is_not_written(comp, lin):
@@ -228,7 +231,8 @@ def test_update_is_the_documented_recursion(lin, comp, delay):
     dyn = exact_output_controller(c, dynamics=True)
     assert dyn.delay == delay
     _reference_run(dyn)
-    # reset clears the state and the last correction: the same run again
+    # reset clears the state and the last correction: the same run again, bit for bit
+    # (exact by construction: one object, its own arrays, the same inputs and kernels)
     a, b = _drive(dyn, seed=4), _drive(dyn, seed=4)
     np.testing.assert_array_equal(a, b)
 
@@ -240,7 +244,8 @@ def test_old_controller_files_load_without_the_new_recipe_keys(comp, lin):
     doc["plant"].pop("params")
     back = controller_from_dict(doc, plant=lin)
     assert back.dynamics is None and back.recipe["output_map"] == "exact"
-    np.testing.assert_array_equal(_drive(back), _drive(exact_output_controller(comp)))
+    assert_same_commands(_drive(back), _drive(exact_output_controller(comp)),
+                         what="old file vs new design")
 
 
 def test_controller_files_refuse_a_bad_recipe_or_another_model(comp, lin):

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from tolerance import assert_same_commands
 
 from crane_lti.closedloop.recipes import RECIPES, build_controller
 from crane_lti.closedloop.runner import design_context, design_controller, operating_point
@@ -131,10 +132,13 @@ def test_mpc_recipe_bounds_and_file_round_trip(tmp_path):
     path = save_controller(mpc, tmp_path / "mpc.json", plant=lin)
     back = load_controller(path, plant=lin)
     assert isinstance(back, MPC) and back.recipe["name"] == "mpc"
-    np.testing.assert_array_equal(_drive(back), _drive(mpc))
+    # the loaded matrices are the stored numbers in C order: the run agrees to the last
+    # bits (5.4e-14 of a command's scale seen), see tolerance.RUN_RTOL
+    assert_same_commands(_drive(back), _drive(mpc), what="MPC file round trip")
     # a bare MPC.to_dict() file loads too
     (tmp_path / "bare.json").write_text(json.dumps(mpc.to_dict()))
-    np.testing.assert_array_equal(_drive(load_controller(tmp_path / "bare.json")), _drive(mpc))
+    assert_same_commands(_drive(load_controller(tmp_path / "bare.json")), _drive(mpc),
+                         what="bare MPC.to_dict file")
 
 
 @pytest.mark.parametrize("recipe", ["compensator", "dlqr"])
@@ -144,7 +148,7 @@ def test_every_kind_round_trips_through_a_dict(recipe):
         doc = json.loads(json.dumps(controller_to_dict(ctrl, plant=lin)))
         back = controller_from_dict(doc, plant=lin)
         assert type(back) is type(ctrl)
-        np.testing.assert_array_equal(_drive(back), _drive(ctrl))
+        assert_same_commands(_drive(back), _drive(ctrl), what=f"{recipe}, exact={exact}")
 
 
 def test_loading_checks_the_plant(tmp_path):
