@@ -351,6 +351,30 @@ def test_crane_margins_are_consistent(lin, dlqr_controller):
     assert 0 < m.disk_margin <= m.loop_disk_margin.min() + 1e-9
 
 
+@pytest.mark.parametrize("delay, lag", [(0, None), (1, None), (0, 0.1), (1, 0.1)])
+def test_disk_margins_equal_those_of_the_exact_frequency_response(lin, dlqr_controller,
+                                                                   delay, lag):
+    """The disk margins from AB13MD on ``frf`` of S - I/2 (an independent evaluation).
+
+    python-control's frequency response of the loop as built (a lag: states in N next to
+    states in m) was off by 0.7 to 30 % with a delay or a lag, by an amount that changed
+    with the BLAS kernel (one-sample delay: alpha 1.2631 .. 1.2642, delay and lag 1.090
+    .. 1.271); margins() evaluates the balanced realization, which agrees with frf to
+    1e-12, so the margins agree to 1e-13 (seen), asserted to 1e-9.
+    """
+    from slycot import ab13md
+
+    loop = feedback_loop(lin, dlqr_controller, delay=delay, lag=lag)
+    w = loop.default_frequencies()
+    m = loop.margins()
+    Sh = np.moveaxis(frf(loop.sensitivity(), None, None, w).H, -1, 0) - 0.5 * np.eye(2)
+    mu = [ab13md(Sh[i], np.array([1, 1]), np.array([2, 2]))[0] for i in range(w.size)]
+    np.testing.assert_allclose(m.disk_margin, 1 / max(mu), rtol=1e-9)
+    siso = [1 / np.abs(1 / (1 + frf(loop.loop_at_a_time(c), c, c, w).H[0, 0]) - 0.5).max()
+            for c in loop.commands]
+    np.testing.assert_allclose(m.loop_disk_margin, siso, rtol=1e-9)
+
+
 # ---------------------------------------------------------------- wave response, checks
 def test_wave_response_and_plots(lin, dlqr_controller):
     import matplotlib

@@ -445,9 +445,12 @@ def test_numerical_notes_of_the_loop_analysis(pose, dlqr_loop_cases):
     Pd = control.sample_system(lin.ss(["M", "F"]), 0.1, "zoh")
     x_max = np.array([0.5, 0.02, 0.05, 0.5] * 2)
     K, _, E = control.dlqr(Pd.A, Pd.B, np.diag(x_max**-2), np.diag([2e7**-2, 1e6**-2]))
-    quoted("docs/closed_loop_analysis.md", "differ from `eig(A - B K)` by 7.5e-9 here")
+    quoted("docs/closed_loop_analysis.md", "differ from `eig(A - B K)` by less than 1e-8 "
+                                           "here (3e-9 to 7.5e-9 depending on the BLAS kernel")
     gap = np.abs(np.sort_complex(E) - np.sort_complex(np.linalg.eigvals(Pd.A - Pd.B @ K)))
-    assert f"{gap.max():.2g}" == "7.5e-09"
+    # a difference at the rounding level of the Riccati pencil (3.1e-9 .. 7.5e-9 on the
+    # OpenBLAS kernels tried): a bound, with a floor showing that the two do differ
+    assert 1e-12 < gap.max() < 1e-8, gap.max()
     quoted("docs/closed_loop_analysis.md", "evaluation is off by tens of percent of a "
                                            "channel's peak")
     loop = dlqr_loop_cases["delay and lag"]

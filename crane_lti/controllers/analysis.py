@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+import scipy.linalg
 
 from ..frequency import FrequencyResponse, frf
 from ..linearize import LinearModel
@@ -53,6 +54,7 @@ __all__ = [
     "FeedbackLoop",
     "LoopMargins",
     "WaveResponse",
+    "balanced_realization",
     "closed_loop",
     "feedback_loop",
 ]
@@ -79,6 +81,41 @@ def _named(A, B, C, D, dt, states, inputs, outputs, name) -> control.StateSpace:
     D = np.asarray(D, dtype=float).reshape(len(outputs), len(inputs))
     return control.ss(A, B, C, D, dt if dt else 0, states=list(states) or None,
                       inputs=list(inputs), outputs=list(outputs), name=name)
+
+
+def balanced_realization(sys: control.StateSpace) -> control.StateSpace:
+    """The same system in the diagonal state scaling that balances it.
+
+    ``[[A, B], [C, D]]`` is balanced by :func:`scipy.linalg.matrix_balance` (powers of
+    two, so the scaling itself is exact); its state part ``t_x`` gives the states
+    ``x = t_x x'``: ``A' = A t_x / t_x``, ``B' = B / t_x``, ``C' = C t_x``, ``D`` as it
+    is, the same transfer function. python-control's frequency response
+    (slycot's ``tb05ad``) of the crane's loops with an actuator lag or a delay (states
+    in N next to states in m) is off by 0.7 to 30 % of the peak, by an amount that
+    changes with the BLAS kernel; of the balanced realization it agrees with
+    :func:`~crane_lti.frequency.frf` to 1e-12.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A system (continuous or discrete), named or not.
+
+    Returns
+    -------
+    control.StateSpace
+        The balanced realization: same transfer function, ``dt``, input and output names;
+        the states keep their names in the scaled coordinates.
+    """
+    A, B, C, D = (np.asarray(getattr(sys, k), dtype=float) for k in "ABCD")
+    n = A.shape[0]
+    if n == 0:
+        return sys
+    _, (t, _) = scipy.linalg.matrix_balance(np.block([[A, B], [C, D]]), permute=False,
+                                            separate=True)
+    tx = t[:n]
+    return _named(A * tx[None, :] / tx[:, None], B / tx[:, None], C * tx[None, :], D,
+                  sys.dt, sys.state_labels, sys.input_labels, sys.output_labels,
+                  f"{sys.name}_balanced")
 
 
 def _select(sys, inputs: Sequence[str], outputs: Sequence[str]):
@@ -458,8 +495,9 @@ class FeedbackLoop:
         omega : array_like, optional
             Frequencies [rad/s] (default :meth:`default_frequencies`): the loops are
             evaluated on this grid and :func:`control.stability_margins` interpolates
-            their crossovers; the disk margins (:func:`control.disk_margins`) are the
-            minimum over the grid (an upper bound of the exact ones).
+            their crossovers; the disk margins (:func:`control.disk_margins` of the
+            :func:`balanced_realization` of the loop) are the minimum over the grid (an
+            upper bound of the exact ones).
 
         Returns
         -------
@@ -482,8 +520,11 @@ class FeedbackLoop:
             wgc.append(float(wg))
             wms.append(float(w[int(np.argmin(dist))]))
             dm.append(_delay_margin(pa, wga))
-            loop_alpha.append(float(control.disk_margins(Lj, w, skew=0.0)[0]))
-        L = self.loop_transfer()
+            # the disk margins from python-control's frequency response of a balanced
+            # realization: of the loop as built it is inaccurate with a lag or a delay
+            loop_alpha.append(float(control.disk_margins(balanced_realization(Lj), w,
+                                                         skew=0.0)[0]))
+        L = balanced_realization(self.loop_transfer())
         alpha, dgm, dpm = control.disk_margins(L, w, skew=0.0)
         a_all = control.disk_margins(L, w, skew=0.0, returnall=True)[0]
         dm = np.array(dm)
