@@ -45,8 +45,8 @@ __all__ = ["ACCEPTED_STATUSES", "CERTIFICATE_RTOL", "CertifiedSolve", "certifica
 #: original data that is up to 3.3e-8 relative on the test suite's problems (a 2-state
 #: region problem; 1e-10 on the crane's decay LMIs, 5e-9 on its H-infinity LMI) on
 #: every BLAS kernel tried. "optimal_inaccurate" promises only the reduced ``1e-4``.
-#: 1e-6 accepts every CLARABEL point seen with a factor 30 and refuses one that is
-#: feasible only to the reduced tolerance; the designs' own checks (the decay rate at
+#: 1e-6 accepts every CLARABEL point seen with a factor 30 and refuses a point whose
+#: residual is at that reduced tolerance; the designs' own checks (the decay rate at
 #: ``alpha``, the poles in the regions, the achieved norm against ``gamma``) follow.
 CERTIFICATE_RTOL: float = 1e-6
 
