@@ -113,6 +113,9 @@ def test_monte_carlo_is_the_same_on_1_and_2_processes_and_dask(spec):
         one = run_monte_carlo(run_closed_loop, spec, n, 11, executor=ex, progress=False)
     with concurrent.futures.ProcessPoolExecutor(2) as ex:
         two = run_monte_carlo(run_closed_loop, spec, n, 11, executor=ex, progress=False)
+    # exact by construction on one machine: every worker rebuilds the controller from
+    # the same dictionary and runs the same BLAS kernel (1 or 2 OpenBLAS threads give
+    # the same bits at these sizes); across machines the runs differ in the last digits
     assert one.runs == two.runs
     assert [r["wave_seed"] for r in one.runs] == list(spawn_seeds(11, n))
     assert len({r["rms_ref"] for r in one.runs}) == n
