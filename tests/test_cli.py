@@ -16,6 +16,7 @@ def reproduced(tmp_path_factory):
     return out, json.loads((out / "results.json").read_text())
 
 
+@pytest.mark.slow
 def test_problem2_keys_and_values(reproduced):
     _, res = reproduced
     p2 = res["problem2"]
@@ -47,6 +48,7 @@ def test_problem2_keys_and_values(reproduced):
     assert all(z[0] < 0 for z in free["eigenvalues"])
 
 
+@pytest.mark.slow
 def test_problem1_keys_and_values(reproduced):
     _, res = reproduced
     seed = res["problem1"]["seed_scenario"]
@@ -75,6 +77,7 @@ def test_problem1_keys_and_values(reproduced):
     assert p1["minimal_coordinates"]["q_alt"]["unrecoverable"] == ["s"]
 
 
+@pytest.mark.slow
 def test_markdown_report_and_figures(reproduced):
     out, _ = reproduced
     md = (out / "report.md").read_text()
@@ -102,6 +105,7 @@ def test_parameter_override_and_bad_values(tmp_path, capsys):
         main(["equilibria", "--set", "mass=3"])
 
 
+@pytest.mark.slow
 def test_no_stable_equilibrium_is_one_line_and_quick(tmp_path):
     """kw = 1e5 (1/320 of the default) leaves no stable pose: one clear line."""
     with pytest.raises(SystemExit) as info:
@@ -110,12 +114,14 @@ def test_no_stable_equilibrium_is_one_line_and_quick(tmp_path):
     assert "\n" not in msg and "no stable equilibrium" in msg
 
 
+@pytest.mark.slow
 def test_results_json_has_no_negative_zero(reproduced):
     out, _ = reproduced
     text = (out / "results.json").read_text()
     assert "-0.0," not in text and "-0.0]" not in text and "-0.0\n" not in text
 
 
+@pytest.mark.slow
 def test_control_headline_in_results_and_report(reproduced):
     out, res = reproduced
     c = res["control"]

@@ -96,6 +96,7 @@ def test_same_seed_same_numbers_designed_here_or_in_the_run(short, spec):
     assert pickle.loads(pickle.dumps(spec)).scenario.to_dict() == short.to_dict()
 
 
+@pytest.mark.slow
 def test_series_of_one_seed(spec, short):
     s = RunSpec(short, spec.controller, series_seed=9)
     out = run_closed_loop(s, 9)
@@ -107,6 +108,8 @@ def test_series_of_one_seed(spec, short):
     assert "series" not in run_closed_loop(s, 10)
 
 
+@pytest.mark.xdist_group("dask")
+@pytest.mark.slow
 def test_monte_carlo_is_the_same_on_1_and_2_processes_and_dask(spec):
     n = 3
     with concurrent.futures.ProcessPoolExecutor(1) as ex:

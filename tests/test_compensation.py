@@ -46,6 +46,7 @@ def headline():
     return json.loads(json.dumps(control)), data
 
 
+@pytest.mark.slow
 def test_every_key_of_the_issue_is_there(headline):
     c, _ = headline
     for k in ("seed_compensation", "seed_compensation_linear", "jonswap_compensation"):
@@ -69,6 +70,7 @@ def test_every_key_of_the_issue_is_there(headline):
     assert "trim_infeasible" not in c
 
 
+@pytest.mark.slow
 def test_attenuation_is_the_ratio_of_the_rms(headline):
     c, _ = headline
     for k in ("seed_compensation", "seed_compensation_linear", "jonswap_compensation"):
@@ -80,6 +82,7 @@ def test_attenuation_is_the_ratio_of_the_rms(headline):
         assert r["h_norm_max"] < 1e-6
 
 
+@pytest.mark.slow
 def test_exact_model_rows_are_the_cases(headline):
     c, _ = headline
     em = c["exact_model"]
@@ -97,6 +100,7 @@ def test_exact_model_rows_are_the_cases(headline):
                 < em[waves]["linear"]["rms_closed"])
 
 
+@pytest.mark.slow
 def test_the_exact_load_point_beats_the_linear_one(headline):
     c, _ = headline
     assert c["seed_compensation"]["attenuation_db"] > c["seed_compensation_linear"][
@@ -106,12 +110,14 @@ def test_the_exact_load_point_beats_the_linear_one(headline):
         c["limit"]["seed_compensation_linear"]["rms_predicted"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_stable_flag_is_the_issue_rule(headline):
     c, _ = headline
     for r in [c["seed_compensation"], c["jonswap_compensation"], *c["robustness"]]:
         assert r["stable"] == (r["growth_ratio"] <= 1.5 and r["max_abs_z"] < 1.0)
 
 
+@pytest.mark.slow
 def test_monte_carlo_summary_and_seeds(headline):
     c, _ = headline
     iw = c["irregular_waves"]
@@ -128,6 +134,7 @@ def test_monte_carlo_summary_and_seeds(headline):
                                                                     rel=1e-9)
 
 
+@pytest.mark.slow
 def test_payload_cases_are_offset_free(headline):
     c, _ = headline
     rob = {r["case"]: r for r in c["robustness"]}
@@ -136,6 +143,7 @@ def test_payload_cases_are_offset_free(headline):
         assert rob[k]["offset"] < 5e-3, rob[k]
 
 
+@pytest.mark.slow
 def test_statements_recheck_against_their_source(headline):
     c, _ = headline
     sts = statements(c)
@@ -152,6 +160,7 @@ def test_statements_recheck_against_their_source(headline):
         assert s.text in md
 
 
+@pytest.mark.slow
 def test_figures_have_units(headline, tmp_path):
     import matplotlib
 
@@ -231,6 +240,7 @@ def test_levels_and_bad_level():
         HeadlineLevel("x", 60.0, 1, ())
 
 
+@pytest.mark.slow
 def test_cli_control_option(tmp_path):
     with pytest.raises(SystemExit, match="--control"):
         main(["reproduce", "--out", str(tmp_path), "--control", "medium"])

@@ -370,6 +370,7 @@ def test_mass_matrix_symmetric_positive_definite(lock):
         np.linalg.cholesky(M)  # raises if not positive definite
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lock", list(LOCKS))
 def test_energy_conserved_without_dampers(lock):
     params = CraneParams().replace(dw=0.0, dt=0.0, d=0.0)

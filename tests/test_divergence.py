@@ -41,6 +41,7 @@ def test_default_envelope_values_and_argument_checks():
             Envelope(**kw)
 
 
+@pytest.mark.slow
 def test_default_envelope_does_not_trip_on_the_seed_scenario():
     """300 s of the seed scenario (the arm turns, th2 is unbounded) stays far inside."""
     te = np.linspace(0.0, 300.0, 601)
@@ -110,7 +111,8 @@ def test_huge_initial_rates_on_the_dependent_model_stop_at_t0(equilibrium_state)
 
 
 @pytest.mark.parametrize("method, timed", [("dopri5", False), ("dop853", False),
-                                           ("dopri5", True), ("RK45", False)])
+                                           ("dopri5", True),
+                                           pytest.param("RK45", False, marks=pytest.mark.slow)])
 def test_envelope_checked_at_every_step_not_only_at_outputs(method, timed):
     """The seed arm rate crosses 0.2 rad/s between the only two outputs (t = 0, 300 s)."""
     env = Envelope(w_max=0.2)

@@ -404,6 +404,7 @@ def _close(quoted_value: str, value: float) -> bool:
     return abs(float(quoted_value) - value) <= 0.5001 * 10.0**-decimals
 
 
+@pytest.mark.slow
 def test_margin_table_of_the_compensation_pose(dlqr_loop_cases):
     text = (ROOT / "docs" / "closed_loop_analysis.md").read_text()
     num = r"([\d.]+|inf)"

@@ -48,6 +48,7 @@ def test_parameter_table_in_docs_matches_the_defaults():
         assert f"| `{name}` | {value:g} |" in text, name
 
 
+@pytest.mark.slow
 def test_numbers_quoted_in_the_errata_are_computed():
     """docs/errata.md quotes a few of our numbers; they are what the code computes."""
     import numpy as np

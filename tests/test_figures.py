@@ -46,11 +46,13 @@ def figures(monkeypatch_module=None):
         plt.close(fig)
 
 
+@pytest.mark.slow
 def test_every_reproduce_figure_is_there(figures):
     assert [n for n, _ in figures] == ["fig1_1", "fig1_2", "fig1_3", "fig2_1", "fig2_2",
                                        "fig2_3", "fig2_4"]
 
 
+@pytest.mark.slow
 def test_axes_have_units_finite_limits_and_outside_legends(figures):
     for name, fig in figures:
         fig.canvas.draw()
@@ -74,6 +76,7 @@ def test_axes_have_units_finite_limits_and_outside_legends(figures):
             assert "-0.0000" not in fig._suptitle.get_text()
 
 
+@pytest.mark.slow
 def test_drift_axis_floor_and_all_five_histories(figures):
     fig = dict(figures)["fig1_3"]
     axes = [ax for ax in fig.axes if ax.get_yscale() == "log"]

@@ -14,6 +14,7 @@ def design():
     return model, lin, cl.lqr(lin)
 
 
+@pytest.mark.slow
 def test_lqr_on_dependent_model_matches_reduced_and_keeps_constraints(design):
     model, lin, fb = design
     pulse = {"Fw1": lambda t: 2e6 * (t < 5.0), "Fw2": lambda t: 1e6 * (t < 5.0)}

@@ -80,6 +80,7 @@ def _force_error(res, fwd: Forward) -> np.ndarray:
     return err.max(axis=1) / np.max(np.abs(u[:, :2]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_round_trip_callable(case):
     fwd = forward(case)
@@ -107,6 +108,7 @@ def test_round_trip_callable(case):
     assert np.ptp(res.Fw1) > 0.5e8 and np.ptp(res.Fw2) > 0.5e8
 
 
+@pytest.mark.slow
 def test_round_trip_sampled_spline():
     """Quintic spline through samples every h seconds: what accuracy does it reach?
 

@@ -23,6 +23,7 @@ def _run(model, x0, amplitude):
                        atol=1e-12)
 
 
+@pytest.mark.slow
 def test_linear_and_nonlinear_overlay_and_error_is_second_order(setup):
     model, lin, x0 = setup
     errors = []

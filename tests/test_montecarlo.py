@@ -62,6 +62,8 @@ def test_passed_executor_thread_pool_identical(serial_reference):
         assert {k: row[k] for k in ref} == ref
 
 
+@pytest.mark.xdist_group("dask")
+@pytest.mark.slow
 def test_dask_local_cluster_identical(serial_reference):
     distributed = pytest.importorskip("distributed")
     with open_executor("dask", workers=2) as client:

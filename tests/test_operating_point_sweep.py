@@ -70,6 +70,7 @@ class _no_error:
 
 @pytest.mark.parametrize(("name", "factor"), list(EXPECTED), ids=[
     f"{n}x{f:.3g}" for n, f in EXPECTED])
+@pytest.mark.slow
 def test_operating_point_rule_under_parameter_changes(name, factor):
     p = BASE.replace(**{name: getattr(BASE, name) * factor})
     p2, trimmed = EXPECTED[name, factor]

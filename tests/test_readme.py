@@ -12,6 +12,7 @@ BLOCKS = [(doc.name, i, block) for doc in (README, GUIDE)
                                                flags=re.S))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,index,block", BLOCKS, ids=[f"{n}-{i}" for n, i, _ in BLOCKS])
 def test_readme_python_block_runs(name, index, block, monkeypatch, tmp_path):
     """Every Python example of the README and of docs/guide.md runs as written.

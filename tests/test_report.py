@@ -51,6 +51,7 @@ def overridden(request, tmp_path_factory):
     return request.param, results, (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_override_named_in_the_first_lines(overridden):
     setting, results, md = overridden
     name, value = setting.split("=")
@@ -59,6 +60,7 @@ def test_override_named_in_the_first_lines(overridden):
     assert results["overrides"] == {name: float(value)}
 
 
+@pytest.mark.slow
 def test_every_claim_agrees_with_the_tables(overridden):
     _, results, md = overridden
     claims = results["claims"]
@@ -99,6 +101,7 @@ def test_every_claim_agrees_with_the_tables(overridden):
             np.testing.assert_allclose(-np.asarray(c["ours"]), c["printed"], atol=c["atol"])
 
 
+@pytest.mark.slow
 def test_lost_branch_and_moved_operating_point_are_said(overridden):
     setting, results, md = overridden
     op = results["problem2"]["operating_point"]
@@ -117,6 +120,7 @@ def test_lost_branch_and_moved_operating_point_are_said(overridden):
     assert any(e["stable"] for e in eqs)
 
 
+@pytest.mark.slow
 def test_undefined_quantities_are_said_not_compared(overridden):
     """mL = 1e6 hangs the arm straight down: M -> y1 vanishes, its slopes are undefined
     and the report says so instead of comparing."""
@@ -130,6 +134,7 @@ def test_undefined_quantities_are_said_not_compared(overridden):
 SWEEP = ("kw", "m1", "m2", "m3", "mL", "k1", "k2", "d", "dt", "dw")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("factor", [1 / 3, 3.0], ids=["third", "triple"])
 @pytest.mark.parametrize("name", SWEEP)
 def test_parameter_sweep_of_problem_1_and_2(name, factor):
@@ -153,6 +158,7 @@ def test_no_stable_equilibrium_fails_with_one_line():
     assert msg.startswith("Problem 2 model (s locked): ")
 
 
+@pytest.mark.slow
 def test_report_uses_the_equilibria_rule():
     """The operating point is match_equilibrium's choice (one rule, no local copy)."""
     import crane_lti.report as rep

@@ -150,6 +150,7 @@ def test_discrete_statespace_controller(op):
 
 
 # ------------------------------------------------------------------------ nonlinear plants
+@pytest.mark.slow
 def test_dependent_second_order_in_wave_amplitude(op, compensator):
     """Dependent plant vs the exact sampled linear loop: error ~ amplitude^2; the
     dependent and reduced plants agree to 1e-6 of the swing."""

@@ -67,6 +67,7 @@ def test_seed_initial_state_is_nearest_stable_equilibrium(x0):
     assert np.allclose(eq.q, x0[:4], rtol=0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_reduced_and_dependent_agree(dep_tight, red_tight):
     for name in ("y1", "th1", "th2", "s"):
         assert _rel_err(dep_tight[name], red_tight[name]) < 2e-8, name  # measured 2.2e-9
@@ -75,6 +76,7 @@ def test_reduced_and_dependent_agree(dep_tight, red_tight):
     assert np.all(np.abs(np.diff(dep_tight["th2"])) < np.pi)
 
 
+@pytest.mark.slow
 def test_multipliers_are_joint_forces(dep_tight, red_tight):
     """lambda_A from Newton-Euler on arm + rod + load along the reduced solution."""
     p = dep_tight.params
@@ -105,6 +107,7 @@ def test_multipliers_are_joint_forces(dep_tight, red_tight):
     assert np.max(np.abs(dep_tight["lambda_th"] - lam_th)) < 3e-8 * np.max(np.abs(lam_th))
 
 
+@pytest.mark.slow
 def test_constraint_drift_baumgarte_and_projection(dep_default, dep_projection, red_tight):
     base = dep_default.max_abs_h
     proj = dep_projection.max_abs_h
@@ -230,6 +233,7 @@ def test_save_npz_and_csv(dep_default, tmp_path):
         r.save(tmp_path / "sim.txt")
 
 
+@pytest.mark.slow
 def test_plots(dep_default, red_tight):
     import matplotlib
 

@@ -200,8 +200,10 @@ def test_former_module_path_is_deprecated_without_shadowing_the_function():
     assert s0 is seed_initial_state
 
 
-@pytest.mark.parametrize("model, method", [(DM, "dopri5"), (DM, "dop853"), (DM, "RK45"),
-                                           (cl.CraneModel(), "RK45")])
+@pytest.mark.parametrize("model, method", [(DM, "dopri5"), (DM, "dop853"),
+                                           pytest.param(DM, "RK45", marks=pytest.mark.slow),
+                                           pytest.param(cl.CraneModel(), "RK45",
+                                                        marks=pytest.mark.slow)])
 def test_envelope_stops_a_run_with_time_signal_value_and_partial_result(model, method):
     """The seed scenario swings th2 by about 0.5 rad and s by more than 0.1 m."""
     from crane_lti.errors import DivergenceError

@@ -3,6 +3,7 @@
 import json
 import math
 import runpy
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -20,7 +21,15 @@ def validate(path, out, *extra):
     return main(["validate", str(path), "--out", str(out), "--no-progress", *extra])
 
 
-@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def _scenario(path):
+    """A scenario run on a dask executor starts a LocalCluster: slow, and in the one
+    xdist group of such tests (conftest.py)."""
+    dask = tomllib.loads(path.read_text()).get("executor", {}).get("kind") == "dask"
+    marks = [pytest.mark.slow, pytest.mark.xdist_group("dask")] if dask else []
+    return pytest.param(path, id=path.stem, marks=marks)
+
+
+@pytest.mark.parametrize("path", [_scenario(p) for p in SCENARIOS])
 def test_example_scenarios_run(path, tmp_path, capsys):
     assert validate(path, tmp_path, "--duration", "3", "--runs", "1", "--workers", "1") == 0
     line = capsys.readouterr().out.strip()
