@@ -406,14 +406,12 @@ def eigen_analysis(lin, *, tol: float | None = None) -> EigenAnalysis:
 
     Examples
     --------
-    >>> import scipy.optimize
-    >>> from crane_lti import CraneModel
-    >>> from crane_lti.linearize import linearize
+    >>> from crane_lti import CraneModel, linearize, solve_equilibrium
     >>> model = CraneModel(lock_s=20.0)
-    >>> q = scipy.optimize.fsolve(model.static_force, [-0.0083, -0.0577, -0.0288], xtol=1e-14)
+    >>> q = solve_equilibrium(model, [-0.0083, -0.0577, -0.0288])
     >>> ea = eigen_analysis(linearize(model, q))
-    >>> ea.stable, np.round(ea.eigenvalues[0], 4)
-    (True, np.complex128(-0.0393+0.0971j))
+    >>> ea.stable, complex(np.round(ea.eigenvalues[0], 4))  # lowest frequency first
+    (True, (-0.0393+0.0971j))
     """
     lin = _check_linear_model(lin, state_space=True)
     if isinstance(lin, control.StateSpace):
