@@ -319,7 +319,11 @@ def test_dict_inputs_equal_callable(x0):
     assert np.array_equal(a.q, b.q)
     # a callable of scalar t only (not vectorized) still works, sampled one t at a time
     c = simulate(dm, (0.0, 10.0), x0, lambda t: [float(v) for v in u(float(t))], t_eval=te)
-    assert np.allclose(a.q, c.q, rtol=1e-12, atol=1e-12)  # scalar vs SIMD sin: last bits
+    # scalar vs SIMD sin: inputs equal to the last bits; a last-bit change can shift the
+    # adaptive step sequence (seen on OpenBLAS's Haswell kernel: 1.5e-9 m), so the runs
+    # agree to the integration error (rtol = 1e-8: about 1e-8 of each range), not bit for bit
+    span = np.ptp(a.q, axis=0).max()
+    assert np.max(np.abs(a.q - c.q)) < 1e-7 * span, np.max(np.abs(a.q - c.q)) / span
     # constant inputs
     d = simulate(dm, (0.0, 10.0), x0, [0.0, 0.0, 1e7, 1e6], t_eval=te)
     assert np.all(d.u == [0.0, 0.0, 1e7, 1e6])
@@ -347,9 +351,11 @@ def test_every_output_time_reached(x0):
 
 
 def test_default_method_error_as_documented():
-    """docs/simulation.md's table of the default method: auto is DOP853 at 1e-8, and the
-    errors and drifts quoted there (two digits) hold to 15 % (an integrator's error
-    moves with its step sequence, which a last-bit difference can shift by a step)."""
+    """docs/simulation.md's table of the default method: auto is DOP853 at 1e-8; the
+    error on this machine's BLAS kernel lies in the quoted range across kernels (within
+    a factor 1.5: DOP853's step sequence, and so its error, moves with the kernel's
+    summation order), DOP853 at 1e-8 errs less than DP5 at 1e-8, and the drifts (the
+    same on every kernel tried) and evaluation counts hold to 15 % and 2 %."""
     import re
     from pathlib import Path
 
@@ -362,16 +368,21 @@ def test_default_method_error_as_documented():
     scale = np.ptp(ref, axis=0)
     rows = {"DP5, 1e-8": ("dopri5", 1e-8), "**DOP853, 1e-8": ("auto", None),
             "DOP853, 1e-7": ("dop853", 1e-7)}
+    num = r"([0-9.]+e-[0-9]+)"
+    errors = {}
     for label, (method, tol) in rows.items():
         kw = {} if tol is None else dict(rtol=tol, atol=tol)
         r = simulate(dm, (0.0, 300.0), x0, u, t_eval=te, method=method, **kw)
         err = float(np.max(np.abs(r.reduced[:, :4] - ref) / scale))
-        m = re.search(re.escape(label) + r"[^|]*\| ([0-9.e+-]+) \| ([0-9.e+-]+) \| ([0-9,]+) \|",
-                      doc)
+        errors[label] = err
+        m = re.search(re.escape(label) + r"[^|]*\| " + num + r"(?: to " + num + r")? \| "
+                      + num + r" \| ([0-9,]+) \|", doc)
         assert m, f"row {label!r} missing in docs/simulation.md"
-        q_err, q_drift, q_nfev = float(m[1]), float(m[2]), int(m[3].replace(",", ""))
-        assert abs(err - q_err) < 0.15 * q_err, (label, err, q_err)
+        lo, hi = float(m[1]), float(m[2] or m[1])
+        q_drift, q_nfev = float(m[3]), int(m[4].replace(",", ""))
+        assert lo / 1.5 <= err <= 1.5 * hi, (label, err, lo, hi)
         assert abs(r.max_abs_h - q_drift) < 0.15 * q_drift, (label, r.max_abs_h, q_drift)
         assert abs(r.stats.nfev - q_nfev) < 0.02 * q_nfev, (label, r.stats.nfev, q_nfev)
         if method == "auto":
             assert r.stats.method == "dop853" and r.stats.rtol == 1e-8
+    assert errors["**DOP853, 1e-8"] < errors["DP5, 1e-8"], errors
