@@ -121,6 +121,7 @@ def test_constraint_drift_baumgarte_and_projection(dep_default, dep_projection, 
         assert _rel_err(dep_projection[name], red_tight[name]) < 1e-6
 
 
+@pytest.mark.slow
 def test_compare_stabilizations(x0):
     from crane_lti.scenarios import compare_stabilizations
 
