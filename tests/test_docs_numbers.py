@@ -316,8 +316,8 @@ def test_scenario_and_sensor_defaults():
 MEASURED = re.compile(r"\bMeasured\b(?! motion)|\bmeasured (?:twice|once|on)\b|\d ?us\b|"
                       r"runs/s|per wall second|\| wall \|")
 #: The label such a paragraph must carry: the command that prints the numbers, and a date.
-COMMAND = re.compile(r"`(?:python (?:benchmarks|examples)/\w+\.py|crane-lti (?:validate|"
-                     r"reproduce))[^`]*`")
+COMMAND = re.compile(r"`(?:python (?:benchmarks|examples)/\w+\.py|python -m pytest|"
+                     r"crane-lti (?:validate|reproduce))[^`]*`")
 DATE = re.compile(r"\b20\d\d-\d\d-\d\d\b")
 
 
