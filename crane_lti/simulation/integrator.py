@@ -183,7 +183,11 @@ class IntegratorResult(NamedTuple):
 
 
 def _loop_text() -> str:
-    return (Path(__file__).with_name("loop.py")).read_text(encoding="utf-8")
+    text = Path(__file__).with_name("loop.py").read_text(encoding="utf-8")
+    for marker in (_FUNCTIONS, _CACHE_OFF):
+        if text.count(marker) != 1:  # the copies would silently keep the placeholders
+            raise RuntimeError(f"simulation/loop.py must hold the line {marker!r} once")
+    return text
 
 
 def _importable(fn) -> tuple[str, str] | None:
