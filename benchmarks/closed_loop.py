@@ -108,7 +108,7 @@ def overhead(dm, x0, ctrl, waves, sensors) -> dict[str, float]:
     st = pstats.Stats(prof).stats
     parts = {"integrator": 0.0, "controller": 0.0, "waves_grid": 0.0, "loop_other": 0.0}
     for (file, _, name), (_, _, tt, _, _) in st.items():
-        if name == "<built-in method run>":  # the compiled integrator loop (a built-in)
+        if name.startswith("<built-in method crane_lti_loop_"):  # the compiled loop (built-in)
             parts["integrator"] += tt
         elif file.endswith("protocol.py"):
             parts["controller"] += tt
