@@ -17,7 +17,7 @@ Printed, in one run:
   time over the loop's, and the largest difference of the load point between the two
   (the same loop on two plant formulations);
 * the per-sample Python overhead of the loop (cProfile of a 60 s run, by part);
-* Monte Carlo throughput: :func:`crane_lti.closedloop.run_monte_carlo` of
+* Monte Carlo throughput: :func:`crane_lti.validation.run_monte_carlo` of
   :func:`mc_run` (a 60 s closed loop on a fresh JONSWAP realization per run) with 1 and
   2 worker processes.
 
@@ -37,9 +37,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import crane_lti as cl
-from crane_lti.closedloop import compensation_sensors, run_monte_carlo
 from crane_lti.controllers import bias, combine, design_compensator, harmonics
-from crane_lti.waves import hull_wave_forces, jonswap_sea
+from crane_lti.models.waves import hull_wave_forces, jonswap_sea
+from crane_lti.simulation import compensation_sensors
+from crane_lti.validation import run_monte_carlo
 
 TS = 0.1
 RTOL = ATOL = 1e-8
@@ -61,7 +62,7 @@ def reference(model, x0, ctrl, waves, sensors, duration: float, seed: int):
     rng = np.random.default_rng(seed)
     ctrl.reset(cl.controllers.protocol.LoopContext(TS, 0.0, tuple(ctrl.measured),
                                                    tuple(ctrl.commands), ctrl.u_op.copy()))
-    act = cl.closedloop.Actuators()
+    act = cl.Actuators()
     x = np.array(x0, dtype=float)
     u_app = ctrl.u_op.copy()
     n = int(round(duration / TS))
@@ -91,7 +92,7 @@ def mc_run(spec: dict, seed: int) -> dict:
     tic = time.perf_counter()
     res = cl.simulate(cl.DependentModel(), (0.0, spec["duration"]), lin.x0(), waves,
                       controller=ctrl, sensors=compensation_sensors(), seed=seed)
-    P_ref = cl.geometry.Kinematics(model.params).position("P", tr.q)
+    P_ref = cl.Kinematics(model.params).position("P", tr.q)
     half = res.t >= spec["duration"] / 2
     d = np.hypot(res["xP"][half] - P_ref[0], res["yP"][half] - P_ref[1])
     return {"rms_ref": float(np.sqrt(np.mean(d ** 2))), "peak_ref": float(d.max()),
@@ -151,7 +152,7 @@ def main() -> None:
     ref_wall, X = reference(model, x0, ctrl, waves, sensors, T, 3)
     out["reference_wall_s"] = ref_wall
     out["ratio_reference"] = ref_wall / out["wall_s"]
-    kin = cl.geometry.Kinematics(model.params)
+    kin = cl.Kinematics(model.params)
     P_ref = kin.positions(X[:, :4], ["P"])[:, 0]
     P = np.column_stack([res["xP"], res["yP"]])
     swing = np.ptp(P, axis=0).max()

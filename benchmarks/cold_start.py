@@ -8,7 +8,7 @@ or a CLI call pays):
 * ``warm``: the same folder again, now filled by the first case.
 
 Timed in the child: ``import crane_lti``; then
-``crane_lti.scenarios.seed_scenario_simulation()`` (300 s of the dependent model with
+``crane_lti.cases.scenarios.seed_scenario_simulation()`` (300 s of the dependent model with
 the default method) twice. Every printed line but the last is one case; the last line
 is one JSON object ``{"import_s", "first_simulate_s", "second_simulate_s", "cache"}``
 per case, as ``{"empty": {...}, "warm": {...}}``.
@@ -31,7 +31,7 @@ CHILD = r"""
 import json, time
 t0 = time.perf_counter()
 import crane_lti
-from crane_lti.scenarios import seed_scenario_simulation
+from crane_lti.cases.scenarios import seed_scenario_simulation
 t1 = time.perf_counter()
 seed_scenario_simulation()
 t2 = time.perf_counter()

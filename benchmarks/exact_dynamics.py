@@ -2,7 +2,7 @@
 
 :class:`crane_lti.controllers.exact.DynamicsCorrection` needs the model's accelerations
 once per sample. With a free-telescope :class:`crane_lti.CraneModel` it takes them from
-the compiled kernel :func:`crane_lti.dependent.reduced_accelerations` (the dependent
+the compiled kernel :func:`crane_lti.models.dependent.reduced_accelerations` (the dependent
 model's equations read in reduced coordinates); ``compiled=False`` takes them from
 ``CraneModel.accelerations`` (numpy on one state), the baseline measured here.
 
@@ -34,12 +34,12 @@ import timeit
 
 import numpy as np
 
-from crane_lti.closedloop.runner import design_controller, noise_seed, operating_point
-from crane_lti.closedloop.scenario_file import parse_scenario
-from crane_lti.compensation import POSE, SEA, TS, jonswap_design
+from crane_lti.cases.compensation import POSE, SEA, TS, jonswap_design
 from crane_lti.controllers.exact import DynamicsCorrection
-from crane_lti.dependent import DependentModel, kernel_parameters, reduced_accelerations
+from crane_lti.models.dependent import DependentModel, kernel_parameters, reduced_accelerations
 from crane_lti.simulation import simulate
+from crane_lti.validation.runner import design_controller, noise_seed, operating_point
+from crane_lti.validation.scenario_file import parse_scenario
 
 
 def scenario(dynamics: bool, duration: float):
@@ -55,7 +55,7 @@ def scenario(dynamics: bool, duration: float):
 
 
 def closed_loop(sc, ctrl, seed: int):
-    """The closed loop of :func:`crane_lti.closedloop.run_closed_loop` (no open loop)."""
+    """The closed loop of :func:`crane_lti.validation.run_closed_loop` (no open loop)."""
     op = operating_point(sc)
     waves = sc.waves.build(sc.params, q_ref=op.q, seed=seed)
     x0 = np.concatenate([op.q, np.zeros(4)])

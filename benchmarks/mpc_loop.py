@@ -4,7 +4,7 @@ Run: ``python benchmarks/mpc_loop.py [--duration 600] [--limit 5e7]``. In this o
 process: the headline's MPC (horizon 20, OSQP, the compensator's wave estimator; report's
 waves, |M| <= limit) and, as the baseline, the clipped linear design of the same weights,
 each in a closed-loop run of ``duration`` seconds on the DependentModel
-(:func:`crane_lti.closedloop.runner.run_closed_loop`, which also runs the open loop).
+(:func:`crane_lti.validation.runner.run_closed_loop`, which also runs the open loop).
 Prints the MPC solve time per step (median, p99) and the wall time of each run and
 their ratio. Last line: a JSON object.
 """
@@ -16,8 +16,7 @@ import json
 import time
 
 from crane_lti import CraneParams
-from crane_lti.closedloop.runner import RunSpec, run_closed_loop
-from crane_lti.compensation import (
+from crane_lti.cases.compensation import (
     MPC_HORIZON,
     TOLERANCE_MPC,
     _clipped_design,
@@ -25,6 +24,7 @@ from crane_lti.compensation import (
     _scenario,
     report_design,
 )
+from crane_lti.validation.runner import RunSpec, run_closed_loop
 
 
 def main(argv=None) -> dict:

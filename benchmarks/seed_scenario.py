@@ -7,7 +7,7 @@ Runs of the same 300 s scenario (dependent model, Baumgarte alpha = 10, beta = 1
   the simulation core was split (83,876 evaluations);
 * the two levers, measured separately and together: the cheaper right-hand side
   (the 5 x 5 Schur complement of the block-diagonal mass matrix,
-  :func:`crane_lti.dependent.state_rhs`) and fewer evaluations (DOP853);
+  :func:`crane_lti.models.dependent.state_rhs`) and fewer evaluations (DOP853);
 * ours: ``crane_lti.simulation.simulate(..., method="dop853")`` at the loosest
   tolerance of :data:`OURS_TOLS` whose error is at most 1e-6 (both levers);
 * plain: the same equations written out below, directly, as a
@@ -35,10 +35,10 @@ import numpy as np
 from numba import njit
 from scipy.integrate import solve_ivp
 
-from crane_lti.dependent import DependentModel, _solve_state_dense
-from crane_lti.nonlinear import CraneModel
+from crane_lti.cases.scenarios import seed_initial_state, seed_inputs
+from crane_lti.models.dependent import DependentModel, _solve_state_dense
+from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
-from crane_lti.scenarios import seed_initial_state, seed_inputs
 from crane_lti.simulation import DOP853, DOPRI5, InputGrid, Inputs, integrate, simulate
 from crane_lti.simulation.inputs import interp_inputs
 from crane_lti.simulation.rhs import dependent_args, dependent_rhs

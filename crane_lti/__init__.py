@@ -1,219 +1,29 @@
-"""crane_lti: control design and linear analysis of a floating telescopic crane."""
+"""crane_lti: control design and linear analysis of a floating telescopic crane.
+
+The package face is every subpackage's ``__all__`` (itself built from its modules'
+``__all__``), in the layer order of the architecture (``docs/architecture.md``):
+``errors``, ``params`` -> ``models`` -> ``analysis`` -> ``controllers`` ->
+``simulation`` -> ``validation`` -> ``cases``. ``crane_lti.report`` (``crane-lti
+reproduce``), ``crane_lti.cases.compensation`` and ``crane_lti.plotting`` are imported on
+demand.
+"""
+
+from __future__ import annotations
 
 # first: points numba's cache at the user cache folder before any compiled function
 # of the package is defined (crane_lti.cache)
-from . import cache  # noqa: F401  isort: skip
+from crane_lti import cache  # noqa: F401  isort: skip
 
-from ._simulate_module import install as _install_simulate_module
-from .closedloop import (
-    Actuators,
-    Metrics,
-    MonteCarloResult,
-    Scenario,
-    Sensors,
-    compute_metrics,
-    load_scenario,
-    run_monte_carlo,
-)
-from .controllers import (
-    MAX_DEVIATION,
-    MPC,
-    ClosedLoopResult,
-    FeedbackLoop,
-    HinfStateFeedback,
-    LoopMargins,
-    LQGController,
-    Observer,
-    StateFeedback,
-    WaveResponse,
-    closed_loop,
-    feedback_loop,
-    hinf_state_feedback,
-    kalman,
-    lmi_decay,
-    lqg,
-    lqr,
-    luenberger,
-    output_feedback,
-    peak_gain,
-    place_poles,
-    region_state_feedback,
-    robust_region_feedback,
-    simulate_closed_loop,
-)
-from .dependent import DEPENDENT_COORDS, MULTIPLIER_UNITS, MULTIPLIERS, DependentModel
-from .equilibria import (
-    Equilibrium,
-    EquilibriumList,
-    EquilibriumMatch,
-    TrimResult,
-    calibrate_kw,
-    choose_operating_point,
-    coordinate_scales,
-    default_bounds,
-    find_equilibria,
-    make_equilibrium,
-    match_equilibrium,
-    nearest,
-    solve_equilibrium,
-    trim,
-)
-from .errors import (
-    ConvergenceError,
-    IncompleteSearchWarning,
-    InfeasibleError,
-    NotAnEquilibriumError,
-    OperatingPointError,
-    OperatingPointWarning,
-    ScenarioError,
-    SimulationError,
-)
-from .frequency import (
-    Asymptotes,
-    FrequencyResponse,
-    FrequencySensitivity,
-    asymptotes,
-    frequency_sensitivities,
-    frf,
-)
-from .geometry import COORDS, INPUTS, POINTS, Kinematics
-from .inverse import (
-    SampledMotion,
-    WaveForceResult,
-    motion_from_samples,
-    problem2_3_results,
-    reconstruct_wave_forces,
-    signal_statistics,
-)
-from .linearize import LinearModel, LinearPlant, equilibrium_residual, linearize
-from .modal import (
-    DiscreteEigenAnalysis,
-    EigenAnalysis,
-    UndampedModes,
-    eigen_analysis,
-    undamped_modes,
-)
-from .nonlinear import CraneModel
-from .params import CraneParams
-from .report import seed_scenario_results
-from .scenarios import compare_stabilizations, seed_initial_state, seed_scenario_simulation
-from .simulation import Envelope, SimulationResult, SolverStats, simulate
-from .structure import actuation_analysis, check_minimal_coordinates, degrees_of_freedom
-from .waves import (
-    Sea,
-    WaveForces,
-    hull_wave_forces,
-    jonswap_sea,
-    jonswap_spectrum,
-    regular_sea,
-    report_wave_forces,
-)
+from crane_lti import analysis, cases, controllers, errors, models, params, simulation, validation
+from crane_lti.analysis import *  # noqa: F403
+from crane_lti.cases import *  # noqa: F403
+from crane_lti.controllers import *  # noqa: F403
+from crane_lti.errors import *  # noqa: F403
+from crane_lti.models import *  # noqa: F403
+from crane_lti.params import *  # noqa: F403
+from crane_lti.simulation import *  # noqa: F403
+from crane_lti.validation import *  # noqa: F403
 
-__all__ = [
-    "Actuators",
-    "Metrics",
-    "MonteCarloResult",
-    "Scenario",
-    "ScenarioError",
-    "Sea",
-    "Sensors",
-    "WaveForces",
-    "compute_metrics",
-    "hull_wave_forces",
-    "jonswap_sea",
-    "jonswap_spectrum",
-    "load_scenario",
-    "regular_sea",
-    "report_wave_forces",
-    "run_monte_carlo",
-    "Asymptotes",
-    "DiscreteEigenAnalysis",
-    "FeedbackLoop",
-    "LoopMargins",
-    "WaveResponse",
-    "closed_loop",
-    "feedback_loop",
-    "COORDS",
-    "ClosedLoopResult",
-    "ConvergenceError",
-    "CraneModel",
-    "CraneParams",
-    "DEPENDENT_COORDS",
-    "DependentModel",
-    "EigenAnalysis",
-    "Equilibrium",
-    "FrequencyResponse",
-    "FrequencySensitivity",
-    "HinfStateFeedback",
-    "InfeasibleError",
-    "INPUTS",
-    "Kinematics",
-    "LQGController",
-    "LinearModel",
-    "LinearPlant",
-    "MAX_DEVIATION",
-    "MPC",
-    "MULTIPLIERS",
-    "MULTIPLIER_UNITS",
-    "NotAnEquilibriumError",
-    "Observer",
-    "POINTS",
-    "SampledMotion",
-    "SimulationError",
-    "EquilibriumList",
-    "EquilibriumMatch",
-    "IncompleteSearchWarning",
-    "OperatingPointError",
-    "OperatingPointWarning",
-    "SimulationResult",
-    "StateFeedback",
-    "TrimResult",
-    "UndampedModes",
-    "WaveForceResult",
-    "actuation_analysis",
-    "asymptotes",
-    "calibrate_kw",
-    "check_minimal_coordinates",
-    "compare_stabilizations",
-    "choose_operating_point",
-    "coordinate_scales",
-    "default_bounds",
-    "degrees_of_freedom",
-    "eigen_analysis",
-    "equilibrium_residual",
-    "find_equilibria",
-    "match_equilibrium",
-    "frequency_sensitivities",
-    "frf",
-    "hinf_state_feedback",
-    "kalman",
-    "linearize",
-    "lmi_decay",
-    "lqg",
-    "lqr",
-    "luenberger",
-    "make_equilibrium",
-    "motion_from_samples",
-    "nearest",
-    "output_feedback",
-    "peak_gain",
-    "place_poles",
-    "problem2_3_results",
-    "reconstruct_wave_forces",
-    "region_state_feedback",
-    "robust_region_feedback",
-    "seed_initial_state",
-    "seed_scenario_results",
-    "seed_scenario_simulation",
-    "signal_statistics",
-    "simulate",
-    "SolverStats",
-    "Envelope",
-    "simulate_closed_loop",
-    "solve_equilibrium",
-    "trim",
-    "undamped_modes",
-]
+__all__ = [*errors.__all__, *params.__all__, *models.__all__, *analysis.__all__,
+           *controllers.__all__, *simulation.__all__, *validation.__all__, *cases.__all__]
 __version__ = "0.1.0"
-
-_install_simulate_module()  # the deprecated module path crane_lti.simulate

@@ -31,6 +31,7 @@ import shutil
 import sys
 import tempfile
 import time
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numba
@@ -57,7 +58,6 @@ def source_key(package: Path | None = None) -> str:
     str
         ``"<version>-<16 hex digits>"``: the same for the same sources and numba.
     """
-    from importlib.metadata import PackageNotFoundError, version
 
     try:
         ver = version("crane-lti")

@@ -18,8 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConvergenceError
-from .params import CraneParams
+from crane_lti.analysis.equilibria import find_equilibria
+from crane_lti.errors import ConvergenceError
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.params import CraneParams
+from crane_lti.report.results import reproduce
+from crane_lti.validation.run import validate
+from crane_lti.validation.scenario_file import load_scenario
 
 __all__ = ["main"]
 
@@ -103,8 +108,6 @@ def _validate(args) -> int:
     path = Path(args.scenario)
     if not path.is_file():
         raise _CliError(f"{args.scenario}: no such scenario file")
-    from .closedloop.scenario_file import load_scenario
-    from .closedloop.validation_run import validate
 
     scenario = load_scenario(path)
     res = validate(scenario, out, runs=runs, workers=workers, duration=duration,
@@ -128,15 +131,12 @@ def _run(args) -> int:
     params = _params(args.set)
     if args.command == "reproduce":
         _check_out(args.out)
-        from .report import reproduce
 
         results = reproduce(args.out, params, figures=not args.no_figures,
                             animate=args.animate, control=args.control)
         print(f"wrote {args.out}/results.json and {args.out}/report.md "
               f"in {results['wall_time_s']:.1f} s")
         return 0
-    from .equilibria import find_equilibria
-    from .nonlinear import CraneModel
 
     model = CraneModel(params, lock_s=None if args.free_s else params.s0)
     json.dump([e.as_dict() for e in find_equilibria(model)], sys.stdout, indent=1)

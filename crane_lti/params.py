@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, fields
 
-from .validation import as_float
+from crane_lti.checks import as_float
 
 __all__ = ["CraneParams"]
 

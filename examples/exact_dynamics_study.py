@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import argparse
 
-from crane_lti.closedloop.runner import RunSpec, run_closed_loop
-from crane_lti.closedloop.scenario_file import parse_scenario
-from crane_lti.compensation import POSE, SEA, TS, jonswap_design
+from crane_lti.cases.compensation import POSE, SEA, TS, jonswap_design
+from crane_lti.validation.runner import RunSpec, run_closed_loop
+from crane_lti.validation.scenario_file import parse_scenario
 
 
 def scenario(Hs: float, duration: float, dynamics: bool, noise: bool = True,

@@ -6,9 +6,10 @@ import pytest
 import scipy.linalg
 
 import crane_lti as cl
+from crane_lti.analysis.frequency import frf
+from crane_lti.analysis.modal import DiscreteEigenAnalysis, eigen_analysis
 from crane_lti.controllers import LinearController, lqg, lqr
-from crane_lti.controllers.analysis import closed_loop, feedback_loop
-from crane_lti.modal import DiscreteEigenAnalysis, eigen_analysis, frf
+from crane_lti.controllers.loops import closed_loop, feedback_loop
 
 TS = 0.1
 MEAS = ("y1", "th1", "th2", "s", "y1_dot", "th1_dot", "th2_dot", "s_dot")
@@ -392,8 +393,10 @@ def test_wave_response_and_plots(lin, dlqr_controller):
     fig = wr.plot()
     labels = [ax.get_ylabel() for ax in fig.axes]
     assert "|Fw1 -> xP| [m/N]" in labels and len(fig.legends) == 1
-    fig2 = plot_bode(loop.closed_loop())
+    fig2 = plot_bode(frf(loop.closed_loop(), None, None))
     assert len(fig2.axes) == 2 * 4 * 10
+    with pytest.raises(TypeError, match="responses: expected FrequencyResponse"):
+        plot_bode(loop.closed_loop())
 
 
 def test_feedback_loop_rejects_bad_arguments(lin, dlqr_controller):

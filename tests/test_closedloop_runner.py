@@ -6,21 +6,21 @@ import pickle
 import numpy as np
 import pytest
 
-from crane_lti.closedloop import run_monte_carlo, spawn_seeds
-from crane_lti.closedloop.metrics import attenuation_db, compute_metrics
-from crane_lti.closedloop.runner import (
+from crane_lti.controllers.files import controller_to_dict
+from crane_lti.models.geometry import Kinematics
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.models.waves import jonswap_sea
+from crane_lti.simulation import simulate
+from crane_lti.validation import run_monte_carlo, spawn_seeds
+from crane_lti.validation.metrics import attenuation_db, compute_metrics
+from crane_lti.validation.runner import (
     RunSpec,
     design_controller,
     noise_seed,
     operating_point,
     run_closed_loop,
 )
-from crane_lti.closedloop.scenario_file import parse_scenario
-from crane_lti.controllers.files import controller_to_dict
-from crane_lti.geometry import Kinematics
-from crane_lti.nonlinear import CraneModel
-from crane_lti.simulation import simulate
-from crane_lti.waves import jonswap_sea
+from crane_lti.validation.scenario_file import parse_scenario
 
 # a short scenario on the reduced model (scipy per sample: no compilation in workers)
 SHORT = {

@@ -1,4 +1,4 @@
-"""The compensation headline (crane_lti.compensation, crane_lti.report_control).
+"""The compensation headline (crane_lti.cases.compensation, crane_lti.report.control).
 
 Short runs (60 s, 2 sea realizations, 2 torque limits): the structure and the identities
 of ``results["control"]``; the full headline runs in ``crane-lti reproduce``.
@@ -13,9 +13,7 @@ import numpy as np
 import pytest
 
 from crane_lti import CraneParams
-from crane_lti.cli import main
-from crane_lti.closedloop import spawn_seeds
-from crane_lti.compensation import (
+from crane_lti.cases.compensation import (
     LEVELS,
     TOLERANCE,
     HeadlineLevel,
@@ -26,13 +24,15 @@ from crane_lti.compensation import (
     report_design,
     trim_check,
 )
-from crane_lti.report_control import (
+from crane_lti.cli import main
+from crane_lti.report.control import (
     TARGETS,
     _get,
     control_markdown,
     judge,
     statements,
 )
+from crane_lti.validation import spawn_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 LEVEL = HeadlineLevel("test", 60.0, 2, (2e8, 5e7), seed=7)
@@ -169,7 +169,7 @@ def test_figures_have_units(headline, tmp_path):
 
     import matplotlib.pyplot as plt
 
-    from crane_lti.report_control import control_figures
+    from crane_lti.report.control import control_figures
 
     _, data = headline
     drawn = []

@@ -18,6 +18,7 @@ from crane_lti import (
 )
 from crane_lti.controllers._plant import MAX_DEVIATION
 from crane_lti.controllers.sdp import ACCEPTED_STATUSES, CERTIFICATE_RTOL
+from crane_lti.simulation.continuous import simulate_closed_loop
 
 
 # ----------------------------------------------------------------------------- fixtures
@@ -375,7 +376,7 @@ def test_nonlinear_closed_loop_pulse_settles_back(crane4):
     fb = ct.lqr(lin)
     x0 = lin.x0()
     pulse = {"Fw1": lambda t: 2e5 * (t < 5.0), "Fw2": lambda t: -2e5 * (t < 5.0)}
-    r = ct.simulate_closed_loop(model, fb, x0, (0.0, 80.0), pulse,
+    r = simulate_closed_loop(model, fb, x0, (0.0, 80.0), pulse,
                                 t_eval=np.linspace(0, 80, 161))
     dev = np.abs(r.x - x0) / np.array([MAX_DEVIATION[s] for s in lin.states])
     assert dev.max() > 1e-3  # the pulse does move the crane
@@ -390,7 +391,7 @@ def test_nonlinear_and_linear_closed_loops_agree(crane4):
     x0 = lin.x0()
     t = np.linspace(0, 40, 401)
     step = np.array([1e5, 0.5e5])
-    r = ct.simulate_closed_loop(model, fb, x0, (0, 40), {"Fw1": step[0], "Fw2": step[1]},
+    r = simulate_closed_loop(model, fb, x0, (0, 40), {"Fw1": step[0], "Fw2": step[1]},
                                 t_eval=t)
     lin_resp = control.forced_response(fb.closed_loop(disturbances=("Fw1", "Fw2")), t,
                                        np.repeat(step[:, None], t.size, axis=1))
@@ -404,7 +405,7 @@ def test_nonlinear_and_linear_closed_loops_agree(crane4):
     # initial perturbation of the arm angle by 2 mrad
     x1 = x0.copy()
     x1[lin.states.index("th2")] += 2e-3
-    r1 = ct.simulate_closed_loop(model, fb, x1, (0, 40), t_eval=t)
+    r1 = simulate_closed_loop(model, fb, x1, (0, 40), t_eval=t)
     ini = control.initial_response(fb.closed_loop(disturbances=("Fw1", "Fw2")), t, x1 - x0)
     swing1 = np.abs(ini.states.T).max(axis=0)
     assert np.all(np.abs(r1.x - x0 - ini.states.T).max(axis=0) <= 1e-2 * swing1)
@@ -416,7 +417,7 @@ def test_simulation_of_the_linear_plant_matches_the_linear_closed_loop(lin4):
     t = np.linspace(0, 30, 301)
     x1 = lin4.x0()
     x1[lin4.states.index("th1")] += 1e-3
-    r = ct.simulate_closed_loop(lin4.plant(), fb, x1, (0, 30), {"Fw2": 2e5}, t_eval=t,
+    r = simulate_closed_loop(lin4.plant(), fb, x1, (0, 30), {"Fw2": 2e5}, t_eval=t,
                                 rtol=1e-10, atol=1e-12)
     ref = control.forced_response(fb.closed_loop(disturbances=("Fw1", "Fw2")), t,
                                   np.vstack([np.zeros(t.size), np.full(t.size, 2e5)]),
@@ -435,7 +436,7 @@ def test_nonlinear_lqg_matches_linear_lqg(crane4):
     t = np.linspace(0, 60, 301)
     x1 = lin.x0()
     x1[lin.states.index("th2")] += 2e-3
-    r = ct.simulate_closed_loop(model, c, x1, (0, 60), {"Fw1": 5e4}, t_eval=t)
+    r = simulate_closed_loop(model, c, x1, (0, 60), {"Fw1": 5e4}, t_eval=t)
     loop = c.closed_loop(disturbances=("Fw1", "Fw2"))
     ref = control.forced_response(loop, t, np.vstack([np.full(t.size, 5e4), np.zeros(t.size)]),
                                   X0=np.concatenate([x1 - lin.x0(), np.zeros(2 * lin.n)]))
@@ -463,7 +464,7 @@ def test_trimmed_pose_with_saturation():
     x1[lin.states.index("th2")] += 0.01
     u0 = tr.u[2]
     lo, hi = u0 - 2e6, u0 + 2e6  # the unsaturated feedback would ask for about -4e6
-    r = ct.simulate_closed_loop(model, fb, x1, (0, 60), saturation={"M": (lo, hi)},
+    r = simulate_closed_loop(model, fb, x1, (0, 60), saturation={"M": (lo, hi)},
                                 t_eval=np.linspace(0, 60, 121))
     M = r.input("M")
     assert np.all((M >= lo) & (M <= hi))
@@ -477,15 +478,15 @@ def test_simulate_closed_loop_rejects(lin3, lin4, crane4):
     fb3 = ct.lqr(lin3)
     fb4 = ct.lqr(lin4)
     with pytest.raises(ValueError, match="do not match"):
-        ct.simulate_closed_loop(model, fb3, lin4.x0(), (0, 1))
+        simulate_closed_loop(model, fb3, lin4.x0(), (0, 1))
     with pytest.raises(ValueError, match="unknown disturbance input"):
-        ct.simulate_closed_loop(model, fb4, lin4.x0(), (0, 1), {"Fw9": 1.0})
+        simulate_closed_loop(model, fb4, lin4.x0(), (0, 1), {"Fw9": 1.0})
     with pytest.raises(ValueError, match="unknown actuated input"):
-        ct.simulate_closed_loop(model, fb4, lin4.x0(), (0, 1), saturation={"Fw1": 1.0})
+        simulate_closed_loop(model, fb4, lin4.x0(), (0, 1), saturation={"Fw1": 1.0})
     with pytest.raises(ValueError, match="t_span"):
-        ct.simulate_closed_loop(model, fb4, lin4.x0(), (1, 0))
+        simulate_closed_loop(model, fb4, lin4.x0(), (1, 0))
     with pytest.raises(ValueError, match="x0"):
-        ct.simulate_closed_loop(model, fb4, lin4.x0()[:3], (0, 1))
+        simulate_closed_loop(model, fb4, lin4.x0()[:3], (0, 1))
 
 
 # ----------------------------------------------------------------------------- docs

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from crane_lti.dependent import MULTIPLIERS, DependentModel, kernel_parameters
 from crane_lti.errors import ConvergenceError
-from crane_lti.geometry import Kinematics
-from crane_lti.nonlinear import CraneModel
+from crane_lti.models.dependent import MULTIPLIERS, DependentModel, kernel_parameters
+from crane_lti.models.geometry import Kinematics
+from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 
 # a deliberately odd parameter set, so that nothing can hide behind the defaults

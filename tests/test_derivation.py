@@ -1,7 +1,7 @@
 """Independent derivation of the reduced equations of motion, checked against the model.
 
 The equations are derived here with sympy from the report's own formulas, typed anew in
-this file (nothing is taken from :mod:`crane_lti.geometry`):
+this file (nothing is taken from :mod:`crane_lti.models.geometry`):
 
 * positions (1.30), (1.31), (1.34), (1.37), (1.44)-(1.45), (1.49);
 * kinetic energy (1.40) and potential energy (1.54), with the cable length (1.50);

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from crane_lti.controllers.compensator import (
-    closed_loop,
     compensation_weights,
+    compensator_closed_loop,
     design_compensator,
     linear_loop,
     predicted_rms,
@@ -67,7 +67,7 @@ def test_design_is_a_named_linear_controller(comp, lin):
 
 def test_separation_closed_loop_eigenvalues(comp):
     """Loop eigenvalues = regulator, estimator, exosystem (and the du_prev zeros)."""
-    A = closed_loop(comp)["A"]
+    A = compensator_closed_loop(comp)["A"]
     got = np.linalg.eigvals(A)
     Sd = comp.model.A[np.ix_(comp.exo_index, comp.exo_index)]
     want = np.concatenate([comp.regulator.eigenvalues, comp.kalman.eigenvalues,
@@ -101,7 +101,7 @@ def test_exact_controller_with_a_linear_map_equals_the_linear_controller(lin, fo
 def test_predicted_rms_matches_a_monte_carlo_run_of_the_same_loop(comp):
     """Discrete Lyapunov prediction against a long simulation of the discrete loop."""
     pred = predicted_rms(comp)
-    cl_ = closed_loop(comp)
+    cl_ = compensator_closed_loop(comp)
     # simulate in scaled coordinates (SI entries span ~20 decades; a square root of the
     # SI noise covariance would lose the small plant-state part)
     T = cl_["scale"]
@@ -200,7 +200,7 @@ def test_anti_windup_by_construction_under_tight_torque_limits(comp, lin):
 def test_delay_design_runs_with_a_delayed_loop(lin):
     comp = design_compensator(lin, wave_model(), delay=1)
     assert comp.model.states[-2:] == ("M_prev", "F_prev")
-    A = closed_loop(comp)["A"]
+    A = compensator_closed_loop(comp)["A"]
     rest = np.setdiff1d(np.arange(A.shape[0]), comp.exo_index)
     assert np.abs(np.linalg.eigvals(A[np.ix_(rest, rest)])).max() < 1
     pred = predicted_rms(comp, process=False)["norm"]
@@ -279,7 +279,7 @@ def test_shaping_filter_design_prediction_equals_the_full_lyapunov_solution(lin)
                                                                        drift=(1e5, 1e4)))
     comp = design_compensator(lin, exo)
     pred = predicted_rms(comp)
-    cl_ = closed_loop(comp)
+    cl_ = compensator_closed_loop(comp)
     T = cl_["scale"]
     # keep the input-bias random walks out: they are marginal; only the filter is stable
     W = cl_["W"].copy()

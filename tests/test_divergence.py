@@ -7,8 +7,8 @@ import pytest
 
 import crane_lti as cl
 import crane_lti.controllers as ct
+from crane_lti.cases.scenarios import seed_initial_state, seed_inputs
 from crane_lti.errors import DivergenceError, SimulationError
-from crane_lti.scenarios import seed_initial_state, seed_inputs
 from crane_lti.simulation import DEFAULT_ENVELOPE, Envelope, simulate
 from crane_lti.simulation.options import REDUCED_SIGNALS
 
@@ -58,7 +58,7 @@ def test_default_envelope_does_not_trip_on_the_seed_scenario():
 
 def test_default_envelope_does_not_trip_on_a_rough_jonswap_sea():
     """Hs = 6 m, Tp = 12 s for 100 s: |th1| stays below a fifth of the capsize angle."""
-    from crane_lti.waves import hull_wave_forces, jonswap_sea
+    from crane_lti.models.waves import hull_wave_forces, jonswap_sea
 
     wf = hull_wave_forces(jonswap_sea(6.0, 12.0, seed=1))
 

@@ -91,8 +91,8 @@ def test_readme_equilibria_and_envelope(p2_equilibria):
 def test_guide_defaults_and_structure():
     import inspect
 
+    from crane_lti.analysis.equilibria import default_bounds
     from crane_lti.controllers import MAX_DEVIATION
-    from crane_lti.equilibria import default_bounds
     from crane_lti.simulation.inputs import INPUT_TOL
 
     sig = inspect.signature(cl.find_equilibria).parameters
@@ -134,7 +134,7 @@ def test_guide_defaults_and_structure():
 
 # ------------------------------------------------------------------ parameters.md
 def test_parameters_telescope_mode_and_load_cases():
-    from crane_lti.scenarios import measured_motion_2_3, seed_inputs
+    from crane_lti.cases.scenarios import measured_motion_2_3, seed_inputs
 
     quoted("docs/parameters.md", "telescope mode about 2.2 rad/s")
     quoted("docs/parameters.md", "about 23 % of critical on the telescope mode")
@@ -160,8 +160,8 @@ def test_parameters_telescope_mode_and_load_cases():
 
 # ------------------------------------------------------------------ results.md, bad_input.md
 def test_operating_point_tolerances():
-    from crane_lti.equilibria import coordinate_scales
-    from crane_lti.report import REPORT_TOL
+    from crane_lti.analysis.equilibria import coordinate_scales
+    from crane_lti.report.results import REPORT_TOL
 
     sc = coordinate_scales(cl.CraneModel())
     np.testing.assert_allclose([sc["y1"], sc["th1"], sc["th2"], sc["s"]],
@@ -181,7 +181,7 @@ def test_operating_point_tolerances():
 def test_waves_numbers():
     import scipy.integrate as si
 
-    from crane_lti.waves import jonswap_spectrum, report_wave_forces
+    from crane_lti.models.waves import jonswap_spectrum, report_wave_forces
 
     g, Hs, Tp = 10.0, 2.0, 10.0
     wp = 2 * np.pi / Tp
@@ -221,7 +221,7 @@ def test_waves_numbers():
 
 # ------------------------------------------------------------------ discrete_design.md
 def test_compensation_trim_and_headroom(pose):
-    from crane_lti.closedloop.actuators import DEFAULT_LIMITS
+    from crane_lti.simulation.actuators import DEFAULT_LIMITS
 
     tr, _ = pose
     M0, F0 = tr.u[2], tr.u[3]
@@ -240,7 +240,7 @@ def test_shaping_filter_fit_numbers():
     import scipy.integrate as si
 
     from crane_lti.controllers import fit_spectrum
-    from crane_lti.waves import jonswap_spectrum
+    from crane_lti.models.waves import jonswap_spectrum
 
     S = lambda w: jonswap_spectrum(np.atleast_1d(w), 2.0, 10.0, 3.3)  # noqa: E731
     om = np.linspace(0.2, 3.0, 400)  # as tests/test_disturbance.py
@@ -289,7 +289,8 @@ def test_open_loop_decay_rates_of_the_robust_example(pose):
 
 # ------------------------------------------------------------------ validation_engine.md
 def test_scenario_and_sensor_defaults():
-    from crane_lti.closedloop import compensation_sensors, parse_scenario
+    from crane_lti.simulation import compensation_sensors
+    from crane_lti.validation import parse_scenario
 
     quoted("docs/validation_engine.md", "`compensation_sensors()` is the compensation "
                                         "scenario's: 1 cm, 3e-4 rad, 1e-4 rad, 1 mm.")
@@ -462,7 +463,7 @@ def test_numerical_notes_of_the_loop_analysis(pose, dlqr_loop_cases):
 
 
 def test_recipe_defaults_quoted_in_the_docs():
-    src = (ROOT / "crane_lti" / "closedloop" / "recipes.py").read_text()
+    src = (ROOT / "crane_lti" / "validation" / "recipes.py").read_text()
     quoted("docs/validation_engine.md", "`drift` (1e5 N/sqrt(s))")
     assert '_num(params, "drift", 1e5' in src
     quoted("docs/validation_engine.md", "`bias_drift` ([1e5, 1e4])")
@@ -498,8 +499,8 @@ def test_parameter_provenance_identities():
 def test_small_quoted_facts(pose):
     import inspect
 
+    from crane_lti.models.waves import jonswap_sea
     from crane_lti.simulation.options import GUARD_CHUNKS
-    from crane_lti.waves import jonswap_sea
 
     quoted("docs/waves.md", "`dx ~ h1 th1` (about 5 cm for 0.01 rad of pitch: 0.002 rad at "
                             "the peak frequency)")

@@ -53,7 +53,7 @@ def test_numbers_quoted_in_the_errata_are_computed():
     """docs/errata.md quotes a few of our numbers; they are what the code computes."""
     import numpy as np
 
-    from crane_lti.report import problem2_results
+    from crane_lti.report.results import problem2_results
 
     text = (ROOT / "docs" / "errata.md").read_text()
     p2, obj = problem2_results(wave_dt=0.1)

@@ -7,8 +7,6 @@ import pytest
 from tolerance import assert_same_commands
 
 import crane_lti as cl
-from crane_lti.closedloop.runner import design_controller
-from crane_lti.closedloop.scenario_file import parse_scenario
 from crane_lti.controllers import LoopContext
 from crane_lti.controllers.compensator import design_compensator
 from crane_lti.controllers.disturbance import bias, combine, harmonics
@@ -20,6 +18,8 @@ from crane_lti.controllers.exact import (
 )
 from crane_lti.controllers.files import controller_from_dict, controller_to_dict
 from crane_lti.errors import ScenarioError
+from crane_lti.validation.runner import design_controller
+from crane_lti.validation.scenario_file import parse_scenario
 
 
 @pytest.fixture(scope="module")

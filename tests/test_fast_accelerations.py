@@ -9,13 +9,13 @@ import pytest
 
 import crane_lti as cl
 from crane_lti.controllers.exact import DynamicsCorrection
-from crane_lti.dependent import (
+from crane_lti.models.dependent import (
     DependentModel,
     _from_reduced,
     kernel_parameters,
     reduced_accelerations,
 )
-from crane_lti.nonlinear import CraneModel
+from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 
 # a deliberately odd parameter set (as in test_dependent), and other loads at P

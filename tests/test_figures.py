@@ -10,7 +10,7 @@ import pytest
 matplotlib.use("Agg")
 
 from crane_lti import CraneParams  # noqa: E402
-from crane_lti.report import (  # noqa: E402  # noqa: E402
+from crane_lti.report.results import (  # noqa: E402  # noqa: E402
     _problem1_figures,
     _problem2_figures,
     problem1_results,
@@ -27,7 +27,7 @@ def figures(monkeypatch_module=None):
     _, obj1 = problem1_results(CraneParams(), t_final=60.0)
     _, obj2 = problem2_results(CraneParams(), wave_dt=0.1)
     captured = []
-    import crane_lti.report as rep
+    import crane_lti.report.results as rep
 
     original = rep._save
 
@@ -110,8 +110,8 @@ def test_animation_frame_count_and_size(tmp_path):
     from PIL import Image
 
     from crane_lti import DependentModel, seed_initial_state, simulate
+    from crane_lti.cases.scenarios import seed_inputs
     from crane_lti.plotting.animation import animate, frame_times
-    from crane_lti.scenarios import seed_inputs
 
     res = simulate(DependentModel(), (0.0, 10.0), seed_initial_state(), seed_inputs(),
                    t_eval=np.arange(0.0, 10.5, 0.5))
@@ -130,8 +130,8 @@ def test_result_animate_draws_the_sea_of_a_run_with_waves(tmp_path):
     from PIL import Image, ImageChops
 
     from crane_lti import DependentModel, seed_initial_state, simulate
+    from crane_lti.models.waves import hull_wave_forces, jonswap_sea, report_wave_forces
     from crane_lti.plotting.animation import frame_times, sea_elevation
-    from crane_lti.waves import hull_wave_forces, jonswap_sea, report_wave_forces
 
     wf = hull_wave_forces(jonswap_sea(4.0, 10.0, seed=3))
     res = simulate(DependentModel(), (0.0, 4.0), seed_initial_state(),

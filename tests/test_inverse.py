@@ -13,14 +13,13 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from crane_lti import CraneModel, CraneParams
-from crane_lti.inverse import (
-    REPORT_2_3,
+from crane_lti.analysis.inverse import (
     motion_from_samples,
-    problem2_3_results,
     reconstruct_wave_forces,
     signal_statistics,
 )
-from crane_lti.scenarios import measured_motion_2_3, seed_inputs
+from crane_lti.cases.problem2_3 import REPORT_2_3, problem2_3_results
+from crane_lti.cases.scenarios import measured_motion_2_3, seed_inputs
 
 CASES = {
     # name: (lock_s, final M, final F, duration)

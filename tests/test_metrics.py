@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from crane_lti.closedloop.metrics import (
+from crane_lti.validation.metrics import (
     Metrics,
     attenuation_db,
     compute_metrics,

@@ -1,4 +1,4 @@
-"""Tests of crane_lti.modal and crane_lti.plotting.linear (report section 2.2c-h)."""
+"""Tests of crane_lti.analysis.modal and crane_lti.plotting.linear (report section 2.2c-h)."""
 
 from __future__ import annotations
 
@@ -11,20 +11,18 @@ import pytest
 import scipy.optimize
 
 from crane_lti import CraneModel
-from crane_lti.errors import ConvergenceError
-from crane_lti.linearize import linearize
-from crane_lti.modal import (
+from crane_lti.analysis.frequency import (
     LENGTH_PARAMS,
     MASS_PARAMS,
     STIFFNESS_PARAMS,
-    EigenAnalysis,
     FrequencyResponse,
     asymptotes,
-    eigen_analysis,
     frequency_sensitivities,
     frf,
-    undamped_modes,
 )
+from crane_lti.analysis.linearization import linearize
+from crane_lti.analysis.modal import EigenAnalysis, eigen_analysis, undamped_modes
+from crane_lti.errors import ConvergenceError
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -492,7 +490,7 @@ def test_frequency_response_type(lin):
 def _public_callables():
     import inspect
 
-    import crane_lti.modal as modal
+    import crane_lti.analysis.modal as modal
     import crane_lti.plotting.linear as plotting
 
     for mod in (modal, plotting):
@@ -524,7 +522,7 @@ def test_every_argument_is_documented(qualname, func):
 
 def test_mode_labels_compare_kinetic_energy_of_bodies():
     """Body mass matrices sum to M(q); shares sum to 1 and label each mode by a body."""
-    from crane_lti.modal import MODE_BODIES, body_mass_matrices
+    from crane_lti.analysis.modal import MODE_BODIES, body_mass_matrices
 
     for lock in (20.0, None):
         model = CraneModel(lock_s=lock)

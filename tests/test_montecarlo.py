@@ -5,14 +5,14 @@ import concurrent.futures
 import numpy as np
 import pytest
 
-from crane_lti.closedloop.montecarlo import (
+from crane_lti.models.waves import jonswap_sea
+from crane_lti.validation.montecarlo import (
     MonteCarloResult,
     open_executor,
     run_monte_carlo,
     sea_statistics,
     spawn_seeds,
 )
-from crane_lti.waves import jonswap_sea
 
 SPEC = {"Hs": 2.0, "Tp": 10.0, "duration": 600.0, "n_components": 100}
 
@@ -112,7 +112,7 @@ def _not_a_dict(spec, seed):
 
 
 def test_progress_bar_counts_completed_runs(monkeypatch):
-    import crane_lti.closedloop.montecarlo as mc
+    import crane_lti.validation.montecarlo as mc
 
     calls = {}
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from crane_lti import POINTS, CraneParams, Kinematics
-from crane_lti.derivatives import complex_step_jacobian
+from crane_lti.analysis.derivatives import complex_step_jacobian
 
 RNG = np.random.default_rng(1)
 

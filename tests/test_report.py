@@ -13,8 +13,8 @@ import pytest
 
 from crane_lti import CraneParams
 from crane_lti.cli import main
-from crane_lti.nonlinear import CraneModel
-from crane_lti.report import (
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.report.results import (
     OperatingPointError,
     problem1_results,
     problem2_results,
@@ -161,8 +161,8 @@ def test_no_stable_equilibrium_fails_with_one_line():
 @pytest.mark.slow
 def test_report_uses_the_equilibria_rule():
     """The operating point is match_equilibrium's choice (one rule, no local copy)."""
-    import crane_lti.report as rep
-    from crane_lti.equilibria import coordinate_scales, match_equilibrium
+    import crane_lti.report.results as rep
+    from crane_lti.analysis.equilibria import coordinate_scales, match_equilibrium
 
     for gone in ("operating_point", "scaled_distance", "COORD_SCALES", "BRANCH_TOL"):
         assert not hasattr(rep, gone)
@@ -176,7 +176,7 @@ def test_report_uses_the_equilibria_rule():
 
 
 def test_claim_wording_and_tolerances():
-    from crane_lti.claims import compare, fixed, fmt, half_unit, print_tolerance
+    from crane_lti.report.claims import compare, fixed, fmt, half_unit, print_tolerance
 
     assert half_unit(5.34e7) == pytest.approx(5e4) and half_unit(31.41) == pytest.approx(5e-3)
     assert print_tolerance(4) == pytest.approx(5e-5)

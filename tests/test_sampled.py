@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 import crane_lti as cl
-from crane_lti.closedloop import Actuators, Sensors
 from crane_lti.controllers import bias, combine, design_compensator, dlqr, harmonics
 from crane_lti.controllers.compensator import linear_loop
 from crane_lti.controllers.protocol import LinearController, LoopContext
 from crane_lti.errors import DivergenceError
-from crane_lti.waves import report_wave_forces
+from crane_lti.models.waves import report_wave_forces
+from crane_lti.simulation import Actuators, Sensors
 
 TS = 0.1
 STATES = ("y1", "th1", "th2", "s", "y1_dot", "th1_dot", "th2_dot", "s_dot")
@@ -350,9 +350,9 @@ def test_bad_arguments(op, gain):
 
 def test_wave_grid_bound():
     """The wave grid holds WaveForces.forces; its error bound is >= the midpoint error."""
+    from crane_lti.models.waves import hull_wave_forces, jonswap_sea
     from crane_lti.simulation.inputs import InputGrid
     from crane_lti.simulation.sampled import wave_grid, wave_inputs
-    from crane_lti.waves import hull_wave_forces, jonswap_sea
 
     wf = hull_wave_forces(jonswap_sea(2.0, 10.0, 3.3, seed=5, n_components=50))
     for dt, t0 in ((2e-3, 0.0), (0.05, 7.3)):
@@ -367,7 +367,7 @@ def test_wave_grid_bound():
 def test_wave_forces_as_open_loop_inputs():
     wf = report_wave_forces(1e7, 0.2)
     dm = cl.DependentModel()
-    from crane_lti.scenarios import seed_initial_state
+    from crane_lti.cases.scenarios import seed_initial_state
 
     x0 = seed_initial_state()
     a = cl.simulate(dm, (0.0, 5.0), x0, wf, t_eval=np.linspace(0, 5, 11))

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from crane_lti.closedloop.scenario_file import Scenario, load_scenario, parse_scenario
 from crane_lti.errors import ScenarioError
+from crane_lti.models.waves import WaveForces, jonswap_sea, report_wave_forces
 from crane_lti.params import CraneParams
-from crane_lti.waves import WaveForces, jonswap_sea, report_wave_forces
+from crane_lti.validation.scenario_file import Scenario, load_scenario, parse_scenario
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml"))
 MINIMAL = {"controller": {"recipe": "compensator"}}

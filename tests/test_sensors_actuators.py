@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from crane_lti.closedloop import Actuators, Sensors, compensation_sensors, stroke_report
-from crane_lti.nonlinear import CraneModel
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.simulation import Actuators, Sensors, compensation_sensors, stroke_report
 
 # ---------------------------------------------------------------------------- sensors
 
@@ -186,10 +186,12 @@ def test_docs_validation_engine_examples_run():
 def _documented_callables():
     import inspect
 
-    import crane_lti.closedloop as cl
-    import crane_lti.waves as wv
+    import crane_lti.models.waves as wv
+    import crane_lti.simulation.actuators as act
+    import crane_lti.simulation.sensors as sen
+    import crane_lti.validation as cl
 
-    for mod in (cl, wv):
+    for mod in (cl, sen, act, wv):
         for name in mod.__all__:
             obj = getattr(mod, name)
             if inspect.isfunction(obj):

@@ -5,12 +5,12 @@ import json
 import numpy as np
 import pytest
 
-from crane_lti.dependent import DependentModel
+from crane_lti.cases.scenarios import seed_initial_state, seed_inputs, seed_scenario_simulation
 from crane_lti.errors import SimulationError
-from crane_lti.geometry import Kinematics
-from crane_lti.nonlinear import CraneModel
-from crane_lti.report import seed_scenario_results
-from crane_lti.scenarios import seed_initial_state, seed_inputs, seed_scenario_simulation
+from crane_lti.models.dependent import DependentModel
+from crane_lti.models.geometry import Kinematics
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.report.results import seed_scenario_results
 from crane_lti.simulation import SimulationResult, simulate
 
 T_EVAL = np.arange(0.0, 301.0, 1.0)
@@ -49,7 +49,7 @@ def _rel_err(a, b):
 
 
 def test_seed_initial_state_is_stable_rest_equilibrium(x0):
-    from crane_lti.equilibria import make_equilibrium
+    from crane_lti.analysis.equilibria import make_equilibrium
 
     cm = CraneModel()
     assert np.all(x0[4:] == 0.0)
@@ -60,7 +60,7 @@ def test_seed_initial_state_is_stable_rest_equilibrium(x0):
 
 
 def test_seed_initial_state_is_nearest_stable_equilibrium(x0):
-    from crane_lti.equilibria import find_equilibria, nearest
+    from crane_lti.analysis.equilibria import find_equilibria, nearest
 
     eq = nearest(find_equilibria(CraneModel()),
                  {"y1": -0.008309, "th1": -0.057657, "th2": -0.028829}, stable_only=True)
@@ -123,7 +123,7 @@ def test_constraint_drift_baumgarte_and_projection(dep_default, dep_projection, 
 
 @pytest.mark.slow
 def test_compare_stabilizations(x0):
-    from crane_lti.scenarios import compare_stabilizations
+    from crane_lti.cases.scenarios import compare_stabilizations
 
     table = compare_stabilizations(DependentModel(), (0.0, 100.0), x0, seed_inputs(),
                                    t_eval=np.arange(0.0, 101.0))

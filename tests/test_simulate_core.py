@@ -7,15 +7,15 @@ import pytest
 
 import crane_lti as cl
 import crane_lti.controllers as ct
-from crane_lti.dependent import (
+from crane_lti.cases.scenarios import seed_initial_state, seed_inputs
+from crane_lti.errors import SimulationError
+from crane_lti.models.dependent import (
     PARAM_LAYOUT,
     Slot,
     _solve_state,
     _solve_state_dense,
     kernel_parameters,
 )
-from crane_lti.errors import SimulationError
-from crane_lti.scenarios import seed_initial_state, seed_inputs
 from crane_lti.simulation import (
     DOP853,
     InputGrid,
@@ -126,7 +126,7 @@ def test_kernel_parameter_layout_is_one_table():
     assert v.size == len(PARAM_LAYOUT) == len(Slot)
     assert [s.name for s in Slot] == [row[0] for row in PARAM_LAYOUT]
     assert v[Slot.ML] == p.mL and v[Slot.SREST] == p.l2 + p.l4
-    from crane_lti.geometry import body_offsets
+    from crane_lti.models.geometry import body_offsets
 
     off = body_offsets(p)
     assert (v[Slot.A2X], v[Slot.A2Y]) == off["A2"][1] and (v[Slot.PX], v[Slot.PY]) == off["P"][1]
@@ -177,7 +177,7 @@ def test_lqg_runs_on_the_dependent_model_through_the_core(lqg_setup):
     np.testing.assert_allclose(dep["xhat_th2"], red["xhat_th2"], rtol=0,
                                atol=1e-5 * np.abs(red["xhat_th2"]).max())
     # the legacy view is the same run
-    legacy = ct.simulate_closed_loop(DM, c, x1, (0.0, 20.0), {"Fw1": 5e4}, t_eval=t)
+    legacy = cl.simulate_closed_loop(DM, c, x1, (0.0, 20.0), {"Fw1": 5e4}, t_eval=t)
     np.testing.assert_allclose(legacy.x_hat, dep.signals["controller_states"].values,
                                rtol=0, atol=1e-9 * np.abs(legacy.x_hat).max())
 
@@ -192,18 +192,6 @@ def test_controller_argument_checks(lqg_setup):
         simulate(DM, (0.0, 1.0), x1, controller=c.regulator, method="dop853")
     with pytest.raises(TypeError, match="controller must be"):
         simulate(model, (0.0, 1.0), x1, controller="lqr")
-
-
-def test_former_module_path_is_deprecated_without_shadowing_the_function():
-    with pytest.warns(DeprecationWarning, match="crane_lti.simulation"):
-        from crane_lti.simulate import simulate as old
-    assert old is cl.simulate and callable(cl.simulate)
-    import crane_lti.simulate  # noqa: F401
-
-    assert cl.simulate is simulate
-    with pytest.warns(DeprecationWarning, match="crane_lti.scenarios"):
-        from crane_lti.simulate import seed_initial_state as s0
-    assert s0 is seed_initial_state
 
 
 @pytest.mark.parametrize("model, method", [(DM, "dopri5"), (DM, "dop853"),

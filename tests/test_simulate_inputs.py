@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import crane_lti as cl
-from crane_lti.scenarios import seed_inputs
+from crane_lti.cases.scenarios import seed_inputs
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +69,7 @@ def test_result_unpacks_and_knows_t(x0):
 
 
 def test_inverse_rejects_bad_tolerances():
-    from crane_lti.scenarios import measured_motion_2_3
+    from crane_lti.cases.scenarios import measured_motion_2_3
 
     model = cl.CraneModel(lock_s=20.0)
     with pytest.raises(ValueError, match="rtol must be > 0"):

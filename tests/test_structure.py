@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from crane_lti.dependent import DependentModel
-from crane_lti.nonlinear import CraneModel
-from crane_lti.params import CraneParams
-from crane_lti.structure import (
+from crane_lti.analysis.structure import (
     actuation_analysis,
     check_minimal_coordinates,
     degrees_of_freedom,
     null_space_basis,
     random_configurations,
 )
+from crane_lti.models.dependent import DependentModel
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.params import CraneParams
 
 
 def test_degrees_of_freedom():

@@ -27,7 +27,7 @@ def _short_dependent_run():
 
 
 def _wave_force_result():
-    from crane_lti.scenarios import measured_motion_2_3
+    from crane_lti.cases.scenarios import measured_motion_2_3
 
     motion = measured_motion_2_3()
     t = np.linspace(0.0, 2.0, 5)

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from crane_lti.cli import main
-from crane_lti.closedloop import spawn_seeds
+from crane_lti.validation import spawn_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))

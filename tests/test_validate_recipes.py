@@ -6,9 +6,6 @@ import numpy as np
 import pytest
 from tolerance import assert_same_commands
 
-from crane_lti.closedloop.recipes import RECIPES, build_controller
-from crane_lti.closedloop.runner import design_context, design_controller, operating_point
-from crane_lti.closedloop.scenario_file import parse_scenario
 from crane_lti.controllers import LoopContext
 from crane_lti.controllers.compensator import compensation_weights, design_compensator
 from crane_lti.controllers.disturbance import bias, combine, harmonics
@@ -23,6 +20,9 @@ from crane_lti.controllers.files import (
 from crane_lti.controllers.mpc import MPC
 from crane_lti.controllers.protocol import LinearController
 from crane_lti.errors import ScenarioError
+from crane_lti.validation.recipes import RECIPES, build_controller
+from crane_lti.validation.runner import design_context, design_controller, operating_point
+from crane_lti.validation.scenario_file import parse_scenario
 
 
 def scenario(recipe="compensator", parameters=None, waves=None, **extra):
@@ -74,7 +74,7 @@ def test_report_waves_scenario_is_the_headline_design_of_the_example():
     import runpy
     from pathlib import Path
 
-    from crane_lti.closedloop.scenario_file import load_scenario
+    from crane_lti.validation.scenario_file import load_scenario
 
     root = Path(__file__).resolve().parents[1]
     ns = runpy.run_path(str(root / "examples" / "design_lqg.py"))

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from crane_lti.validation import as_bool, as_float, as_int, check_span
+from crane_lti.checks import as_bool, as_float, as_int, check_span
 
 
 def test_as_float():

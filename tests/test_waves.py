@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from crane_lti.geometry import Kinematics
-from crane_lti.params import CraneParams
-from crane_lti.scenarios import seed_inputs
-from crane_lti.waves import (
+from crane_lti.cases.scenarios import seed_inputs
+from crane_lti.models.geometry import Kinematics
+from crane_lti.models.waves import (
     Sea,
     WaveForces,
     hull_wave_forces,
@@ -16,6 +15,7 @@ from crane_lti.waves import (
     regular_sea,
     report_wave_forces,
 )
+from crane_lti.params import CraneParams
 
 T3H = np.arange(0.0, 3 * 3600.0, 0.25)
 
@@ -278,7 +278,7 @@ def test_bad_input_errors():
 
 @pytest.mark.parametrize("t0", [0.0, 1234.5])
 def test_equally_spaced_fast_path_equals_the_direct_sum(t0):
-    from crane_lti import waves
+    from crane_lti.models import waves
 
     wf = hull_wave_forces(jonswap_sea(2.0, 10.0, seed=8, n_components=300))
     t = t0 + np.arange(0.0, 300.0, 0.05)  # 6000 samples: the block path

@@ -1,6 +1,6 @@
 """Shared machinery of the controller modules: the plant view, scaling, checks.
 
-Every synthesis routine accepts a :class:`~crane_lti.linearize.LinearModel` or a
+Every synthesis routine accepts a :class:`~crane_lti.analysis.linearization.LinearModel` or a
 named :class:`control.StateSpace` and sees it through :class:`Plant`: the state
 matrix, the input matrix of *all* inputs, named states, inputs and outputs, and the
 operating point. Synthesis runs on a *scaled* model (states divided by their
@@ -15,10 +15,11 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import control
 import numpy as np
 
-from ..linearize import LinearModel
-from ..validation import check_names
+from crane_lti.analysis.linearization import LinearModel
+from crane_lti.checks import check_names
 
 __all__ = ["MAX_DEVIATION", "Plant", "WAVE_FORCES", "as_plant"]
 
@@ -43,7 +44,7 @@ MAX_DEVIATION: dict[str, float] = {
     "M": 2.0e7,  # N m: luffing motor torque
     "F": 1.0e6,  # N: telescope actuator force
 }
-_POINT_DEVIATION = 0.5  # m, for outputs x<point>, y<point>
+POINT_DEVIATION = 0.5  # m, for outputs x<point>, y<point>
 
 
 def max_deviation(name: str, overrides: Mapping[str, float] | None = None) -> float:
@@ -64,7 +65,7 @@ def max_deviation(name: str, overrides: Mapping[str, float] | None = None) -> fl
     if name in MAX_DEVIATION:
         return MAX_DEVIATION[name]
     if len(name) > 1 and name[0] in "xy" and name[1:].isalnum() and name[1].isupper():
-        return _POINT_DEVIATION
+        return POINT_DEVIATION
     return 1.0
 
 
@@ -179,7 +180,6 @@ class Plant:
         name : str, optional
             System name.
         """
-        import control
 
         inputs = check_names(inputs, self.inputs, "input")
         cols = self.input_columns(inputs)
@@ -232,7 +232,6 @@ def as_plant(lin) -> Plant:
     TypeError
         Anything else.
     """
-    import control
 
     if isinstance(lin, Plant):
         return lin

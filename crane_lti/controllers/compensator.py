@@ -42,10 +42,10 @@ import control
 import numpy as np
 import scipy.linalg
 
-from ..linearize import LinearModel
-from ..validation import as_float, as_int, check_names
-from ._plant import as_plant, max_deviation
-from .discrete import (
+from crane_lti.analysis.linearization import LinearModel
+from crane_lti.checks import as_float, as_int, check_names
+from crane_lti.controllers._plant import as_plant, max_deviation
+from crane_lti.controllers.discrete import (
     DEFAULT_TS,
     FORMS,
     DiscreteKalman,
@@ -56,34 +56,22 @@ from .discrete import (
     measurement_sigmas,
     sample_plant,
 )
-from .disturbance import Exosystem, regulator_equations, van_loan
-from .protocol import LinearController, LoopContext
-from .statefeedback import ACTUATORS
+from crane_lti.controllers.disturbance import Exosystem, regulator_equations, van_loan
+from crane_lti.controllers.protocol import LinearController, LoopContext
+from crane_lti.controllers.statefeedback import ACTUATORS
 
 __all__ = [
     "ACTUATOR_LIMITS",
     "Compensator",
     "LinearLoopResult",
-    "closed_loop",
+    "compensator_closed_loop",
     "compensation_weights",
     "design_compensator",
+    "NOISE",
     "linear_controller",
     "linear_loop",
     "predicted_rms",
 ]
-
-def __getattr__(name: str):
-    # the exact-output controller moved to crane_lti.controllers.exact
-    if name in ("ExactOutputController", "exact_output_controller"):
-        import warnings
-
-        from . import exact
-
-        warnings.warn(f"crane_lti.controllers.compensator.{name} moved to "
-                      f"crane_lti.controllers.exact.{name}", DeprecationWarning, stacklevel=2)
-        return getattr(exact, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
 
 #: Actuator limits of the compensation scenario (total command): |M| [N m], |F| [N].
 ACTUATOR_LIMITS: dict[str, float] = {"M": 2.0e8, "F": 3.0e7}
@@ -433,7 +421,7 @@ def linear_controller(comp: Compensator, recipe: dict | None = None) -> LinearCo
 
 
 # ----------------------------------------------------------------------------- prediction
-def closed_loop(comp: Compensator) -> dict[str, np.ndarray]:
+def compensator_closed_loop(comp: Compensator) -> dict[str, np.ndarray]:
     """The discrete loop of the design model and the linear controller.
 
     States ``[x_model; x_controller; du_prev]``; noise inputs ``[model noise; v]``.
@@ -505,7 +493,7 @@ def predicted_rms(comp: Compensator, *, process: bool = True,
     dict
         ``{z: rms}`` per regulated output and ``"norm"``: RMS of ``|z|``.
     """
-    cl = closed_loop(comp)
+    cl = compensator_closed_loop(comp)
     T = cl["scale"]
     # scaled coordinates (a similarity): SI entries span many decades
     A = cl["A"] * T[None, :] / T[:, None]

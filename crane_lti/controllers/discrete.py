@@ -25,17 +25,18 @@ Both forms run the same prediction; they differ in which estimate the feedback u
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import control
 import numpy as np
 
-from ..errors import ConvergenceError
-from ..linearize import LinearModel
-from ..validation import as_float, as_int, check_names
-from ._plant import Plant, as_plant, fmt_eigs, max_deviation, sort_eigs, weight
-from .statefeedback import ACTUATORS, _relative_residual, _unscale_gain
+from crane_lti.analysis.linearization import LinearModel
+from crane_lti.checks import as_float, as_int, check_names
+from crane_lti.controllers._plant import Plant, as_plant, fmt_eigs, max_deviation, sort_eigs, weight
+from crane_lti.controllers.statefeedback import ACTUATORS, relative_residual, unscale_gain
+from crane_lti.errors import ConvergenceError
 
 __all__ = [
     "DEFAULT_TS",
@@ -316,7 +317,7 @@ def dare_residual(A, B, Q, R, P, N=None) -> float:
         G = A.T @ P @ B + N
         return [A.T @ P @ A, -P, -G @ np.linalg.solve(R + B.T @ P @ B, G.T), Q]
 
-    return _relative_residual(terms, A, B, Q, R, P, N)
+    return relative_residual(terms, A, B, Q, R, P, N)
 
 
 def _solve_dare(solver, args, residual, what: str, rtol: float = 1e-8):
@@ -325,7 +326,6 @@ def _solve_dare(solver, args, residual, what: str, rtol: float = 1e-8):
     A solver warning (e.g. slycot's "may be inaccurate") counts as a failure of that
     method; the result of either method is accepted only with a small relative residual.
     """
-    import warnings
 
     failures = []
     for method in ("slycot", "scipy"):
@@ -419,7 +419,7 @@ def dlqr(
     Rs = Ru * np.outer(Tu, Tu)
     Ks, Ps, res = _solve_dare(control.dlqr, (As, Bs, Qs, Rs),
                               lambda P: dare_residual(As, Bs, Qs, Rs, P), "dlqr")
-    K, eigs = _unscale_gain(dplant, inputs, Ks, Tx, Tu)
+    K, eigs = unscale_gain(dplant, inputs, Ks, Tx, Tu)
     P = Ps / np.outer(Tx, Tx)
     if not np.abs(eigs).max() < 1:
         raise ConvergenceError(f"dlqr: closed loop not stable: {fmt_eigs(eigs)}")

@@ -23,13 +23,15 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import control
 import numpy as np
 import scipy.linalg
 import scipy.optimize
 from scipy.integrate import trapezoid
 
-from ..errors import ConvergenceError
-from ..validation import as_array, as_float, as_int, check_names
+from crane_lti.checks import as_array, as_float, as_int, check_names
+from crane_lti.errors import ConvergenceError
+from crane_lti.models.geometry import INPUTS
 
 __all__ = [
     "Exosystem",
@@ -118,7 +120,6 @@ def van_loan(A: np.ndarray, Qc: np.ndarray, Ts: float) -> np.ndarray:
 
 
 def _signals(signals) -> list[str]:
-    from ..geometry import INPUTS
 
     signals = check_names(signals, INPUTS, "disturbance signal")
     if not signals or len(set(signals)) != len(signals):
@@ -346,7 +347,6 @@ def shaping_filter(fit: ShapingFit, signals: Sequence[str] | str = ("Fw1", "Fw2"
         raise TypeError(f"fit must be a ShapingFit (from fit_spectrum), got {type(fit).__name__}")
     signals = _signals(signals)
     sc = _sigmas(scale, signals, "scale")
-    import control
 
     tf = control.tf(fit.num, fit.den)
     ss = control.ss(tf)

@@ -33,12 +33,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dependent import kernel_parameters, reduced_accelerations
-from ..linearize import LinearModel
-from ..nonlinear import CraneModel
-from ..validation import as_array, as_bool, as_float, as_int, check_names
-from .compensator import Compensator
-from .protocol import LoopContext, check_context
+from crane_lti.analysis.linearization import LinearModel
+from crane_lti.checks import as_array, as_bool, as_float, as_int, check_names
+from crane_lti.controllers.compensator import Compensator
+from crane_lti.controllers.protocol import LoopContext, check_context
+from crane_lti.models.dependent import kernel_parameters, reduced_accelerations
+from crane_lti.models.nonlinear import CraneModel
 
 __all__ = ["DynamicsCorrection", "ExactOutputController", "exact_output_controller",
            "exact_output_map", "linear_output_map", "wave_force_map"]
@@ -126,7 +126,7 @@ class DynamicsCorrection:
         The controller's commands (columns of the correction besides the wave forces).
     compiled : bool, optional
         Compute ``qdd`` by the compiled kernel
-        :func:`crane_lti.dependent.reduced_accelerations` (the dependent model's
+        :func:`crane_lti.models.dependent.reduced_accelerations` (the dependent model's
         equations read in reduced coordinates, about 1 us) when ``lin.model`` is a
         :class:`~crane_lti.CraneModel` with a free telescope (default True); otherwise,
         and for any other model (a locked telescope, a linear plant), by
@@ -140,7 +140,7 @@ class DynamicsCorrection:
     Raises
     ------
     TypeError
-        If ``lin`` is not a :class:`~crane_lti.linearize.LinearModel`.
+        If ``lin`` is not a :class:`~crane_lti.analysis.linearization.LinearModel`.
     ValueError
         If the wave forces and the commands do not span the coordinates one to one
         (``S0[:, cols]`` not square or singular).
@@ -476,7 +476,7 @@ def exact_output_controller(compensator: Compensator, output_map=None, x_op=None
         From :func:`~crane_lti.controllers.design_compensator`.
     output_map : callable or "linear", optional
         ``x_total -> z_total``. Default: the model's ``outputs(x, regulated)``, i.e. the
-        kinematics of :mod:`crane_lti.geometry` (needs a design on a LinearModel);
+        kinematics of :mod:`crane_lti.models.geometry` (needs a design on a LinearModel);
         ``"linear"``: the linear ``z_op + C_z (x - x_op)`` (with ``dynamics=True``: the
         dynamics correction alone).
     x_op : array_like, optional

@@ -28,9 +28,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..linearize import LinearModel
-from ..validation import check_names
-from .protocol import LinearController
+from crane_lti.analysis.linearization import LinearModel
+from crane_lti.checks import check_names
+from crane_lti.controllers.exact import (
+    DynamicsCorrection,
+    ExactOutputController,
+    exact_output_map,
+    linear_output_map,
+)
+from crane_lti.controllers.mpc import MPC
+from crane_lti.controllers.protocol import LinearController
 
 __all__ = [
     "FORMAT",
@@ -106,8 +113,6 @@ def controller_to_dict(ctrl, *, plant: LinearModel | None = None) -> dict:
     -------
     dict
     """
-    from .exact import ExactOutputController
-    from .mpc import MPC
 
     head = {"format": FORMAT, "version": VERSION}
     described = None if plant is None else _plant_description(plant)
@@ -206,12 +211,6 @@ def _check_plant(doc: dict, plant: LinearModel, path) -> None:
 
 
 def _load_exact(doc: dict, mats: dict, plant, path):
-    from .exact import (
-        DynamicsCorrection,
-        ExactOutputController,
-        exact_output_map,
-        linear_output_map,
-    )
 
     if plant is None:
         raise ControllerFileError(f"{path}: an exact-output controller needs plant= (a "
@@ -283,7 +282,6 @@ def controller_from_dict(doc, *, plant: LinearModel | None = None, source="contr
         Not a controller description, an unknown version or kind, a plant that does not
         match, or an exact-output controller without ``plant``.
     """
-    from .mpc import MPC
 
     path = source
     if isinstance(doc, dict) and doc.get("type") == "mpc":  # a bare MPC.to_dict()

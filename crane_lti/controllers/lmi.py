@@ -38,21 +38,29 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import control
 import numpy as np
+from scipy.optimize import minimize_scalar
 
-from ..errors import ConvergenceError
-from ..validation import as_array, as_bool, as_float, as_int, check_names
-from ._plant import active_inputs, as_plant, check_deviations, fmt_eigs, max_deviation
-from .observers import DISTURBANCES
-from .sdp import solve_certified
-from .statefeedback import (
+from crane_lti.checks import as_array, as_bool, as_float, as_int, check_names
+from crane_lti.controllers._plant import (
+    active_inputs,
+    as_plant,
+    check_deviations,
+    fmt_eigs,
+    max_deviation,
+)
+from crane_lti.controllers.observers import DISTURBANCES
+from crane_lti.controllers.sdp import solve_certified
+from crane_lti.controllers.statefeedback import (
     ACTUATORS,
     StateFeedback,
-    _check_stabilizable,
-    _scale_info,
-    _scaled,
-    _unscale_gain,
+    check_stabilizable,
+    scale_info,
+    scaled,
+    unscale_gain,
 )
+from crane_lti.errors import ConvergenceError
 
 __all__ = ["DECAY_BACKOFF", "HinfStateFeedback", "decay_certificate", "lmi_decay",
            "hinf_state_feedback", "peak_gain", "hamiltonian_bound"]
@@ -70,11 +78,11 @@ PERFORMANCE: tuple[str, ...] = ("yP", "th1")
 DECAY_BACKOFF: float = 1e-5
 
 
-def _sym(M):
+def sym(M):
     return 0.5 * (M + M.T)
 
 
-def _gain_problem(cons: list, X, Y, minimize_gain: bool):
+def gain_problem(cons: list, X, Y, minimize_gain: bool):
     """The LMI problem on ``cons``, minimizing ``kappa`` with ``[[kappa I, Y], [Y^T, X]] >= 0``.
 
     Without ``minimize_gain`` a feasibility problem (``kappa`` is None). Appends to ``cons``.
@@ -85,17 +93,17 @@ def _gain_problem(cons: list, X, Y, minimize_gain: bool):
         return cp.Problem(cp.Minimize(0), cons), None
     m = Y.shape[0]
     kappa = cp.Variable()
-    cons.append(_sym(cp.bmat([[kappa * np.eye(m), Y], [Y.T, X]])) >> 0)
+    cons.append(sym(cp.bmat([[kappa * np.eye(m), Y], [Y.T, X]])) >> 0)
     return cp.Problem(cp.Minimize(kappa), cons), kappa
 
 
-def _lmi_gain(X, Y) -> tuple[np.ndarray, np.ndarray]:
+def lmi_gain(X, Y) -> tuple[np.ndarray, np.ndarray]:
     """The solved ``X`` (symmetrized) and the scaled gain ``K_s = -Y X^-1``."""
     Xv = 0.5 * (X.value + X.value.T)
     return Xv, -np.linalg.solve(Xv, Y.value.T).T
 
 
-def _lyapunov_si(Xv: np.ndarray, Tx: np.ndarray) -> np.ndarray:
+def lyapunov_si(Xv: np.ndarray, Tx: np.ndarray) -> np.ndarray:
     """``P = X^-1`` in SI units from the scaled ``X``."""
     return np.linalg.inv(Xv) / np.outer(Tx, Tx)
 
@@ -206,38 +214,38 @@ def lmi_decay(
     names = active_inputs(plant, inputs, ACTUATORS)
     max_states = check_deviations(max_states, plant.states, "max_states")
     max_inputs = check_deviations(max_inputs, names, "max_inputs")
-    Tx, Tu, As, Bs = _scaled(plant, names, max_states, max_inputs)
-    _check_stabilizable(As, Bs, names, full=False)
+    Tx, Tu, As, Bs = scaled(plant, names, max_states, max_inputs)
+    check_stabilizable(As, Bs, names, full=False)
     n, m = Bs.shape
     X = cp.Variable((n, n), symmetric=True)
     Y = cp.Variable((m, n))
     lyap = As @ X + Bs @ Y
     posed = alpha + DECAY_BACKOFF * max(1.0, alpha)
-    cons = [X >> np.eye(n), _sym(lyap + lyap.T + 2 * posed * X) << -margin * np.eye(n)]
-    problem, kappa = _gain_problem(cons, X, Y, minimize_gain)
+    cons = [X >> np.eye(n), sym(lyap + lyap.T + 2 * posed * X) << -margin * np.eye(n)]
+    problem, kappa = gain_problem(cons, X, Y, minimize_gain)
     what = f"lmi_decay(alpha={alpha:g})"
     run = solve_certified(problem, solver, solver_options, what)
-    Xv, Ks = _lmi_gain(X, Y)
+    Xv, Ks = lmi_gain(X, Y)
     certified = decay_certificate(As, Bs, Xv, Y.value, alpha)
     if not certified >= alpha:
         raise ConvergenceError(
             f"{what}: solver {solver} returned status {run.status!r} but its X, Y prove "
             f"only the decay rate {certified:.8g} < alpha = {alpha:g} (the decay LMI at "
             f"alpha is violated; certificate residual {run.residual:.3g})")
-    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
+    K, eigs = unscale_gain(plant, names, Ks, Tx, Tu)
     tol = 1e-6 * max(1.0, alpha)
     if not eigs.real.max() <= -alpha + tol:
         raise ConvergenceError(
             f"lmi_decay: solver {solver} reported {run.status!r} but the closed loop has max "
             f"Re(eig) = {eigs.real.max():.6g} > -alpha = {-alpha:g}: {fmt_eigs(eigs)}"
         )
-    P = _lyapunov_si(Xv, Tx)
+    P = lyapunov_si(Xv, Tx)
     info = {
         "alpha": alpha, "kappa": None if kappa is None else float(kappa.value),
         "scaled_gain_norm": float(np.linalg.norm(Ks, 2)), "solve_time": run.solve_time,
         "status": run.status, "solver": solver, "certificate_residual": run.residual,
         "certified_alpha": certified,
-        **_scale_info(plant.states, names, Tx, Tu),
+        **scale_info(plant.states, names, Tx, Tu),
     }
     return StateFeedback(K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs,
                          P=P, Q=None, R=None, method="lmi-decay", plant=plant, info=info)
@@ -291,7 +299,6 @@ def peak_gain(sys, omega=None, *, n_points: int = 2000) -> tuple[float, float]:
     ValueError
         Bad ``n_points`` or ``omega``, or non-finite matrices of mismatched shapes.
     """
-    from scipy.optimize import minimize_scalar
 
     n_points = as_int(n_points, "n_points", low=2, high=100_000)
     if isinstance(sys, tuple):
@@ -407,7 +414,6 @@ class HinfStateFeedback(StateFeedback):
             (``input_weight * u / u_max``); states in SI. Its H-infinity norm is
             ``peak`` <= ``gamma``.
         """
-        import control
 
         p = self.plant
         Cz = p.C(list(self.performance)) / self.performance_scale[:, None]
@@ -503,8 +509,8 @@ def hinf_state_feedback(
     max_inputs = check_deviations(max_inputs, names, "max_inputs")
     max_outputs = check_deviations(max_outputs, list(disturbances) + list(performance),
                                    "max_outputs")
-    Tx, Tu, As, Bs = _scaled(plant, names, max_states, max_inputs)
-    _check_stabilizable(As, Bs, names, full=False)
+    Tx, Tu, As, Bs = scaled(plant, names, max_states, max_inputs)
+    check_stabilizable(As, Bs, names, full=False)
     Tw = np.array([max_deviation(d, max_outputs) for d in disturbances])
     Tz = np.array([max_deviation(o, max_outputs) for o in performance])
     Bw = plant.B[:, plant.input_columns(disturbances)] * Tw[None, :] / Tx[:, None]
@@ -524,11 +530,11 @@ def hinf_state_feedback(
         [Z, np.zeros((p + m, q)), -gamma * np.eye(p + m)],
     ])
     N = n + q + p + m
-    cons = [X >> margin * np.eye(n), _sym(big) << -margin * np.eye(N)]
+    cons = [X >> margin * np.eye(n), sym(big) << -margin * np.eye(N)]
     problem = cp.Problem(cp.Minimize(gamma), cons)
     run = solve_certified(problem, solver, solver_options, "hinf_state_feedback")
-    Xv, Ks = _lmi_gain(X, Y)
-    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
+    Xv, Ks = lmi_gain(X, Y)
+    K, eigs = unscale_gain(plant, names, Ks, Tx, Tu)
     if not eigs.real.max() < 0:
         raise ConvergenceError(f"hinf_state_feedback: solver {solver} reported "
                                f"{run.status!r} but the closed loop is unstable: "
@@ -541,13 +547,13 @@ def hinf_state_feedback(
     if peak > g * (1 + 1e-4) or not ham:
         raise ConvergenceError(f"hinf_state_feedback: achieved norm {peak:.6g} exceeds the "
                                f"LMI bound gamma = {g:.6g}")
-    P = _lyapunov_si(Xv, Tx)
+    P = lyapunov_si(Xv, Tx)
     open_peak, _ = peak_gain((As, Bw, Cz, np.zeros((p + m, q))))
     info = {
         "open_loop_peak": open_peak, "solve_time": run.solve_time, "status": run.status,
         "solver": solver, "certificate_residual": run.residual,
         "hamiltonian_ok": ham, "scaled_gain_norm": float(np.linalg.norm(Ks, 2)),
-        **_scale_info(plant.states, names, Tx, Tu),
+        **scale_info(plant.states, names, Tx, Tu),
     }
     return HinfStateFeedback(
         K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs, P=P, Q=None,

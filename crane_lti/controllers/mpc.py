@@ -63,11 +63,12 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import solve_discrete_are
 
-from ..errors import ConvergenceError, InfeasibleError
-from ..validation import as_array, as_bool, as_float, as_int
-from ._plant import weight
-from .protocol import LoopContext, check_context
+from crane_lti.checks import as_array, as_bool, as_float, as_int
+from crane_lti.controllers._plant import weight
+from crane_lti.controllers.protocol import LoopContext, check_context
+from crane_lti.errors import ConvergenceError, InfeasibleError
 
 __all__ = ["MPC", "MPCSolution", "FilterEstimator", "ClippedLinearController"]
 
@@ -302,7 +303,6 @@ class MPC:
         max_iter: int = 20000,
     ) -> None:
         import osqp
-        from scipy.linalg import solve_discrete_are
 
         self.A = as_array(A, "A", real=True)
         n = self.A.shape[0] if self.A.ndim == 2 else -1

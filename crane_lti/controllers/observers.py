@@ -26,12 +26,12 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+import control
 import numpy as np
 
-from ..errors import ConvergenceError
-from ..validation import as_float, check_names
-from ._plant import (
-    _POINT_DEVIATION,
+from crane_lti.checks import as_float, check_names
+from crane_lti.controllers._plant import (
+    POINT_DEVIATION,
     Plant,
     as_plant,
     check_deviations,
@@ -41,7 +41,13 @@ from ._plant import (
     sort_eigs,
     weight,
 )
-from .statefeedback import ACTUATORS, _check_poles, _match_error
+from crane_lti.controllers.statefeedback import (
+    ACTUATORS,
+    check_poles,
+    match_error,
+    riccati_residual,
+)
+from crane_lti.errors import ConvergenceError
 
 __all__ = ["Observer", "kalman", "luenberger", "DEFAULT_MEASUREMENTS", "DISTURBANCES",
            "measurement_noise"]
@@ -65,7 +71,7 @@ def measurement_noise(name: str) -> float:
     """
     if name.startswith("th"):
         return 1e-3
-    if name in ("y1", "s", "y1_dot", "s_dot") or max_deviation(name) == _POINT_DEVIATION:
+    if name in ("y1", "s", "y1_dot", "s_dot") or max_deviation(name) == POINT_DEVIATION:
         return 1e-2
     return 1.0
 
@@ -151,7 +157,6 @@ class Observer:
             Inputs: ``inputs`` then the measured ``outputs``; states and outputs
             ``<state>_hat`` (deviations from the operating state).
         """
-        import control
 
         p = self.plant
         if inputs is None:
@@ -175,7 +180,6 @@ def _outputs(plant: Plant, outputs) -> list[str]:
 
 
 def _check_observable(As: np.ndarray, Cs: np.ndarray, outputs, rtol: float) -> int:
-    import control
 
     n = As.shape[0]
     rank = matrix_rank(control.obsv(As, Cs), rtol)
@@ -244,7 +248,6 @@ def kalman(
     ConvergenceError
         If the Riccati solver fails.
     """
-    import control
 
     plant = as_plant(lin)
     outputs = _outputs(plant, outputs)
@@ -281,7 +284,6 @@ def kalman(
     eigs = sort_eigs(np.linalg.eigvals(plant.A - L @ C))
     if not eigs.real.max() < 0:
         raise ConvergenceError(f"kalman: error dynamics not stable: {fmt_eigs(eigs)}")
-    from .statefeedback import riccati_residual
 
     # the filter Riccati equation is the regulator one for (A^T, C^T, G Qn G^T, Rn)
     res = riccati_residual(plant.A.T, C.T, G @ Qn @ G.T, Rn, P)
@@ -331,12 +333,11 @@ def luenberger(
     ConvergenceError
         If the achieved eigenvalues differ from the requested ones.
     """
-    import control
 
     plant = as_plant(lin)
     outputs = _outputs(plant, outputs)
     max_states = check_deviations(max_states, plant.states, "max_states")
-    p = _check_poles(poles, plant.n)
+    p = check_poles(poles, plant.n)
     if np.any(p.real >= 0):
         raise ValueError(f"poles must have negative real parts, got {fmt_eigs(p[p.real >= 0])}")
     C = plant.C(outputs)
@@ -352,7 +353,7 @@ def luenberger(
         raise ValueError(f"luenberger: control.place rejected the poles: {exc}") from exc
     L = Ls * Tx[:, None] / Ty[None, :]
     eigs = sort_eigs(np.linalg.eigvals(plant.A - L @ C))
-    err = _match_error(eigs, p)
+    err = match_error(eigs, p)
     if err > 1e-6:
         raise ConvergenceError(f"luenberger: achieved {fmt_eigs(eigs)} for requested "
                                f"{fmt_eigs(p)} (relative error {err:.2e})")

@@ -29,7 +29,7 @@ from typing import Protocol, runtime_checkable
 import control
 import numpy as np
 
-from ..validation import as_array, as_float, check_names
+from crane_lti.checks import as_array, as_float, check_names
 
 __all__ = [
     "check_context",

@@ -19,7 +19,7 @@ all) is one SDP; ``K = -Y X^-1``. The regions provided:
   image ``|z| <= exp(-alpha Ts)`` in discrete time.
 
 :func:`region_state_feedback` designs on a continuous plant (a
-:class:`~crane_lti.linearize.LinearModel` or a continuous named
+:class:`~crane_lti.analysis.linearization.LinearModel` or a continuous named
 :class:`control.StateSpace`) or a discrete one (a named discrete StateSpace, e.g. from
 :func:`control.sample_system`: the regions are then in the z-plane). The SDP is set up
 in the scaled variables of :mod:`crane_lti.controllers.lmi` (a similarity transform,
@@ -39,21 +39,22 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import control
 import numpy as np
 
-from ..errors import ConvergenceError
-from ..validation import as_float
-from ._plant import Plant, active_inputs, as_plant, check_deviations, fmt_eigs
-from .lmi import _gain_problem, _lmi_gain, _lyapunov_si, _sym
-from .sdp import solve_certified
-from .statefeedback import (
+from crane_lti.checks import as_float
+from crane_lti.controllers._plant import Plant, active_inputs, as_plant, check_deviations, fmt_eigs
+from crane_lti.controllers.lmi import gain_problem, lmi_gain, lyapunov_si, sym
+from crane_lti.controllers.sdp import solve_certified
+from crane_lti.controllers.statefeedback import (
     ACTUATORS,
     StateFeedback,
-    _check_stabilizable,
-    _scale_info,
-    _scaled,
-    _unscale_gain,
+    check_stabilizable,
+    scale_info,
+    scaled,
+    unscale_gain,
 )
+from crane_lti.errors import ConvergenceError
 
 __all__ = [
     "LMIRegion",
@@ -209,7 +210,6 @@ def as_design_plant(lin) -> tuple[Plant, float | None]:
     lin : LinearModel or control.StateSpace
         Continuous plant, or a named discrete StateSpace (``dt > 0``).
     """
-    import control
 
     if isinstance(lin, control.StateSpace) and control.isdtime(lin, strict=True):
         dt = lin.dt
@@ -229,7 +229,7 @@ def _region_lmi(region: LMIRegion, X, AX):
     d = region.L.shape[0]
     blocks = [[region.L[i, j] * X + region.M[i, j] * AX + region.M[j, i] * AX.T
                for j in range(d)] for i in range(d)]
-    return _sym(cp.bmat(blocks))
+    return sym(cp.bmat(blocks))
 
 
 def synthesize(As_list, Bs_list, regions, *, minimize_gain: bool, margin: float,
@@ -275,11 +275,11 @@ def synthesize(As_list, Bs_list, regions, *, minimize_gain: bool, margin: float,
         for r in regions:
             d = r.L.shape[0]
             cons.append(_region_lmi(r, X, AX) << -margin * np.eye(d * n))
-    problem, kappa = _gain_problem(cons, X, Y, minimize_gain)
+    problem, kappa = gain_problem(cons, X, Y, minimize_gain)
     if solver_options is None and solver == "CLARABEL":
         solver_options = CLARABEL_OPTIONS
     run = solve_certified(problem, solver, solver_options, what)
-    Xv, Ks = _lmi_gain(X, Y)
+    Xv, Ks = lmi_gain(X, Y)
     info = {"kappa": None if kappa is None else float(kappa.value),
             "solve_time": run.solve_time, "status": run.status, "solver": solver,
             "certificate_residual": run.residual}
@@ -360,7 +360,6 @@ class RegionStateFeedback(StateFeedback):
         name : str, optional
             System name.
         """
-        import control
 
         sys = super().closed_loop(disturbances, outputs, name)
         if self.dt is None:
@@ -436,17 +435,17 @@ def region_state_feedback(
     names = active_inputs(plant, inputs, ACTUATORS)
     max_states = check_deviations(max_states, plant.states, "max_states")
     max_inputs = check_deviations(max_inputs, names, "max_inputs")
-    Tx, Tu, As, Bs = _scaled(plant, names, max_states, max_inputs)
+    Tx, Tu, As, Bs = scaled(plant, names, max_states, max_inputs)
     if dt is None:
-        _check_stabilizable(As, Bs, names, full=False)
+        check_stabilizable(As, Bs, names, full=False)
     what = f"region_state_feedback({[r.name for r in regions]})"
     Ks, Xv, info = synthesize([As], [Bs], regions, minimize_gain=minimize_gain, margin=margin,
                               solver=solver, solver_options=solver_options, what=what)
-    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
+    K, eigs = unscale_gain(plant, names, Ks, Tx, Tu)
     info["region_value"] = check_in_regions(eigs, regions, what)
     info.update(scaled_gain_norm=float(np.linalg.norm(Ks, 2)),
-                **_scale_info(plant.states, names, Tx, Tu))
-    P = _lyapunov_si(Xv, Tx)
+                **scale_info(plant.states, names, Tx, Tu))
+    P = lyapunov_si(Xv, Tx)
     return RegionStateFeedback(
         K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs, P=P, Q=None, R=None,
         method="lmi-region", plant=plant, info=info, regions=regions, dt=dt,

@@ -21,16 +21,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..equilibria import trim
-from ..errors import ConvergenceError
-from ..linearize import LinearModel, linearize
-from ..nonlinear import CraneModel
-from ..params import CraneParams
-from ..validation import as_float, check_names
-from ._plant import active_inputs, check_deviations, fmt_eigs, sort_eigs
-from .lmi import _lyapunov_si
-from .regions import LMIRegion, as_design_plant, as_regions, check_in_regions, synthesize
-from .statefeedback import ACTUATORS, StateFeedback, _closed_loop_eigs, _scale_info, _scaled
+from crane_lti.analysis.equilibria import trim
+from crane_lti.analysis.linearization import LinearModel, linearize
+from crane_lti.checks import as_float, check_names
+from crane_lti.controllers._plant import active_inputs, check_deviations, fmt_eigs, sort_eigs
+from crane_lti.controllers.lmi import lyapunov_si
+from crane_lti.controllers.regions import (
+    LMIRegion,
+    as_design_plant,
+    as_regions,
+    check_in_regions,
+    synthesize,
+)
+from crane_lti.controllers.statefeedback import (
+    ACTUATORS,
+    StateFeedback,
+    closed_loop_eigs,
+    scale_info,
+    scaled,
+)
+from crane_lti.errors import ConvergenceError
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.params import CraneParams
 
 __all__ = [
     "RobustStateFeedback",
@@ -150,7 +162,7 @@ class RobustStateFeedback(StateFeedback):
             raise ValueError(f"the plant has dt = {dt!r}, the design dt = {self.dt!r}")
         if plant.states != self.states:
             raise ValueError(f"the plant's states {plant.states} differ from {self.states}")
-        return _closed_loop_eigs(plant, self.inputs, self.K)
+        return closed_loop_eigs(plant, self.inputs, self.K)
 
 
 def robust_region_feedback(
@@ -216,22 +228,22 @@ def robust_region_feedback(
     names = active_inputs(first, inputs, ACTUATORS)
     max_states = check_deviations(max_states, first.states, "max_states")
     max_inputs = check_deviations(max_inputs, names, "max_inputs")
-    scaled = [_scaled(p, names, max_states, max_inputs) for p, _ in views]
-    Tx, Tu = scaled[0][0], scaled[0][1]
+    views_scaled = [scaled(p, names, max_states, max_inputs) for p, _ in views]
+    Tx, Tu = views_scaled[0][0], views_scaled[0][1]
     what = f"robust_region_feedback({len(views)} plants, {[r.name for r in regions]})"
-    Ks, Xv, info = synthesize([s[2] for s in scaled], [s[3] for s in scaled], regions,
+    Ks, Xv, info = synthesize([s[2] for s in views_scaled], [s[3] for s in views_scaled], regions,
                               minimize_gain=minimize_gain, margin=margin, solver=solver,
                               solver_options=solver_options, what=what)
     K = Ks * Tu[:, None] / Tx[None, :]
     vertex_eigs = []
     worst = -np.inf
     for k, (p, _) in enumerate(views):
-        eigs = _closed_loop_eigs(p, names, K)
+        eigs = closed_loop_eigs(p, names, K)
         worst = max(worst, check_in_regions(eigs, regions, f"{what} at plants[{k}]"))
         vertex_eigs.append(eigs)
     info.update(region_value=worst, scaled_gain_norm=float(np.linalg.norm(Ks, 2)),
-                **_scale_info(first.states, names, Tx, Tu))
-    P = _lyapunov_si(Xv, Tx)
+                **scale_info(first.states, names, Tx, Tu))
+    P = lyapunov_si(Xv, Tx)
     return RobustStateFeedback(
         K=K, inputs=tuple(names), states=first.states, eigenvalues=vertex_eigs[0], P=P,
         Q=None, R=None, method="lmi-robust", plant=first, info=info, regions=regions, dt=dt,

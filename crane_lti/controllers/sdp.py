@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConvergenceError, InfeasibleError
+from crane_lti.errors import ConvergenceError, InfeasibleError
 
 __all__ = ["ACCEPTED_STATUSES", "CERTIFICATE_RTOL", "CertifiedSolve", "certificate_residuals",
            "constraint_residual", "solve_certified"]

@@ -24,14 +24,25 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import control
 import numpy as np
+import scipy.linalg
 
-from ..validation import as_float, check_names
-from ._plant import as_plant, max_deviation
-from .discrete import DEFAULT_TS, FORMS, dlqr, kalman_gains, measurement_sigmas, sample_plant
-from .disturbance import regulator_equations
-from .protocol import LoopContext, check_context
-from .statefeedback import ACTUATORS
+from crane_lti.checks import as_float, check_names
+from crane_lti.controllers._plant import as_plant, max_deviation
+from crane_lti.controllers.compensator import NOISE
+from crane_lti.controllers.discrete import (
+    DEFAULT_TS,
+    FORMS,
+    SampledPlant,
+    dlqr,
+    kalman_gains,
+    measurement_sigmas,
+    sample_plant,
+)
+from crane_lti.controllers.disturbance import regulator_equations
+from crane_lti.controllers.protocol import LoopContext, check_context
+from crane_lti.controllers.statefeedback import ACTUATORS
 
 __all__ = ["ServoController", "design_servo"]
 
@@ -245,7 +256,6 @@ def design_servo(
     om = [as_float(w, "omegas", low=0.0) for w in np.atleast_1d(omegas)]
     if not om:
         raise ValueError("omegas must hold at least one frequency (0 = integrator)")
-    from .compensator import NOISE
 
     sig = measurement_sigmas(NOISE if noise is None else noise, measured)
     dplant = sample_plant(plant, Ts)
@@ -267,15 +277,12 @@ def design_servo(
         qi = np.repeat([0.1 / max_deviation(t) ** 2 for t in tracked], q)
     else:
         qi = np.broadcast_to(np.asarray(Qi, dtype=float), (p * q,)).copy()
-    import scipy.linalg
 
     Qa = scipy.linalg.block_diag(Qx, np.diag(qi))
-    import control
 
     names = list(dplant.states) + [f"{t}_im{j}" for t in tracked for j in range(q)]
     aug = control.ss(Aa, Ba, np.eye(n + p * q), np.zeros((n + p * q, m)), Ts, states=names,
                      inputs=list(inputs), outputs=names)
-    from .discrete import SampledPlant
 
     aplant = SampledPlant(A=Aa, B=Ba, states=tuple(names), inputs=tuple(inputs), Ts=Ts,
                           delay=0, delayed=(),

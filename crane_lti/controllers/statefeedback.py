@@ -19,11 +19,11 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+import control
 import numpy as np
 
-from ..errors import ConvergenceError
-from ..validation import as_bool, check_names
-from ._plant import (
+from crane_lti.checks import as_bool, check_names
+from crane_lti.controllers._plant import (
     Plant,
     active_inputs,
     as_plant,
@@ -33,6 +33,7 @@ from ._plant import (
     uncontrollable_modes,
     weight,
 )
+from crane_lti.errors import ConvergenceError
 
 __all__ = ["StateFeedback", "lqr", "place_poles", "riccati_residual", "ACTUATORS"]
 
@@ -178,7 +179,6 @@ class StateFeedback:
         control.StateSpace
             States named like the plant's; deviation variables around ``x0``.
         """
-        import control
 
         p = self.plant
         if disturbances is None:
@@ -230,10 +230,10 @@ def riccati_residual(A, B, Q, R, P, N=None) -> float:
         PBN = P @ B + N
         return [A.T @ P, P @ A, -PBN @ np.linalg.solve(R, PBN.T), Q]
 
-    return _relative_residual(terms, A, B, Q, R, P, N)
+    return relative_residual(terms, A, B, Q, R, P, N)
 
 
-def _relative_residual(terms, A, B, Q, R, P, N=None) -> float:
+def relative_residual(terms, A, B, Q, R, P, N=None) -> float:
     """``||sum(terms)|| / max ||term||`` of a Riccati equation given by ``terms(A, .., N)``.
 
     The matrices are taken as float arrays; ``N`` None is a zero cross weight.
@@ -245,7 +245,7 @@ def _relative_residual(terms, A, B, Q, R, P, N=None) -> float:
     return float(np.linalg.norm(sum(parts)) / scale)
 
 
-def _scaled(plant: Plant, inputs: list[str], max_states, max_inputs):
+def scaled(plant: Plant, inputs: list[str], max_states, max_inputs):
     Tx = plant.state_scale(max_states)
     Tu = plant.input_scale(inputs, max_inputs)
     cols = plant.input_columns(inputs)
@@ -254,7 +254,7 @@ def _scaled(plant: Plant, inputs: list[str], max_states, max_inputs):
     return Tx, Tu, As, Bs
 
 
-def _closed_loop_eigs(plant, inputs, K: np.ndarray) -> np.ndarray:
+def closed_loop_eigs(plant, inputs, K: np.ndarray) -> np.ndarray:
     """Sorted eigenvalues of ``A - B_u K`` (SI gain ``K`` on the actuated ``inputs``).
 
     ``plant`` is a :class:`Plant` or a sampled plant (``A``, ``B``, ``input_columns``).
@@ -263,19 +263,19 @@ def _closed_loop_eigs(plant, inputs, K: np.ndarray) -> np.ndarray:
     return sort_eigs(np.linalg.eigvals(plant.A - Bu @ K))
 
 
-def _unscale_gain(plant, inputs, Ks: np.ndarray, Tx: np.ndarray, Tu: np.ndarray):
+def unscale_gain(plant, inputs, Ks: np.ndarray, Tx: np.ndarray, Tu: np.ndarray):
     """The SI gain of a gain ``Ks`` in scaled units, and its closed-loop eigenvalues."""
     K = Ks * Tu[:, None] / Tx[None, :]
-    return K, _closed_loop_eigs(plant, inputs, K)
+    return K, closed_loop_eigs(plant, inputs, K)
 
 
-def _scale_info(states, inputs, Tx: np.ndarray, Tu: np.ndarray) -> dict:
+def scale_info(states, inputs, Tx: np.ndarray, Tu: np.ndarray) -> dict:
     """``state_scale`` and ``input_scale`` entries of a design's ``info``."""
     return {"state_scale": dict(zip(states, Tx.tolist(), strict=True)),
             "input_scale": dict(zip(inputs, Tu.tolist(), strict=True))}
 
 
-def _check_stabilizable(As, Bs, inputs, full: bool) -> None:
+def check_stabilizable(As, Bs, inputs, full: bool) -> None:
     bad = uncontrollable_modes(As, Bs)
     if full and bad.size:
         raise ValueError(
@@ -352,14 +352,13 @@ def lqr(
     >>> fb.inputs, bool(fb.eigenvalues.real.max() < 0)
     (('M',), True)
     """
-    import control
 
     plant = as_plant(lin)
     names = active_inputs(plant, inputs, ACTUATORS)
     max_states = check_deviations(max_states, plant.states, "max_states")
     max_inputs = check_deviations(max_inputs, names, "max_inputs")
     n, m = plant.n, len(names)
-    Tx, Tu, As, Bs = _scaled(plant, names, max_states, max_inputs)
+    Tx, Tu, As, Bs = scaled(plant, names, max_states, max_inputs)
     Q = np.diag(1.0 / Tx**2) if Q is None else weight(Q, n, "Q", False, plant.states)
     R = np.diag(1.0 / Tu**2) if R is None else weight(R, m, "R", True, names)
     if N is None:
@@ -367,7 +366,7 @@ def lqr(
     N = np.asarray(N, dtype=float)
     if N.shape != (n, m) or not np.all(np.isfinite(N)):
         raise ValueError(f"N must be a finite ({n}, {m}) matrix, got shape {N.shape}")
-    _check_stabilizable(As, Bs, names, full=False)
+    check_stabilizable(As, Bs, names, full=False)
     Qs = Q * np.outer(Tx, Tx)
     Rs = R * np.outer(Tu, Tu)
     Ns = N * np.outer(Tx, Tu)
@@ -375,21 +374,21 @@ def lqr(
         Ks, Ps, _ = control.lqr(As, Bs, Qs, Rs, Ns)
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
         raise ConvergenceError(f"lqr: the Riccati solver failed: {exc}") from exc
-    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
+    K, eigs = unscale_gain(plant, names, Ks, Tx, Tu)
     P = Ps / np.outer(Tx, Tx)
     if not eigs.real.max() < 0:
         raise ConvergenceError(f"lqr: closed loop not stable, eigenvalues {fmt_eigs(eigs)}")
     Bu = plant.B[:, plant.input_columns(names)]
     info = {
         "riccati_residual": riccati_residual(plant.A, Bu, Q, R, P, N),
-        **_scale_info(plant.states, names, Tx, Tu),
+        **scale_info(plant.states, names, Tx, Tu),
         "N": N,
     }
     return StateFeedback(K=K, inputs=tuple(names), states=plant.states, eigenvalues=eigs,
                          P=P, Q=Q, R=R, method="lqr", plant=plant, info=info)
 
 
-def _check_poles(poles, n: int, what: str = "poles") -> np.ndarray:
+def check_poles(poles, n: int, what: str = "poles") -> np.ndarray:
     p = np.atleast_1d(np.asarray(poles, dtype=complex))
     if p.ndim != 1 or p.size != n:
         raise ValueError(f"{what} must be {n} values (one per state), got {p.size}")
@@ -443,25 +442,24 @@ def place_poles(
         If the achieved eigenvalues differ from the requested ones by more than 1e-6
         (relative).
     """
-    import control
 
     plant = as_plant(lin)
     names = active_inputs(plant, inputs, ACTUATORS)
     max_states = check_deviations(max_states, plant.states, "max_states")
     max_inputs = check_deviations(max_inputs, names, "max_inputs")
     allow_unstable = as_bool(allow_unstable, "allow_unstable")
-    p = _check_poles(poles, plant.n)
+    p = check_poles(poles, plant.n)
     if not allow_unstable and np.any(p.real >= 0):
         raise ValueError(f"poles must have negative real parts (allow_unstable=True to "
                          f"accept others), got {fmt_eigs(p[p.real >= 0])}")
-    Tx, Tu, As, Bs = _scaled(plant, names, max_states, max_inputs)
-    _check_stabilizable(As, Bs, names, full=True)
+    Tx, Tu, As, Bs = scaled(plant, names, max_states, max_inputs)
+    check_stabilizable(As, Bs, names, full=True)
     try:
         Ks = np.asarray(control.place(As, Bs, p))
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"place_poles: control.place rejected the poles: {exc}") from exc
-    K, eigs = _unscale_gain(plant, names, Ks, Tx, Tu)
-    err = _match_error(eigs, p)
+    K, eigs = unscale_gain(plant, names, Ks, Tx, Tu)
+    err = match_error(eigs, p)
     if err > 1e-6:
         raise ConvergenceError(f"place_poles: achieved {fmt_eigs(eigs)} for requested "
                                f"{fmt_eigs(p)} (relative error {err:.2e})")
@@ -470,7 +468,7 @@ def place_poles(
                          info={"placement_error": err, "requested": sort_eigs(p)})
 
 
-def _match_error(a: np.ndarray, b: np.ndarray) -> float:
+def match_error(a: np.ndarray, b: np.ndarray) -> float:
     """Largest relative distance of a greedy matching between two eigenvalue sets."""
     a = list(np.asarray(a, dtype=complex))
     err = 0.0

@@ -1,7 +1,7 @@
 """Animation of a simulation result: boat, mast, arm, cable, rod, load and sea surface.
 
 Every point drawn comes from the one kinematic description
-(:meth:`SimulationResult.point_positions`, i.e. :class:`crane_lti.geometry.Kinematics`);
+(:meth:`SimulationResult.point_positions`, i.e. :class:`crane_lti.models.geometry.Kinematics`);
 this module draws, it computes no physics. GIF via Pillow, MP4 via ffmpeg where it is
 installed.
 """
@@ -12,10 +12,13 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
+import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
 
-from ..geometry import POINTS
-from ..validation import as_float, as_int
+from crane_lti.checks import as_float, as_int
+from crane_lti.models.geometry import POINTS
+from crane_lti.models.waves import Sea, WaveForces
 
 __all__ = ["animate", "frame_times", "sea_elevation"]
 
@@ -47,14 +50,13 @@ def sea_elevation(sea) -> Callable[[np.ndarray, float], np.ndarray] | None:
 
     Parameters
     ----------
-    sea : crane_lti.waves.Sea or crane_lti.waves.WaveForces
+    sea : crane_lti.models.waves.Sea or crane_lti.models.waves.WaveForces
         A sea, or wave forces (their ``sea``; None for the report's forces).
 
     Returns
     -------
     callable or None
     """
-    from ..waves import Sea, WaveForces
 
     if isinstance(sea, WaveForces):
         sea = sea.sea
@@ -93,9 +95,9 @@ def animate(
         (``eta = 0``).
     dpi : int, optional
         Resolution of the frames (the figure is 6.4 x 4.8 inches).
-    sea : crane_lti.waves.Sea or crane_lti.waves.WaveForces, optional
-        The sea of a run with waves: its :meth:`~crane_lti.waves.Sea.elevation` is drawn
-        (a ``WaveForces`` from :func:`~crane_lti.waves.hull_wave_forces` carries its
+    sea : crane_lti.models.waves.Sea or crane_lti.models.waves.WaveForces, optional
+        The sea of a run with waves: its :meth:`~crane_lti.models.waves.Sea.elevation` is drawn
+        (a ``WaveForces`` from :func:`~crane_lti.models.waves.hull_wave_forces` carries its
         sea; the report's forces have none: flat). Not together with ``elevation``.
 
     Returns
@@ -108,10 +110,8 @@ def animate(
     ValueError
         For another suffix, or ``.mp4`` without ffmpeg.
     """
-    import matplotlib
 
     matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
     from matplotlib.animation import FFMpegWriter, FuncAnimation
 
     path = Path(path)

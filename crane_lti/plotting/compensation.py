@@ -1,7 +1,7 @@
 """Plots of the compensation headline: the load point and the commands, open versus closed.
 
-Draws the time series that :func:`crane_lti.compensation.control_results` returns
-(``data["series"][case]``, as made by :func:`crane_lti.closedloop.runner.run_closed_loop`)
+Draws the time series that :func:`crane_lti.cases.compensation.control_results` returns
+(``data["series"][case]``, as made by :func:`crane_lti.validation.runner.run_closed_loop`)
 and computes no physics. Every axis carries its unit.
 """
 

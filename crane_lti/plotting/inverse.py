@@ -1,13 +1,14 @@
 """Figure 2.4: reconstructed wave forces and the arm angle against time.
 
-Draws a :class:`crane_lti.inverse.WaveForceResult` or the ``series`` of
-:func:`crane_lti.inverse.problem2_3_results`; computes no physics.
+Draws a :class:`crane_lti.analysis.inverse.WaveForceResult` or the ``series`` of
+:func:`crane_lti.cases.problem2_3.problem2_3_results`; computes no physics.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 __all__ = ["plot_wave_forces"]
@@ -36,7 +37,7 @@ def plot_wave_forces(data, fig=None, title: str | None = None):
     ----------
     data : WaveForceResult or dict
         A reconstruction result, or the dict of
-        :func:`~crane_lti.inverse.problem2_3_results` (its ``series`` is drawn).
+        :func:`~crane_lti.cases.problem2_3.problem2_3_results` (its ``series`` is drawn).
     fig : matplotlib.figure.Figure, optional
         Figure to draw into (default: a new one).
     title : str, optional
@@ -46,7 +47,6 @@ def plot_wave_forces(data, fig=None, title: str | None = None):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
 
     s = _series(data)
     if fig is None:

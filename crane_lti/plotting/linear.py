@@ -1,8 +1,9 @@
 """Plots of the linear analysis (report figures 2.1-2.3).
 
 Every function draws results produced elsewhere -- point positions from
-:class:`~crane_lti.geometry.Kinematics`, :class:`~crane_lti.modal.UndampedModes`,
-:class:`~crane_lti.modal.FrequencyResponse`, :class:`~crane_lti.modal.EigenAnalysis` --
+:class:`~crane_lti.models.geometry.Kinematics`, :class:`~crane_lti.analysis.modal.UndampedModes`,
+:class:`~crane_lti.analysis.frequency.FrequencyResponse`,
+:class:`~crane_lti.analysis.modal.EigenAnalysis` --
 computes no physics, and returns the :class:`matplotlib.figure.Figure`.
 """
 
@@ -14,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..geometry import POINTS
+from crane_lti.models.geometry import POINTS
 
 __all__ = [
     "plot_equilibria",
@@ -166,7 +167,7 @@ def plot_mode_shapes(modes, *, fig: Figure | None = None) -> Figure:
     Parameters
     ----------
     modes : UndampedModes
-        From :func:`crane_lti.modal.undamped_modes`.
+        From :func:`crane_lti.analysis.modal.undamped_modes`.
     fig : matplotlib.figure.Figure, optional
         Figure to draw in.
 
@@ -198,12 +199,13 @@ def _as_list(responses) -> list:
         responses = responses[0]
     if not responses:
         raise ValueError("no frequency responses to plot")
-    # a named StateSpace (e.g. a closed loop) is drawn from all its inputs to all outputs
-    from control import StateSpace
-
-    from ..frequency import frf
-
-    return [frf(r, None, None) if isinstance(r, StateSpace) else r for r in responses]
+    for r in responses:
+        if not hasattr(r, "H") or not hasattr(r, "w"):
+            raise TypeError(
+                f"responses: expected FrequencyResponse objects, got {type(r).__name__}; "
+                "compute one first, e.g. frf(sys, None, None) for a named StateSpace "
+                "(plots compute no physics)")
+    return list(responses)
 
 
 def _label(r, label: str | None, several: bool) -> str | None:
@@ -238,7 +240,7 @@ def plot_bode(
     *responses : FrequencyResponse or control.StateSpace
         One or more responses (or a single list of them), overlaid; a named
         StateSpace (e.g. a closed loop) is evaluated from all its inputs to all its
-        outputs with :func:`crane_lti.modal.frf`.
+        outputs with :func:`crane_lti.analysis.modal.frf`.
     labels : sequence of str, optional
         Legend entries (default ``"damped"`` / ``"undamped (D = 0)"`` when several
         responses are drawn; a single response has no legend).
@@ -366,7 +368,7 @@ def plot_eigenvalues(*analyses, labels: Sequence[str] | None = None,
     Parameters
     ----------
     *analyses : EigenAnalysis
-        One or more results of :func:`crane_lti.modal.eigen_analysis`.
+        One or more results of :func:`crane_lti.analysis.modal.eigen_analysis`.
     labels : sequence of str, optional
         Legend entries.
     fig : matplotlib.figure.Figure, optional

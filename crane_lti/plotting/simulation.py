@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 __all__ = [
@@ -28,7 +29,6 @@ _UNITS = {"y1": "m", "th1": "rad", "th2": "rad", "s": "m"}
 
 
 def _figure(n_rows: int, title: str, height: float = 2.0):
-    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(n_rows, 1, sharex=True, figsize=(8, height * n_rows + 0.8),
                              squeeze=False)

@@ -1,6 +1,6 @@
 """Figures of a closed-loop validation run (``crane-lti validate``).
 
-Draws the time series returned by :func:`crane_lti.closedloop.runner.run_closed_loop`
+Draws the time series returned by :func:`crane_lti.validation.runner.run_closed_loop`
 with ``series=True`` (computes no physics); every function returns the
 :class:`matplotlib.figure.Figure`. Legends are outside the axes, on the right.
 """
@@ -8,6 +8,7 @@ with ``series=True`` (computes no physics); every function returns the
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -143,7 +144,6 @@ def validation_figures(series: Mapping, out_dir, *, window=None, name: str = "")
     list of pathlib.Path
         ``load_point.png``, ``inputs.png``, ``waves.png``.
     """
-    from pathlib import Path
 
     out = Path(out_dir)
     paths = []

@@ -16,7 +16,12 @@ module              job
 ``rhs``             the dependent model's compiled right-hand side and projection
 ``runs``            run paths: compiled, and scipy's solvers stepped with bounded
                     output and a step limit
+``initial``         the dependent initial state of a run (reduced or dependent ``x0``)
 ``feedback``        continuous controllers in the loop (static feedback, LQG)
+``continuous``      :func:`simulate_closed_loop`, the former closed-loop view
+                    (:class:`ClosedLoopResult`) of a continuous controller's run
+``sensors``         :class:`Sensors` (noise, bias, quantization, delay), loop hardware
+``actuators``       :class:`Actuators` (saturation, rate limits, lag), loop hardware
 ``sampled``         the sampled-data loop of discrete controllers (zero-order hold,
                     sensors, actuators, delay; docs/sampled_loop.md)
 ``result``          :class:`SimulationResult`, :class:`SolverStats`,
@@ -55,33 +60,37 @@ groups ``commands``, ``applied``, ``saturated``, ``measured`` and
 ``controller_states`` at the sampling instants (:class:`SignalGroup`).
 """
 
-from .front import simulate
-from .inputs import INPUT_TOL, InputGrid, Inputs
-from .integrator import DOP853, DOPRI5, IntegratorResult, Status, Tableau, integrate
-from .options import DEFAULT_ENVELOPE, METHODS, STABILIZATIONS, Envelope, SimOptions
-from .result import SignalGroup, SimulationResult, SolverStats
-from .rhs import dependent_args, dependent_project, dependent_rhs
+from __future__ import annotations
+
+from crane_lti.simulation import (
+    actuators,
+    continuous,
+    front,
+    inputs,
+    integrator,
+    options,
+    result,
+    rhs,
+    sensors,
+)
+from crane_lti.simulation.actuators import *  # noqa: F403
+from crane_lti.simulation.continuous import *  # noqa: F403
+from crane_lti.simulation.front import *  # noqa: F403
+from crane_lti.simulation.inputs import *  # noqa: F403
+from crane_lti.simulation.integrator import *  # noqa: F403
+from crane_lti.simulation.options import *  # noqa: F403
+from crane_lti.simulation.result import *  # noqa: F403
+from crane_lti.simulation.rhs import *  # noqa: F403
+from crane_lti.simulation.sensors import *  # noqa: F403
 
 __all__ = [
-    "simulate",
-    "SimulationResult",
-    "SolverStats",
-    "SignalGroup",
-    "SimOptions",
-    "Envelope",
-    "DEFAULT_ENVELOPE",
-    "METHODS",
-    "STABILIZATIONS",
-    "INPUT_TOL",
-    "Inputs",
-    "InputGrid",
-    "integrate",
-    "Tableau",
-    "DOPRI5",
-    "DOP853",
-    "Status",
-    "IntegratorResult",
-    "dependent_rhs",
-    "dependent_project",
-    "dependent_args",
+    *front.__all__,
+    *options.__all__,
+    *inputs.__all__,
+    *integrator.__all__,
+    *result.__all__,
+    *rhs.__all__,
+    *sensors.__all__,
+    *actuators.__all__,
+    *continuous.__all__,
 ]

@@ -20,9 +20,12 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from ..geometry import COORDS
-from ..validation import as_float, check_names
-from .result import SignalGroup
+from crane_lti.checks import as_float, check_names
+from crane_lti.controllers.outputfeedback import LQGController
+from crane_lti.controllers.statefeedback import StateFeedback
+from crane_lti.models.geometry import COORDS
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.simulation.result import SignalGroup
 
 __all__ = ["ControllerLoop", "controller_loop"]
 
@@ -156,9 +159,6 @@ def controller_loop(controller, model, saturation, disturbance: Callable,
     TypeError, ValueError
         For a controller of another type or other states.
     """
-    from ..controllers.lqg import LQGController
-    from ..controllers.statefeedback import StateFeedback
-    from ..nonlinear import CraneModel
 
     lqg = controller if isinstance(controller, LQGController) else None
     reg = lqg.regulator if lqg is not None else controller

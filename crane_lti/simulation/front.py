@@ -7,15 +7,22 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..dependent import DEPENDENT_COORDS, DependentModel, _batch_eval, _to_reduced, state_rhs
-from ..errors import DivergenceError, SimulationError
-from ..linearize import LinearPlant
-from ..nonlinear import CraneModel
-from ..waves import WaveForces
-from .feedback import controller_loop
-from .inputs import INPUT_TOL, InputGrid, Inputs
-from .integrator import DOPRI5, Status, integrate
-from .options import (
+from crane_lti.analysis.linearization import LinearPlant
+from crane_lti.errors import DivergenceError, SimulationError
+from crane_lti.models.dependent import (
+    DEPENDENT_COORDS,
+    DependentModel,
+    batch_eval,
+    state_rhs,
+    to_reduced_kernel,
+)
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.models.waves import WaveForces
+from crane_lti.simulation.feedback import controller_loop
+from crane_lti.simulation.initial import initial_dependent
+from crane_lti.simulation.inputs import INPUT_TOL, InputGrid, Inputs
+from crane_lti.simulation.integrator import DOPRI5, Status, integrate
+from crane_lti.simulation.options import (
     COMPILED_METHODS,
     DEFAULT_ENVELOPE,
     SCIPY_METHODS,
@@ -23,10 +30,15 @@ from .options import (
     SimOptions,
     check_options,
 )
-from .result import SimulationResult, SolverStats
-from .rhs import dependent_args, dependent_guard, dependent_project, dependent_rhs
-from .runs import RHSFailure, Run, run_compiled, run_scipy
-from .sampled import is_sampled, simulate_sampled, wave_inputs
+from crane_lti.simulation.result import SimulationResult, SolverStats
+from crane_lti.simulation.rhs import (
+    dependent_args,
+    dependent_guard,
+    dependent_project,
+    dependent_rhs,
+)
+from crane_lti.simulation.runs import RHSFailure, Run, run_compiled, run_scipy
+from crane_lti.simulation.sampled import is_sampled, simulate_sampled, wave_inputs
 
 __all__ = ["simulate"]
 
@@ -43,34 +55,6 @@ def _warmup(P: np.ndarray, project: bool) -> None:
               rtol=1e-6, atol=1e-6, max_steps=100, post=dependent_project if project else None,
               guard=dependent_guard, limits=DEFAULT_ENVELOPE.limits)
     _WARM.add(project)
-
-
-def _initial_dependent(model: DependentModel, x0, opts: SimOptions) -> np.ndarray:
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape == (8,):
-        if not np.all(np.isfinite(x0)):
-            raise ValueError("x0 contains non-finite values")
-        return model.from_reduced(x0[:4], x0[4:])
-    if x0.shape != (18,):
-        raise ValueError(
-            "x0 must have shape (8,) (y1, th1, th2, s and rates) or (18,) (dependent q, "
-            f"qdot) for a DependentModel, got shape {x0.shape}"
-        )
-    if not np.all(np.isfinite(x0)):
-        raise ValueError("x0 contains non-finite values")
-    if opts.project_initial:
-        return model.project(x0)
-    h = model.constraints(x0[:9])
-    hd = model.constraint_jacobian(x0[:9]) @ x0[9:]
-    err = max(float(np.max(np.abs(h))), float(np.max(np.abs(hd))))
-    if err > opts.consistency_tol:
-        raise ValueError(
-            f"x0 is not consistent with the constraints: max |h| = {np.max(np.abs(h)):.3e}, "
-            f"max |W^T qdot| = {np.max(np.abs(hd)):.3e} > consistency_tol = "
-            f"{opts.consistency_tol:g}; pass project_initial=True to project it, or give "
-            "reduced coordinates (shape (8,))"
-        )
-    return x0.copy()
 
 
 def _stats(run: Run, method: str, opts: SimOptions, **extra) -> SolverStats:
@@ -144,7 +128,7 @@ def simulate(
         (open loop; vectorized over t if possible), a callable ``u(t, x)`` (closed loop;
         ``x`` is the reduced state ``(y1, th1, th2, s, rates)``, or the
         :class:`CraneModel`'s own state), a dict ``{name: number or u_name(t)}``
-        with the missing inputs zero, or a :class:`~crane_lti.waves.WaveForces`
+        with the missing inputs zero, or a :class:`~crane_lti.models.waves.WaveForces`
         (``Fw1, Fw2`` from its ``forces(t)``). With a continuous ``controller``: the
         open-loop inputs added to its commands (e.g. wave forces); with a sampled one:
         the disturbance inputs, zero on the commanded inputs (the commands replace them).
@@ -207,11 +191,11 @@ def simulate(
     max_wall_time_s : float, optional
         Wall-time limit of the integration [s] (default: none).
     sensors : Sensors, optional
-        Sampled controller only: the sensors (:class:`crane_lti.closedloop.Sensors`;
+        Sampled controller only: the sensors (:class:`crane_lti.validation.Sensors`;
         default noise-free sensors of ``controller.measured``).
     actuators : Actuators, optional
         Sampled controller only: saturation, rate limits and lags
-        (:class:`crane_lti.closedloop.Actuators`; default ``Actuators(controller.commands)``,
+        (:class:`crane_lti.validation.Actuators`; default ``Actuators(controller.commands)``,
         ``|M| <= 2e8 N m``, ``|F| <= 3e7 N`` on the total command).
     delay : int, optional
         Sampled controller only: computation delay in samples, 0 (default) or 1.
@@ -237,8 +221,8 @@ def simulate(
 
     Examples
     --------
-    >>> from crane_lti.dependent import DependentModel
-    >>> from crane_lti.scenarios import seed_inputs, seed_initial_state
+    >>> from crane_lti.models.dependent import DependentModel
+    >>> from crane_lti.cases.scenarios import seed_inputs, seed_initial_state
     >>> dm = DependentModel()
     >>> x0 = seed_initial_state()
     >>> res = simulate(dm, (0.0, 10.0), x0, seed_inputs(), t_eval=np.arange(0.0, 10.5, 1.0))
@@ -315,7 +299,7 @@ def simulate(
 
 
 def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimOptions):
-    x0d = _initial_dependent(model, x0, opts)
+    x0d = initial_dependent(model, x0, opts)
     stab = opts.stabilization or "baumgarte"
     project = stab in ("projection", "both")
     a, b = (opts.alpha, opts.beta) if stab in ("baumgarte", "both") else (0.0, 0.0)
@@ -361,7 +345,7 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
             model_red = None
             if closed:
                 model_red = np.empty(8)
-                _to_reduced(np.ascontiguousarray(x), model_red)
+                to_reduced_kernel(np.ascontiguousarray(x), model_red)
             if loop is not None and loop.lqg is not None:
                 u = loop.command(model_red, xh) + loop.d(t)
             elif inp.feedback:
@@ -389,7 +373,7 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
     Y = np.ascontiguousarray(Y)
     Q = np.ascontiguousarray(Y[:, :9])
     QD = np.ascontiguousarray(Y[:, 9:])
-    QDD, LAM, Hc, HD = _batch_eval(Q, QD, np.ascontiguousarray(U), P, a, b)
+    QDD, LAM, Hc, HD = batch_eval(Q, QD, np.ascontiguousarray(U), P, a, b)
     red = model.to_reduced(Y) if Y.shape[0] else np.empty((0, 8))
     signals = {} if loop is None else loop.signals(run.t, red, Xh)
     result = SimulationResult(t=run.t, q=Q, qdot=QD, qddot=QDD, coords=DEPENDENT_COORDS, u=U,
@@ -401,7 +385,7 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
 
 def _reduce_dependent(z: np.ndarray) -> np.ndarray:
     out = np.empty(8)
-    _to_reduced(np.ascontiguousarray(z[:18]), out)
+    to_reduced_kernel(np.ascontiguousarray(z[:18]), out)
     return out
 
 

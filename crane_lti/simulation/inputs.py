@@ -21,9 +21,9 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
-from ..geometry import INPUTS
-from ..validation import as_float, check_names
+from crane_lti.checks import as_float, check_names
+from crane_lti.errors import InputError
+from crane_lti.models.geometry import INPUTS
 
 __all__ = ["INPUT_TOL", "Inputs", "InputGrid", "interp_inputs", "interpolation_error"]
 

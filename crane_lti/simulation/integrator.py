@@ -55,8 +55,8 @@ import numpy as np
 from scipy.integrate import RK45
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from ..cache import loops_dir
-from .rk import no_guard, no_post
+from crane_lti.cache import loops_dir
+from crane_lti.simulation.rk import no_guard, no_post
 
 __all__ = [
     "Tableau",

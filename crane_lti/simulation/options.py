@@ -2,7 +2,7 @@
 
 :func:`check_options` turns the keyword arguments of
 :func:`crane_lti.simulation.simulate` into :class:`SimOptions` through
-:mod:`crane_lti.validation` (one message format); the run paths read only this.
+:mod:`crane_lti.checks` (one message format); the run paths read only this.
 
 Guards: an :class:`Envelope` (on by default, :data:`DEFAULT_ENVELOPE`: capsize angle
 ``|th1|``, a range of ``s``, bounds on the rates, finite values) and a wall-time
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..validation import as_bool, as_float, as_int, check_names, check_span
+from crane_lti.checks import as_bool, as_float, as_int, check_names, check_span
 
 __all__ = ["METHODS", "STABILIZATIONS", "SCIPY_METHODS", "COMPILED_METHODS", "SimOptions",
            "Envelope", "DEFAULT_ENVELOPE", "REDUCED_SIGNALS", "envelope_index", "check_options",

@@ -21,9 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..dependent import CONSTRAINTS, MULTIPLIER_UNITS, MULTIPLIERS
-from ..geometry import COORDS, INPUTS, POINTS, Kinematics
-from ..validation import check_names
+from crane_lti.checks import check_names
+from crane_lti.models.dependent import CONSTRAINTS, MULTIPLIER_UNITS, MULTIPLIERS
+from crane_lti.models.geometry import COORDS, INPUTS, POINTS, Kinematics
+from crane_lti.plotting import simulation as sp
+from crane_lti.plotting.animation import animate
 
 __all__ = ["SignalGroup", "SimulationResult", "SolverStats"]
 
@@ -295,7 +297,7 @@ class SimulationResult:
         Parameters
         ----------
         names : sequence of str, optional
-            Points of :data:`crane_lti.geometry.POINTS` (default: all).
+            Points of :data:`crane_lti.models.geometry.POINTS` (default: all).
         """
         return Kinematics(self.params).positions(self.reduced[:, :4], names)
 
@@ -367,7 +369,7 @@ class SimulationResult:
             Frames per second (1 to 60).
         speed : float, optional
             Simulated seconds per second of animation (> 0).
-        sea : crane_lti.waves.Sea or crane_lti.waves.WaveForces, optional
+        sea : crane_lti.models.waves.Sea or crane_lti.models.waves.WaveForces, optional
             The sea of a run with waves (its elevation is drawn); default flat.
         elevation : callable, optional
             ``eta(x, t)`` [m] instead of ``sea``.
@@ -383,7 +385,6 @@ class SimulationResult:
         --------
         >>> res.animate("crane.gif", fps=10, speed=10.0)  # doctest: +SKIP
         """
-        from ..plotting.animation import animate
 
         return animate(self, path, fps=fps, speed=speed, elevation=elevation, dpi=dpi,
                        sea=sea)
@@ -404,7 +405,6 @@ class SimulationResult:
         -------
         matplotlib.figure.Figure
         """
-        from ..plotting import simulation as sp
 
         funcs = {"coordinates": sp.plot_coordinates, "multipliers": sp.plot_multipliers,
                  "constraints": sp.plot_constraints}

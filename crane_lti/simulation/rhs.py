@@ -1,6 +1,6 @@
 """The compiled right-hand sides the integrator runs: the dependent model's interface.
 
-``dependent_rhs(t, y, args, dy)`` is :func:`crane_lti.dependent.state_rhs` with the
+``dependent_rhs(t, y, args, dy)`` is :func:`crane_lti.models.dependent.state_rhs` with the
 inputs interpolated on an :class:`~crane_lti.simulation.inputs.InputGrid`;
 ``dependent_project(y, args)`` the projection onto the constraint manifold (the
 integrator's post-step map); ``dependent_guard(t, y, args, limits)`` the envelope
@@ -9,7 +9,7 @@ check (the integrator's guard). ``args`` is built by :func:`dependent_args`:
 ====  ==========  ==========================================================
 slot  name        meaning
 ====  ==========  ==========================================================
-0     P           kernel parameters (:func:`crane_lti.dependent.kernel_parameters`)
+0     P           kernel parameters (:func:`crane_lti.models.dependent.kernel_parameters`)
 1     alpha       Baumgarte alpha (0 without)
 2     beta        Baumgarte beta
 3     tu0         input grid start [s]
@@ -25,9 +25,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..dependent import _project, _to_reduced, state_rhs
-from .inputs import InputGrid, interp_inputs
-from .options import envelope_index
+from crane_lti.models.dependent import project_kernel, state_rhs, to_reduced_kernel
+from crane_lti.simulation.inputs import InputGrid, interp_inputs
+from crane_lti.simulation.options import envelope_index
 
 __all__ = ["dependent_args", "dependent_guard", "dependent_project", "dependent_rhs"]
 
@@ -43,7 +43,7 @@ def dependent_rhs(t, y, args, dy):  # pragma: no cover - compiled
 @njit(cache=True)
 def dependent_project(y, args):  # pragma: no cover - compiled
     """Project y onto h = 0, W^T qd = 0 in place; iterations or -1 (compiled)."""
-    return _project(y, args[0], args[6], 50)
+    return project_kernel(y, args[0], args[6], 50)
 
 
 @njit(cache=True)
@@ -54,7 +54,7 @@ def dependent_guard(t, y, args, limits):  # pragma: no cover - compiled
     the reduced coordinates and rates of the dependent state.
     """
     red = np.empty(8)
-    _to_reduced(y[:18], red)
+    to_reduced_kernel(y[:18], red)
     return envelope_index(red, limits) < 0
 
 

@@ -16,9 +16,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 
-from ..errors import InputError
-from .integrator import TABLEAUS, Status, integrate
-from .options import GUARD_CHUNKS, SimOptions
+from crane_lti.errors import InputError
+from crane_lti.simulation.integrator import TABLEAUS, Status, integrate
+from crane_lti.simulation.options import GUARD_CHUNKS, SimOptions
 
 __all__ = ["Run", "RHSFailure", "run_compiled", "run_scipy"]
 

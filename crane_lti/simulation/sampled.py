@@ -19,12 +19,13 @@ with ``a_{-1} = lag_0 = u_initial`` and ``u_fb_k = held_{k-1}`` (``u_initial`` a
 limits, not the lagged actuator output. Between samples the plant is integrated with
 the open-loop inputs (the waves) plus the held (or lagged) commands:
 
-* :class:`~crane_lti.dependent.DependentModel` with ``"dopri5"`` / ``"dop853"``: the
+* :class:`~crane_lti.models.dependent.DependentModel` with ``"dopri5"`` / ``"dop853"``: the
   compiled integrator, one call per sample period continuing the step size, with the
   compiled right-hand side :func:`sampled_rhs` (the wave forces precomputed once on the
   uniform ``input_dt`` grid of the whole run and interpolated linearly; the held
   command and its exact lag evaluated in compiled code): no Python inside a period.
-* :class:`~crane_lti.nonlinear.CraneModel`, :class:`~crane_lti.linearize.LinearPlant`
+* :class:`~crane_lti.models.nonlinear.CraneModel`,
+  :class:`~crane_lti.analysis.linearization.LinearPlant`
   (and the DependentModel with a scipy method): one scipy run per sample period
   (:func:`~crane_lti.simulation.runs.run_scipy`) with the exact inputs.
 
@@ -42,21 +43,30 @@ import control
 import numpy as np
 from numba import njit
 
-from ..closedloop.actuators import Actuators
-from ..closedloop.sensors import Sensors
-from ..controllers.protocol import DiscreteController, LoopContext, as_controller
-from ..dependent import DEPENDENT_COORDS, DependentModel, _batch_eval, _to_reduced, state_rhs
-from ..errors import DivergenceError, SimulationError
-from ..geometry import COORDS, INPUTS, POINTS, Kinematics
-from ..linearize import LinearPlant
-from ..validation import as_array, as_int, check_names
-from ..waves import WaveForces
-from .inputs import INPUT_TOL, InputGrid, Inputs, interp_inputs
-from .integrator import TABLEAUS, Status, compiled_loop
-from .options import COMPILED_METHODS, NO_LIMITS, SCIPY_METHODS, SimOptions
-from .result import SignalGroup, SimulationResult, SolverStats
-from .rhs import dependent_args, dependent_guard, dependent_project
-from .runs import RHSFailure, run_scipy
+from crane_lti.analysis.equilibria import trim
+from crane_lti.analysis.linearization import LinearPlant
+from crane_lti.checks import as_array, as_int, check_names
+from crane_lti.controllers.protocol import DiscreteController, LoopContext, as_controller
+from crane_lti.errors import DivergenceError, SimulationError
+from crane_lti.models.dependent import (
+    DEPENDENT_COORDS,
+    DependentModel,
+    batch_eval,
+    state_rhs,
+    to_reduced_kernel,
+)
+from crane_lti.models.geometry import COORDS, INPUTS, POINTS, Kinematics
+from crane_lti.models.nonlinear import CraneModel
+from crane_lti.models.waves import WaveForces
+from crane_lti.simulation.actuators import Actuators
+from crane_lti.simulation.initial import initial_dependent
+from crane_lti.simulation.inputs import INPUT_TOL, InputGrid, Inputs, interp_inputs
+from crane_lti.simulation.integrator import TABLEAUS, Status, compiled_loop
+from crane_lti.simulation.options import COMPILED_METHODS, NO_LIMITS, SCIPY_METHODS, SimOptions
+from crane_lti.simulation.result import SignalGroup, SimulationResult, SolverStats
+from crane_lti.simulation.rhs import dependent_args, dependent_guard, dependent_project
+from crane_lti.simulation.runs import RHSFailure, run_scipy
+from crane_lti.simulation.sensors import Sensors
 
 __all__ = ["ACTUATED", "is_sampled", "sampled_rhs", "simulate_sampled", "wave_grid",
            "wave_inputs"]
@@ -194,7 +204,7 @@ def sampled_rhs(t, y, args, dy):  # pragma: no cover - compiled
     ``H`` (5, 4): row 0 marks commanded inputs (1), row 1 the held command ``u_c``,
     row 2 the lag output at the sample ``u_a(t_k)``, row 3 ``1 / tau`` (0: no lag),
     ``H[4, 0] = t_k``. A commanded input is ``u_c + (u_a(t_k) - u_c) exp(-(t - t_k) /
-    tau)`` (:meth:`~crane_lti.closedloop.Actuators.lag_output`).
+    tau)`` (:meth:`~crane_lti.validation.Actuators.lag_output`).
     """
     u = args[7]
     interp_inputs(t, args[3], args[4], args[5], u)
@@ -257,7 +267,7 @@ def _available(model) -> tuple[str, ...]:
 class _Outputs:
     """True values of named signals from a reduced state ``(y1, th1, th2, s, rates)``.
 
-    Points come from :class:`~crane_lti.geometry.Kinematics` (the one kinematic
+    Points come from :class:`~crane_lti.models.geometry.Kinematics` (the one kinematic
     description).
     """
 
@@ -316,9 +326,6 @@ def _default_u_initial(ctrl, model, x0_red: np.ndarray, names: tuple[str, ...]) 
     if isinstance(model, LinearPlant):
         u0 = np.asarray(model.linear.u0, dtype=float)
         return u0[[INPUTS.index(n) for n in names]]
-    from ..equilibria import trim
-    from ..nonlinear import CraneModel
-
     lock = getattr(model, "lock_s", None)
     red_model = CraneModel(model.params, lock_s=lock)
     fixed = {"th2": float(x0_red[2])}
@@ -378,8 +385,6 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
         With the signal groups ``commands``, ``applied``, ``saturated``, ``measured``
         and ``controller_states``.
     """
-    from .front import _initial_dependent  # noqa: PLC0415 - front imports this module
-
     tic = time.perf_counter()
     ctrl = as_controller(controller)
     commands = tuple(ctrl.commands)
@@ -412,9 +417,9 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
 
     # plant and initial state
     if dependent:
-        y = _initial_dependent(model, x0, opts)
+        y = initial_dependent(model, x0, opts)
         red0 = np.empty(8)
-        _to_reduced(np.ascontiguousarray(y), red0)
+        to_reduced_kernel(np.ascontiguousarray(y), red0)
     else:
         n = model.n
         y = np.asarray(x0, dtype=float)
@@ -618,7 +623,7 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
     if dependent:
         Q = np.ascontiguousarray(Y[:, :9])
         QD = np.ascontiguousarray(Y[:, 9:])
-        QDD, LAM, Hc, HD = _batch_eval(Q, QD, np.ascontiguousarray(U), P, a, b)
+        QDD, LAM, Hc, HD = batch_eval(Q, QD, np.ascontiguousarray(U), P, a, b)
         red = model.to_reduced(Y) if Y.shape[0] else np.empty((0, 8))
         result = SimulationResult(t=T_out, q=Q, qdot=QD, qddot=QDD, coords=DEPENDENT_COORDS,
                                   u=U, reduced=red, model="dependent", stats=stats,
@@ -776,7 +781,7 @@ def _dependent_fun(P, a, b):
 
 def _reduce_dependent(y: np.ndarray) -> np.ndarray:
     out = np.empty(8)
-    _to_reduced(np.ascontiguousarray(y[:18]), out)
+    to_reduced_kernel(np.ascontiguousarray(y[:18]), out)
     return out
 
 

@@ -1,0 +1,860 @@
+"""Closed-loop analysis: the loop of a plant and a controller, its sensitivities and margins.
+
+:func:`feedback_loop` joins a linear plant and a linear controller into a
+:class:`FeedbackLoop`:
+
+* continuous: a :class:`~crane_lti.analysis.linearization.LinearModel` (or a continuous named
+  :class:`control.StateSpace`) with a :class:`~crane_lti.controllers.StateFeedback`, an
+  :class:`~crane_lti.controllers.LQGController` or a continuous named StateSpace
+  controller (inputs: measured signals, outputs: commands);
+* sampled: the same plant with a discrete
+  :class:`~crane_lti.controllers.LinearController` (or a discrete named StateSpace),
+  the plant sampled by :func:`control.sample_system` with a zero-order hold at the
+  controller's ``Ts`` (or a plant already sampled at ``Ts``). The controller's
+  applied-command input ``du[k-1]`` is the command held over the previous sample, as in
+  :mod:`crane_lti.controllers.protocol`; an optional one-sample computation delay holds
+  ``u_command[k]`` over ``[t_{k+1}, t_{k+2})``.
+
+An optional first-order actuator lag ``tau du_act/dt = du - du_act`` on every command
+is part of the plant side (inside the zero-order hold: exact sampling of lag and plant).
+
+The loop is broken at the actuator inputs (the commands ``M``, ``F`` where they enter
+the actuator, after the hold and the delay): ``L = -K P`` with ``P`` from the actuator
+inputs to the measurements and ``K`` from the measurements to the commands, negative
+feedback convention (python-control's): ``S = (I + L)^-1``, ``T = L (I + L)^-1``, both
+at the plant input. The controller's own applied-command feedback stays inside ``K``
+(it is fed with the command, not with the perturbed actuator input).
+
+Everything is in deviation variables around the operating point; signals keep their
+names: the closed loop has the disturbance inputs (``Fw1``, ``Fw2``) and measurement
+noise inputs ``<signal>_noise``, outputs the performance signals (``xP``, ``yP``) and the
+commands (``M``, ``F``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg
+
+from crane_lti.analysis.frequency import FrequencyResponse, frf
+from crane_lti.analysis.linearization import LinearModel
+from crane_lti.analysis.modal import EigenAnalysis, eigen_analysis
+from crane_lti.checks import as_bool, as_float, as_int, check_names
+from crane_lti.controllers._plant import as_plant
+from crane_lti.controllers.observers import DISTURBANCES
+from crane_lti.controllers.outputfeedback import LQGController
+from crane_lti.controllers.protocol import LinearController, as_controller
+from crane_lti.controllers.statefeedback import StateFeedback
+from crane_lti.plotting.closedloop import plot_open_closed
+
+__all__ = [
+    "FeedbackLoop",
+    "LoopMargins",
+    "WaveResponse",
+    "balanced_realization",
+    "closed_loop",
+    "feedback_loop",
+]
+
+#: Performance outputs of the closed loop when the plant has them.
+PERFORMANCE: tuple[str, ...] = ("xP", "yP")
+
+
+# ------------------------------------------------------------------ small helpers
+def _dt(sys) -> float:
+    """0 for continuous time, the sample period for discrete time."""
+    if control.isctime(sys, strict=True):
+        return 0.0
+    dt = sys.dt
+    if isinstance(dt, bool) or not (isinstance(dt, int | float) and dt > 0):
+        raise ValueError(f"a discrete StateSpace needs a numeric dt > 0, got dt = {dt!r}")
+    return float(dt)
+
+
+def _named(A, B, C, D, dt, states, inputs, outputs, name) -> control.StateSpace:
+    A = np.asarray(A, dtype=float).reshape(len(states), len(states))
+    B = np.asarray(B, dtype=float).reshape(len(states), len(inputs))
+    C = np.asarray(C, dtype=float).reshape(len(outputs), len(states))
+    D = np.asarray(D, dtype=float).reshape(len(outputs), len(inputs))
+    return control.ss(A, B, C, D, dt if dt else 0, states=list(states) or None,
+                      inputs=list(inputs), outputs=list(outputs), name=name)
+
+
+def balanced_realization(sys: control.StateSpace) -> control.StateSpace:
+    """The same system in the diagonal state scaling that balances it.
+
+    ``[[A, B], [C, D]]`` is balanced by :func:`scipy.linalg.matrix_balance` (powers of
+    two, so the scaling itself is exact); its state part ``t_x`` gives the states
+    ``x = t_x x'``: ``A' = A t_x / t_x``, ``B' = B / t_x``, ``C' = C t_x``, ``D`` as it
+    is, the same transfer function. python-control's frequency response
+    (slycot's ``tb05ad``) of the crane's loops with an actuator lag or a delay (states
+    in N next to states in m) is off by 0.7 to 30 % of the peak, by an amount that
+    changes with the BLAS kernel; of the balanced realization it agrees with
+    :func:`~crane_lti.analysis.frequency.frf` to 1e-12.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A system (continuous or discrete), named or not.
+
+    Returns
+    -------
+    control.StateSpace
+        The balanced realization: same transfer function, ``dt``, input and output names;
+        the states keep their names in the scaled coordinates.
+    """
+    A, B, C, D = (np.asarray(getattr(sys, k), dtype=float) for k in "ABCD")
+    n = A.shape[0]
+    if n == 0:
+        return sys
+    _, (t, _) = scipy.linalg.matrix_balance(np.block([[A, B], [C, D]]), permute=False,
+                                            separate=True)
+    tx = t[:n]
+    return _named(A * tx[None, :] / tx[:, None], B / tx[:, None], C * tx[None, :], D,
+                  sys.dt, sys.state_labels, sys.input_labels, sys.output_labels,
+                  f"{sys.name}_balanced")
+
+
+def _select(sys, inputs: Sequence[str], outputs: Sequence[str]):
+    """Matrices of ``sys`` restricted to named inputs and outputs."""
+    cols = [list(sys.input_labels).index(i) for i in inputs]
+    rows = [list(sys.output_labels).index(o) for o in outputs]
+    B = np.asarray(sys.B, dtype=float)[:, cols]
+    C = np.asarray(sys.C, dtype=float)[rows, :]
+    D = np.asarray(sys.D, dtype=float)[np.ix_(rows, cols)]
+    return np.asarray(sys.A, dtype=float), B, C, D
+
+
+def _fmt(v: float, spec: str) -> str:
+    """A number for a table: ``inf``/``-inf`` as such, NaN (none found) as ``-``."""
+    if np.isnan(v):
+        return "-"
+    return format(v, spec) if np.isfinite(v) else ("inf" if v > 0 else "-inf")
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    line = "  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True))
+    sep = "  ".join("-" * w for w in widths)
+    body = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    return "\n".join([line, sep, *body])
+
+
+# ------------------------------------------------------------------ the two sides
+def _controller_side(controller, delay: int):
+    """The controller as a named StateSpace ``measured -> commands`` (delay included).
+
+    Returns the StateSpace and its sample period (0: continuous).
+    """
+    if isinstance(controller, StateFeedback):
+        ctrl = control.ss([], [], [], -controller.K, inputs=list(controller.states),
+                          outputs=list(controller.inputs), name="controller")
+        continuous = True
+    elif isinstance(controller, LQGController):
+        ctrl, continuous = controller.controller, True
+    elif isinstance(controller, control.StateSpace) and controller.dt in (None, 0):
+        ctrl, continuous = controller, True  # dt None: a static gain, taken as continuous
+    elif isinstance(controller, LinearController | control.StateSpace):
+        ctrl, continuous = None, False
+    else:
+        raise TypeError(
+            "controller must be a StateFeedback, an LQGController, a continuous named "
+            "control.StateSpace, a LinearController or a discrete named control.StateSpace "
+            f"(linear: a general DiscreteController has no linear form), got "
+            f"{type(controller).__name__}"
+        )
+    if continuous:
+        if delay:
+            raise ValueError("delay (a computation delay in samples) applies to a discrete "
+                             "controller; a continuous controller has delay=0")
+        return ctrl, 0.0
+    lc = as_controller(controller)
+    nx, ny, nu = lc.A.shape[0], len(lc.measured), len(lc.commands)
+    memory = bool(np.any(lc.Bu) or np.any(lc.Du))  # reads the applied command du[k-1]
+    nm = nu if memory else 0
+    # states: xc, m (= v[k-1], if read), p (= v[k] = u_command[k-1], with a delay)
+    Cu = np.hstack([lc.C, lc.Du[:, :nm]])  # u_command = Cu [xc; m] + Dy dy
+    Axm = np.vstack([np.hstack([lc.A, lc.Bu[:, :nm]]), np.zeros((nm, nx + nm))])
+    Bxm = np.vstack([lc.By, np.zeros((nm, ny))])
+    names = list(lc.state_names) + [f"{c}_applied_prev" for c in lc.commands][:nm]
+    if delay == 0:
+        # v = u_command; m+ = v
+        if nm:
+            Axm[nx:, :] = Cu
+            Bxm[nx:, :] = lc.Dy
+        A, B, C, D = Axm, Bxm, Cu, lc.Dy
+    else:
+        # p+ = u_command; v = p; m+ = p
+        n1 = nx + nm
+        A = np.zeros((n1 + nu, n1 + nu))
+        A[:n1, :n1] = Axm
+        A[n1:, :n1] = Cu
+        if nm:
+            A[nx:n1, n1:] = np.eye(nu)
+        B = np.vstack([Bxm, lc.Dy])
+        C = np.hstack([np.zeros((nu, n1)), np.eye(nu)])
+        D = np.zeros((nu, ny))
+        names += [f"{c}_delayed" for c in lc.commands]
+    ctrl = _named(A, B, C, D, lc.Ts, names, lc.measured, lc.commands, "controller")
+    return ctrl, lc.Ts
+
+
+def _check_feedthrough(D: np.ndarray, measured, commands) -> None:
+    """Commands (the last columns) must not reach the measured signals (the first rows)."""
+    if np.any(D[: len(measured), D.shape[1] - len(commands):] != 0):
+        raise ValueError(f"the measured signals {list(measured)} have a direct feedthrough "
+                         f"from the commands {list(commands)}: the loop would be algebraic")
+
+
+def _plant_side(plant, commands, measured, disturbances, performance, lag, dt_ctrl):
+    """The plant (with actuator lag, sampled at ``dt_ctrl`` if that is > 0) as a StateSpace.
+
+    Inputs: disturbances, then commands; outputs: measured, then performance signals
+    not measured.
+    """
+    outputs = list(dict.fromkeys(list(measured) + list(performance)))
+    inputs = list(disturbances) + list(commands)
+    if isinstance(plant, control.StateSpace) and not control.isctime(plant, strict=True):
+        dtp = _dt(plant)
+        if not dt_ctrl:
+            raise ValueError(f"the plant is discrete (dt = {dtp:g} s): it needs a discrete "
+                             "controller")
+        if not np.isclose(dtp, dt_ctrl, rtol=1e-9, atol=0.0):
+            raise ValueError(f"the plant is sampled at dt = {dtp:g} s but the controller "
+                             f"runs at Ts = {dt_ctrl:g} s")
+        if lag is not None:
+            raise ValueError("lag (an actuator lag) needs the continuous plant: it is "
+                             "sampled together with the plant")
+        check_names(inputs, plant.input_labels, "plant input")
+        check_names(outputs, plant.output_labels, "plant output")
+        A, B, C, D = _select(plant, inputs, outputs)
+        states = list(plant.state_labels)
+        _check_feedthrough(D, measured, commands)
+        return _named(A, B, C, D, dtp, states, inputs, outputs, "plant")
+    else:
+        p = as_plant(plant)
+        check_names(inputs, p.inputs, "plant input")
+        check_names(outputs, p.output_names, "plant output")
+        sys = p.ss(inputs, outputs, name="plant")
+        A, B, C, D = _select(sys, inputs, outputs)
+        states = list(sys.state_labels)
+    nd, nu = len(disturbances), len(commands)
+    if lag is not None:
+        n = A.shape[0]
+        Bw, Bu = B[:, :nd], B[:, nd:]
+        A = np.block([[A, Bu], [np.zeros((nu, n)), -np.eye(nu) / lag]])
+        B = np.block([[Bw, np.zeros((n, nu))], [np.zeros((nu, nd)), np.eye(nu) / lag]])
+        C = np.hstack([C, D[:, nd:]])
+        D = np.hstack([D[:, :nd], np.zeros((len(outputs), nu))])
+        states += [f"{c}_actuator" for c in commands]
+    _check_feedthrough(D, measured, commands)
+    side = _named(A, B, C, D, 0.0, states, inputs, outputs, "plant")
+    if dt_ctrl and control.isctime(side, strict=True):
+        side = control.sample_system(side, dt_ctrl, "zoh")
+        side = _named(side.A, side.B, side.C, side.D, dt_ctrl, states, inputs, outputs,
+                      "plant")
+    return side
+
+
+# ------------------------------------------------------------------ the loop
+@dataclass(frozen=True, eq=False)
+class FeedbackLoop:
+    """A plant and a linear controller in feedback, broken at the actuator inputs.
+
+    Attributes
+    ----------
+    plant : control.StateSpace
+        Plant side: inputs ``disturbances + commands`` (the actuator inputs), outputs
+        ``measured`` then the performance signals; actuator lag included; discrete
+        (sampled with a zero-order hold) for a discrete controller.
+    controller : control.StateSpace
+        Controller side ``measured -> commands`` (computation delay and the memory of
+        the applied command included).
+    disturbances, commands, measured, performance : tuple of str
+        Signal names.
+    noise : bool
+        Whether the closed loop has measurement-noise inputs ``<measured>_noise``.
+    delay : int
+        Computation delay [samples].
+    lag : float or None
+        Actuator time constant [s].
+    name : str
+        Name of the closed loop.
+    """
+
+    plant: control.StateSpace
+    controller: control.StateSpace
+    disturbances: tuple[str, ...]
+    commands: tuple[str, ...]
+    measured: tuple[str, ...]
+    performance: tuple[str, ...]
+    noise: bool
+    delay: int
+    lag: float | None
+    name: str
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s] (0 for a continuous loop)."""
+        return _dt(self.plant)
+
+    def __repr__(self) -> str:
+        kind = f"sampled at {self.dt:g} s" if self.dt else "continuous"
+        extra = (f", delay={self.delay}" if self.delay else "") + (
+            f", lag={self.lag:g} s" if self.lag is not None else "")
+        return (f"FeedbackLoop({self.name!r}, {kind}{extra}, measured={self.measured}, "
+                f"commands={self.commands})")
+
+    def _states(self) -> tuple[list[str], list[str]]:
+        ps, cs = list(self.plant.state_labels), list(self.controller.state_labels)
+        if self.controller.nstates == 0:
+            cs = []
+        if set(ps) & set(cs):
+            cs = [f"controller_{s}" for s in cs]
+        return ps, cs
+
+    def _blocks(self):
+        nd, nm = len(self.disturbances), len(self.measured)
+        Ap, B, C, D = (np.asarray(getattr(self.plant, k), dtype=float) for k in "ABCD")
+        Ak, Bk, Ck, Dk = (np.asarray(getattr(self.controller, k), dtype=float)
+                          for k in "ABCD")
+        Ak = Ak.reshape(self.controller.nstates, self.controller.nstates)
+        Bk = Bk.reshape(self.controller.nstates, nm)
+        Ck = Ck.reshape(len(self.commands), self.controller.nstates)
+        return dict(Ap=Ap, Bw=B[:, :nd], Bv=B[:, nd:], Cy=C[:nm], Cz=C, Dyw=D[:nm, :nd],
+                    Dzw=D[:, :nd], Dzv=D[:, nd:], Ak=Ak, Bk=Bk, Ck=Ck, Dk=Dk)
+
+    def closed_loop(self) -> control.StateSpace:
+        """The closed loop as a named StateSpace (deviation variables).
+
+        Inputs: the disturbances, then ``<measured>_noise`` (if ``noise``); outputs: the
+        performance signals, then the commands (the actuator inputs). States: the
+        plant's (with the lag states), then the controller's.
+
+        Returns
+        -------
+        control.StateSpace
+        """
+        b = self._blocks()
+        zrows = [list(self.plant.output_labels).index(o) for o in self.performance]
+        # v = Dk Cy xp + Ck xk + Dk Dyw w + Dk n
+        Vx = np.hstack([b["Dk"] @ b["Cy"], b["Ck"]])
+        Vw = b["Dk"] @ b["Dyw"]
+        Vn = b["Dk"]
+        A = np.block([[b["Ap"], np.zeros((b["Ap"].shape[0], b["Ak"].shape[0]))],
+                      [b["Bk"] @ b["Cy"], b["Ak"]]])
+        A += np.vstack([b["Bv"], np.zeros((b["Ak"].shape[0], b["Bv"].shape[1]))]) @ Vx
+        Bw = np.vstack([b["Bw"] + b["Bv"] @ Vw, b["Bk"] @ b["Dyw"]])
+        Bn = np.vstack([b["Bv"] @ Vn, b["Bk"]])
+        Cz = np.hstack([b["Cz"][zrows], np.zeros((len(zrows), b["Ak"].shape[0]))])
+        Cz += b["Dzv"][zrows] @ Vx
+        Dzw = b["Dzw"][zrows] + b["Dzv"][zrows] @ Vw
+        Dzn = b["Dzv"][zrows] @ Vn
+        inputs = list(self.disturbances)
+        Bcl, Dz, Dv = Bw, Dzw, Vw
+        if self.noise:
+            inputs += [f"{m}_noise" for m in self.measured]
+            Bcl, Dz, Dv = np.hstack([Bw, Bn]), np.hstack([Dzw, Dzn]), np.hstack([Vw, Vn])
+        ps, cs = self._states()
+        outputs = list(self.performance) + list(self.commands)
+        return _named(A, Bcl, np.vstack([Cz, Vx]), np.vstack([Dz, Dv]), self.dt, ps + cs,
+                      inputs, outputs, self.name)
+
+    def open_loop(self) -> control.StateSpace:
+        """The plant side with the commands held at the operating point (``du = 0``).
+
+        Returns
+        -------
+        control.StateSpace
+            Disturbances to performance signals, same time base as the loop.
+        """
+        A, B, C, D = _select(self.plant, self.disturbances, self.performance)
+        return _named(A, B, C, D, self.dt, self.plant.state_labels, self.disturbances,
+                      self.performance, f"{self.name}_open")
+
+    def loop_transfer(self) -> control.StateSpace:
+        """The loop ``L = -K P`` broken at the actuator inputs (commands to commands).
+
+        Returns
+        -------
+        control.StateSpace
+            Inputs and outputs named after the commands; negative-feedback convention,
+            ``S = (I + L)^-1``.
+        """
+        b = self._blocks()
+        nk = b["Ak"].shape[0]
+        A = np.block([[b["Ap"], np.zeros((b["Ap"].shape[0], nk))],
+                      [b["Bk"] @ b["Cy"], b["Ak"]]])
+        B = np.vstack([b["Bv"], np.zeros((nk, b["Bv"].shape[1]))])
+        C = -np.hstack([b["Dk"] @ b["Cy"], b["Ck"]])
+        D = np.zeros((len(self.commands), len(self.commands)))
+        ps, cs = self._states()
+        return _named(A, B, C, D, self.dt, ps + cs, self.commands, self.commands,
+                      f"{self.name}_L")
+
+    def loop_at_a_time(self, channel: str) -> control.StateSpace:
+        """The SISO loop of one actuator input with the other loops closed.
+
+        Parameters
+        ----------
+        channel : str
+            One of :attr:`commands`.
+
+        Returns
+        -------
+        control.StateSpace
+            ``L_j`` (negative-feedback convention), input and output named ``channel``.
+        """
+        check_names(channel, self.commands, "channel")
+        L = self.loop_transfer()
+        A, B, C, D = (np.asarray(getattr(L, k), dtype=float) for k in "ABCD")
+        j = self.commands.index(channel)
+        o = [i for i in range(len(self.commands)) if i != j]
+        # closed loops: e_o = -y_o with y = C x + D e  (negative feedback on L)
+        Moo = np.eye(len(o)) + D[np.ix_(o, o)]
+        Ko_x = -np.linalg.solve(Moo, C[o])
+        Ko_e = -np.linalg.solve(Moo, D[np.ix_(o, [j])])
+        Aj = A + B[:, o] @ Ko_x
+        Bj = B[:, [j]] + B[:, o] @ Ko_e
+        Cj = C[[j]] + D[np.ix_([j], o)] @ Ko_x
+        Dj = D[np.ix_([j], [j])] + D[np.ix_([j], o)] @ Ko_e
+        return _named(Aj, Bj, Cj, Dj, self.dt, L.state_labels, [channel], [channel],
+                      f"{self.name}_L_{channel}")
+
+    def sensitivity(self) -> control.StateSpace:
+        """Input sensitivity ``S = (I + L)^-1`` (reference at the actuator inputs to them).
+
+        Returns
+        -------
+        control.StateSpace
+        """
+        return self._sens(complementary=False)
+
+    def complementary_sensitivity(self) -> control.StateSpace:
+        """Input complementary sensitivity ``T = L (I + L)^-1`` (``S + T = I``).
+
+        Returns
+        -------
+        control.StateSpace
+        """
+        return self._sens(complementary=True)
+
+    def _sens(self, complementary: bool) -> control.StateSpace:
+        L = self.loop_transfer()
+        A, B, C, D = (np.asarray(getattr(L, k), dtype=float) for k in "ABCD")
+        Minv = np.linalg.inv(np.eye(D.shape[0]) + D)
+        # e = r - y, y = C x + D e: e = Minv (r - C x); S: r -> e, T: r -> y
+        Acl = A - B @ Minv @ C
+        Bcl = B @ Minv
+        if complementary:
+            Ccl, Dcl, tag = Minv @ C, D @ Minv, "T"
+        else:
+            Ccl, Dcl, tag = -Minv @ C, Minv, "S"
+        return _named(Acl, Bcl, Ccl, Dcl, self.dt, L.state_labels, self.commands,
+                      self.commands, f"{self.name}_{tag}")
+
+    def eigen_analysis(self, tol: float | None = None) -> EigenAnalysis:
+        """Closed-loop eigenvalues, ``wn``, ``zeta`` (and ``|z|``): the damping table.
+
+        Parameters
+        ----------
+        tol : float, optional
+            See :func:`crane_lti.analysis.modal.eigen_analysis`.
+
+        Returns
+        -------
+        EigenAnalysis
+            A :class:`~crane_lti.analysis.modal.DiscreteEigenAnalysis` for a sampled loop.
+        """
+        return eigen_analysis(self.closed_loop(), tol=tol)
+
+    def default_frequencies(self, n: int = 4000) -> np.ndarray:
+        """Log-spaced grid for margins: 1e-3 rad/s up to 100 rad/s or 0.999 pi/dt.
+
+        Parameters
+        ----------
+        n : int, optional
+            Number of points.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        n = as_int(n, "n", low=2)
+        top = min(2.0, np.log10(0.999 * np.pi / self.dt)) if self.dt else 2.0
+        return np.logspace(-3, top, n)
+
+    def margins(self, omega=None) -> LoopMargins:
+        """Loop-at-a-time gain, phase and delay margins, and MIMO disk margins.
+
+        Parameters
+        ----------
+        omega : array_like, optional
+            Frequencies [rad/s] (default :meth:`default_frequencies`): the loops are
+            evaluated on this grid and :func:`control.stability_margins` interpolates
+            their crossovers; the disk margins (:func:`control.disk_margins` of the
+            :func:`balanced_realization` of the loop) are the minimum over the grid (an
+            upper bound of the exact ones).
+
+        Returns
+        -------
+        LoopMargins
+        """
+        w = self.default_frequencies() if omega is None else _grid(omega, self.dt)
+        gm, pm, sm, wpc, wgc, wms, dm, loop_alpha = ([] for _ in range(8))
+        for c in self.commands:
+            Lj = self.loop_at_a_time(c)
+            # frequency data on the grid (python-control's 'poly' method converts to a
+            # transfer function, which is inaccurate for a loop of this order and scale)
+            Lw = control.frd(frf(Lj, c, c, w).H[0, 0], w, smooth=True)
+            g, p, _, wp, wg, _ = control.stability_margins(Lw)
+            _, pa, _, _, wga, _ = control.stability_margins(Lw, returnall=True)
+            dist = np.abs(1.0 + Lw.frdata[0, 0])  # distance of the Nyquist curve to -1
+            gm.append(float(g))
+            pm.append(float(p))
+            sm.append(float(dist.min()))
+            wpc.append(float(wp))
+            wgc.append(float(wg))
+            wms.append(float(w[int(np.argmin(dist))]))
+            dm.append(_delay_margin(pa, wga))
+            # the disk margins from python-control's frequency response of a balanced
+            # realization: of the loop as built it is inaccurate with a lag or a delay
+            loop_alpha.append(float(control.disk_margins(balanced_realization(Lj), w,
+                                                         skew=0.0)[0]))
+        L = balanced_realization(self.loop_transfer())
+        alpha, dgm, dpm = control.disk_margins(L, w, skew=0.0)
+        a_all = control.disk_margins(L, w, skew=0.0, returnall=True)[0]
+        dm = np.array(dm)
+        return LoopMargins(
+            channels=self.commands,
+            gain_margin=np.array(gm),
+            phase_margin=np.array(pm),
+            stability_margin=np.array(sm),
+            stability_frequency=np.array(wms),
+            phase_crossover=np.array(wpc),
+            gain_crossover=np.array(wgc),
+            delay_margin=dm,
+            delay_margin_samples=dm / self.dt if self.dt else None,
+            loop_disk_margin=np.array(loop_alpha),
+            disk_margin=float(alpha),
+            disk_gain_margin_db=float(dgm),
+            disk_phase_margin=float(dpm),
+            disk_frequency=float(w[int(np.argmin(a_all))]),
+            dt=self.dt,
+            name=self.name,
+        )
+
+    def wave_response(self, w=None) -> WaveResponse:
+        """Frequency responses from the disturbances to the performance signals.
+
+        Parameters
+        ----------
+        w : array_like, optional
+            Frequencies [rad/s] (default: 2000 points in [0.01, 10] rad/s, below the
+            Nyquist frequency of a sampled loop).
+
+        Returns
+        -------
+        WaveResponse
+            Open loop (commands held at the operating point) and closed loop.
+        """
+        return WaveResponse(
+            open=frf(self.open_loop(), list(self.disturbances), list(self.performance), w),
+            closed=frf(self.closed_loop(), list(self.disturbances),
+                       list(self.performance), w),
+            name=self.name,
+        )
+
+
+def _grid(omega, dt: float) -> np.ndarray:
+    w = np.asarray(omega, dtype=float)
+    if w.ndim != 1 or w.size < 2 or not np.all(np.isfinite(w)) or np.any(w <= 0):
+        raise ValueError(f"omega must be a 1-D array of at least 2 finite frequencies > 0 "
+                         f"rad/s, got {omega!r}")
+    if dt and w.max() > np.pi / dt * (1 + 1e-12):
+        raise ValueError(f"omega must be <= the Nyquist frequency pi/dt = {np.pi / dt:.6g} "
+                         f"rad/s, got max {w.max()!r}")
+    return w
+
+
+def _delay_margin(pm_deg, wgc) -> float:
+    """Smallest delay that closes a gain crossover's phase gap: ``min (pm mod 360) / wgc``."""
+    pm_deg, wgc = np.atleast_1d(pm_deg).astype(float), np.atleast_1d(wgc).astype(float)
+    ok = np.isfinite(pm_deg) & np.isfinite(wgc) & (wgc > 0)
+    if not np.any(ok):
+        return float("inf")
+    return float(np.min(np.deg2rad(np.mod(pm_deg[ok], 360.0)) / wgc[ok]))
+
+
+@dataclass(frozen=True, eq=False)
+class LoopMargins:
+    """Stability margins at the actuator inputs.
+
+    Attributes
+    ----------
+    channels : tuple of str
+        The loops (actuator inputs), one entry of each array per channel.
+    gain_margin : numpy.ndarray
+        Loop-at-a-time gain margin (factor; inf when the phase never crosses -180 deg).
+    phase_margin : numpy.ndarray
+        Loop-at-a-time phase margin [deg] (inf without a gain crossover).
+    stability_margin : numpy.ndarray
+        Smallest distance of the Nyquist curve to -1 on the grid, ``1 / max |S_j|``.
+    stability_frequency : numpy.ndarray
+        Where it occurs [rad/s].
+    phase_crossover, gain_crossover : numpy.ndarray
+        Frequencies of the gain and phase margins [rad/s] (NaN if none).
+    delay_margin : numpy.ndarray
+        Smallest extra delay that destabilizes the loop [s]: ``min (pm mod 360) / wgc``
+        over all gain crossovers.
+    delay_margin_samples : numpy.ndarray or None
+        The same in samples (``delay_margin / dt``) for a sampled loop.
+    loop_disk_margin : numpy.ndarray
+        SISO balanced disk margin ``alpha`` of each loop with the others closed.
+    disk_margin : float
+        MIMO balanced (``sigma = 0``) disk margin ``alpha = 1 / max mu(S - I/2)``
+        (simultaneous independent perturbations of all channels).
+    disk_gain_margin_db : float
+        Gain margin of that disk [dB] (the gain may change by ``+-`` this).
+    disk_phase_margin : float
+        Phase margin of that disk [deg].
+    disk_frequency : float
+        Frequency of the smallest disk margin on the grid [rad/s].
+    dt : float
+        Sample period [s] (0: continuous).
+    name : str
+        Name of the loop.
+    """
+
+    channels: tuple[str, ...]
+    gain_margin: np.ndarray
+    phase_margin: np.ndarray
+    stability_margin: np.ndarray
+    stability_frequency: np.ndarray
+    phase_crossover: np.ndarray
+    gain_crossover: np.ndarray
+    delay_margin: np.ndarray
+    delay_margin_samples: np.ndarray | None
+    loop_disk_margin: np.ndarray
+    disk_margin: float
+    disk_gain_margin_db: float
+    disk_phase_margin: float
+    disk_frequency: float
+    dt: float
+    name: str
+
+    @property
+    def gain_margin_db(self) -> np.ndarray:
+        """Loop-at-a-time gain margins [dB]."""
+        with np.errstate(divide="ignore"):
+            return 20.0 * np.log10(self.gain_margin)
+
+    def table(self) -> str:
+        """Loop-at-a-time margins, one row per channel, and the MIMO disk margin.
+
+        Returns
+        -------
+        str
+        """
+        head = ["loop", "GM [dB]", "w_pc [rad/s]", "PM [deg]", "w_gc [rad/s]",
+                "delay margin [s]"]
+        if self.dt:
+            head.append("[samples]")
+        head += ["1/Ms", "disk alpha"]
+        rows = []
+        for i, c in enumerate(self.channels):
+            r = [c, _fmt(self.gain_margin_db[i], ".2f"), _fmt(self.phase_crossover[i], ".4g"),
+                 _fmt(self.phase_margin[i], ".2f"), _fmt(self.gain_crossover[i], ".4g"),
+                 _fmt(self.delay_margin[i], ".4g")]
+            if self.dt:
+                r.append(_fmt(self.delay_margin_samples[i], ".3g"))
+            r += [_fmt(self.stability_margin[i], ".3f"), _fmt(self.loop_disk_margin[i], ".3f")]
+            rows.append(r)
+        kind = f"sampled, dt = {self.dt:g} s" if self.dt else "continuous"
+        mimo = (f"MIMO disk margin ({', '.join(self.channels)} together): alpha = "
+                f"{self.disk_margin:.4f} at {self.disk_frequency:.4g} rad/s, gain "
+                f"+-{self.disk_gain_margin_db:.2f} dB, phase +-{self.disk_phase_margin:.2f} deg")
+        return f"margins of {self.name!r} at the actuator inputs ({kind})\n" + _table(
+            head, rows) + "\n" + mimo
+
+    def __repr__(self) -> str:
+        return self.table()
+
+
+@dataclass(frozen=True, eq=False)
+class WaveResponse:
+    """Frequency responses from the wave forces to the load point, open and closed loop.
+
+    Attributes
+    ----------
+    open, closed : FrequencyResponse
+        Disturbances to performance signals [m/N], commands held at the operating point
+        and with the controller.
+    name : str
+        Name of the loop.
+    """
+
+    open: FrequencyResponse
+    closed: FrequencyResponse
+    name: str
+
+    def attenuation_db(self) -> np.ndarray:
+        """``20 log10 (|H_open| / |H_closed|)`` [dB], shape (n_out, n_in, n_w).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return 20.0 * np.log10(np.abs(self.open.H) / np.abs(self.closed.H))
+
+    def plot(self, fig=None):
+        """Open versus closed loop ``|H|`` [m/N], one panel per channel, legend outside.
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            Figure to draw in.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+
+        return plot_open_closed(self.open, self.closed, title=self.name, fig=fig)
+
+
+# ------------------------------------------------------------------ builders
+def feedback_loop(
+    plant,
+    controller,
+    *,
+    delay: int = 0,
+    lag: float | None = None,
+    disturbances: Sequence[str] | str | None = None,
+    performance: Sequence[str] | str | None = None,
+    noise: bool = True,
+    name: str = "closed_loop",
+) -> FeedbackLoop:
+    """Join a linear plant and a linear controller into a :class:`FeedbackLoop`.
+
+    Parameters
+    ----------
+    plant : LinearModel or control.StateSpace
+        The plant at an equilibrium: a LinearModel, a continuous named StateSpace, or
+        (with a discrete controller) one already sampled at the controller's ``Ts``.
+        A continuous plant with a discrete controller is sampled with
+        ``control.sample_system(plant, Ts, "zoh")`` (with the lag, if any).
+    controller : StateFeedback, LQGController, LinearController or control.StateSpace
+        Continuous designs (state feedback, LQG, a continuous named StateSpace from
+        measured signals to commands) or a discrete one (``LinearController``, a
+        discrete named StateSpace); its measured signals must be plant outputs and its
+        commands plant inputs.
+    delay : int, optional
+        Computation delay of a discrete controller, 0 or 1 samples.
+    lag : float, optional
+        Time constant [s] (> 0) of a first-order lag on every command (unmodelled
+        actuator dynamics); default none.
+    disturbances : str or sequence of str, optional
+        Plant inputs kept as closed-loop inputs (default: the wave forces ``Fw1, Fw2``
+        if the plant has them, else every plant input that is not a command; other
+        inputs are held at the operating point).
+    performance : str or sequence of str, optional
+        Plant outputs exposed by the closed loop (default: those of ``xP, yP`` the
+        plant has).
+    noise : bool, optional
+        Add measurement-noise inputs ``<signal>_noise`` (added to each measured signal).
+    name : str, optional
+        Name of the closed loop.
+
+    Returns
+    -------
+    FeedbackLoop
+
+    Raises
+    ------
+    TypeError
+        Unsupported plant or controller.
+    ValueError
+        Unknown signal names, a delay with a continuous controller, a bad lag, sample
+        periods that differ, a feedthrough from commands to measurements.
+    """
+    delay = as_int(delay, "delay", low=0, high=1)
+    if lag is not None:
+        lag = as_float(lag, "lag", low=0.0, low_open=True)
+    noise = as_bool(noise, "noise")
+    if not isinstance(name, str) or not name or "." in name:
+        raise ValueError(f"name must be a non-empty string without '.' (python-control's "
+                         f"rule for system names), got {name!r}")
+    if not isinstance(plant, LinearModel | control.StateSpace):
+        raise TypeError("plant must be a LinearModel or a named control.StateSpace, got "
+                        f"{type(plant).__name__}")
+    ctrl, dt = _controller_side(controller, delay)
+    measured, commands = tuple(ctrl.input_labels), tuple(ctrl.output_labels)
+    if isinstance(plant, LinearModel):
+        p_inputs, p_outputs = tuple(plant.inputs), tuple(plant.model.output_names())
+    else:
+        p_inputs, p_outputs = tuple(plant.input_labels), tuple(plant.output_labels)
+    check_names(commands, p_inputs, "command (controller output)")
+    check_names(measured, p_outputs, "measured signal (controller input)")
+    if disturbances is None:
+        disturbances = [i for i in DISTURBANCES if i in p_inputs and i not in commands] or [
+            i for i in p_inputs if i not in commands]
+    disturbances = tuple(check_names(disturbances, p_inputs, "disturbance"))
+    if set(disturbances) & set(commands):
+        raise ValueError(f"disturbances {sorted(set(disturbances) & set(commands))} are "
+                         "driven by the controller")
+    if performance is None:
+        performance = [o for o in PERFORMANCE if o in p_outputs]
+    performance = tuple(check_names(performance, p_outputs, "performance output"))
+    side = _plant_side(plant, commands, measured, disturbances, performance, lag, dt)
+    return FeedbackLoop(plant=side, controller=ctrl, disturbances=disturbances,
+                        commands=commands, measured=measured, performance=performance,
+                        noise=noise, delay=delay, lag=lag, name=name)
+
+
+def closed_loop(
+    plant,
+    controller,
+    *,
+    delay: int = 0,
+    lag: float | None = None,
+    disturbances: Sequence[str] | str | None = None,
+    performance: Sequence[str] | str | None = None,
+    noise: bool = True,
+    name: str = "closed_loop",
+) -> control.StateSpace:
+    """The closed loop of a plant and a linear controller as a named StateSpace.
+
+    ``feedback_loop(...).closed_loop()``; see :func:`feedback_loop`.
+
+    Parameters
+    ----------
+    plant : LinearModel or control.StateSpace
+        The plant (continuous, or sampled at the controller's ``Ts``).
+    controller : StateFeedback, LQGController, LinearController or control.StateSpace
+        The controller.
+    delay : int, optional
+        Computation delay of a discrete controller [samples], 0 or 1.
+    lag : float, optional
+        First-order actuator time constant [s].
+    disturbances : str or sequence of str, optional
+        Disturbance inputs (default ``Fw1, Fw2``, see :func:`feedback_loop`).
+    performance : str or sequence of str, optional
+        Performance outputs (default ``xP, yP`` if available).
+    noise : bool, optional
+        Add measurement-noise inputs ``<signal>_noise``.
+    name : str, optional
+        System name.
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs: disturbances, noise; outputs: performance signals, commands.
+    """
+    return feedback_loop(plant, controller, delay=delay, lag=lag, disturbances=disturbances,
+                         performance=performance, noise=noise, name=name).closed_loop()

@@ -1,0 +1,21 @@
+"""The models of the crane: geometry, the reduced model, waves, the dependent model.
+
+``geometry`` (points, Jacobians), ``nonlinear`` (:class:`CraneModel`, the reduced
+model), ``waves`` (seas and hull wave forces), ``dependent`` (the 9-coordinate model
+with multipliers; numba kernels).
+"""
+
+from __future__ import annotations
+
+from crane_lti.models import dependent, geometry, nonlinear, waves
+from crane_lti.models.dependent import *  # noqa: F403
+from crane_lti.models.geometry import *  # noqa: F403
+from crane_lti.models.nonlinear import *  # noqa: F403
+from crane_lti.models.waves import *  # noqa: F403
+
+__all__ = [
+    *geometry.__all__,
+    *nonlinear.__all__,
+    *waves.__all__,
+    *dependent.__all__,
+]

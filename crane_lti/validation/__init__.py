@@ -1,0 +1,27 @@
+"""The closed-loop validation engine: scenario files, controller recipes, the runner,
+Monte Carlo over seas, metrics, and the run behind ``crane-lti validate``.
+
+The loop itself and its hardware (sensors, actuators) live in
+:mod:`crane_lti.simulation`; the designs in :mod:`crane_lti.controllers`.
+"""
+
+from __future__ import annotations
+
+from crane_lti.validation import metrics, montecarlo, recipes, run, runner, scenario_file, specs
+from crane_lti.validation.metrics import *  # noqa: F403
+from crane_lti.validation.montecarlo import *  # noqa: F403
+from crane_lti.validation.recipes import *  # noqa: F403
+from crane_lti.validation.run import *  # noqa: F403
+from crane_lti.validation.runner import *  # noqa: F403
+from crane_lti.validation.scenario_file import *  # noqa: F403
+from crane_lti.validation.specs import *  # noqa: F403
+
+__all__ = [
+    *metrics.__all__,
+    *montecarlo.__all__,
+    *recipes.__all__,
+    *runner.__all__,
+    *specs.__all__,
+    *scenario_file.__all__,
+    *run.__all__,
+]

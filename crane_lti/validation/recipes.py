@@ -1,0 +1,468 @@
+"""Controller recipes of a scenario: names -> design functions -> a DiscreteController.
+
+A recipe designs a controller of the sampled-data protocol for the plant linearized at
+the scenario's operating point, from the scenario's ``[controller]`` table::
+
+    [controller]
+    recipe = "compensator"       # compensator | dlqr | mpc | file
+    Ts = 0.1
+    parameters = { wave_model = "jonswap", exact_output = true }
+
+Every recipe gets a :class:`DesignContext` (the linearization, ``Ts``, delay, the
+measured signals and their noise, the actuator limits, the waves) and a parameter table,
+checks the table (unknown keys and bad values raise :class:`~crane_lti.errors.ScenarioError`
+naming ``controller.parameters.<key>`` and the accepted values) and returns the controller.
+
+``compensator``
+    :func:`~crane_lti.controllers.design_compensator`: discrete LQG with a model of the
+    wave forces and regulator feedforward. ``wave_model``: ``"harmonics"`` (bias plus
+    sinusoids at ``omegas``; default for report and regular waves, at the wave frequency
+    and its double), ``"jonswap"`` (bias plus a shaping filter fitted to the force
+    spectrum ``(kw^2 + dw^2 w^2) S(w)`` of :func:`~crane_lti.models.waves.jonswap_spectrum`;
+    default for JONSWAP waves) or ``"bias"``; ``input_bias`` adds bias states on the
+    commands (offset-free under a wrong trim), ``input_omegas`` harmonics on them (what
+    the nonlinear crane adds at twice the wave frequency); ``exact_output`` regulates the exact
+    load point ``P(q_hat)`` of the kinematics (:func:`exact_output_controller`);
+    ``exact_dynamics`` also cancels the model's nonlinear dynamics on the commands
+    (:class:`~crane_lti.controllers.DynamicsCorrection`; with or without ``exact_output``).
+``dlqr``
+    Discrete LQR on the load point plus a Kalman filter with a random-walk estimate of
+    the wave forces (and of command biases): the compensator with ``wave_model="bias"``
+    (``exact_output``, ``exact_dynamics`` as there).
+``mpc``
+    :class:`~crane_lti.controllers.MPC` on the compensator's sampled model (plant plus
+    wave model, its filter-form Kalman gain), bounds = the actuator limits, rate limits
+    from the actuators; ``horizon``, ``on_failure``.
+``file``
+    :func:`~crane_lti.controllers.load_controller` of ``path`` with the plant checks
+    (a scenario's ``controller.file`` uses it).
+
+Common parameters: ``tolerance`` (load-point deviation weighted as one, 0.01 m),
+``regulated`` (default ``xP, yP``; ``yP`` with the rod locked), ``noise`` (measurement
+sigmas of the design, default the sensors'), ``design_params`` (CraneParams overrides of
+the design model, e.g. a nominal payload ``{mL = 0.5e6}``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from crane_lti.analysis.linearization import LinearModel
+from crane_lti.checks import as_bool, as_float, as_int
+from crane_lti.controllers.compensator import NOISE, compensation_weights, design_compensator
+from crane_lti.controllers.disturbance import bias, combine, fit_spectrum, harmonics, shaping_filter
+from crane_lti.controllers.exact import exact_output_controller
+from crane_lti.controllers.files import load_controller
+from crane_lti.controllers.mpc import MPC
+from crane_lti.errors import ScenarioError
+from crane_lti.models.waves import jonswap_spectrum
+from crane_lti.params import CraneParams
+from crane_lti.validation.specs import WaveSpec
+
+__all__ = ["RECIPES", "DesignContext", "build_controller", "compensator_for", "design_params"]
+
+#: Wave models of the compensator recipes.
+WAVE_MODELS = ("auto", "harmonics", "jonswap", "bias")
+FORMS = ("filter", "predictor")
+ON_FAILURE = ("raise", "fallback")
+
+
+@dataclass(frozen=True, eq=False)
+class DesignContext:
+    """What a recipe designs for.
+
+    Attributes
+    ----------
+    lin : LinearModel
+        Linearization of the design model at the trimmed operating point.
+    Ts : float
+        Sample period [s].
+    delay : int
+        Computation delay of the loop (0 or 1).
+    measured : tuple of str
+        Measured signals (the sensors').
+    noise : dict
+        Sensor noise standard deviations by signal.
+    limits : dict
+        ``{command: max |u|}`` of the actuators (total command).
+    rate_limits : dict
+        ``{command: max |du/dt|}`` (inf for none).
+    waves : WaveSpec
+        The scenario's waves.
+    base_dir : pathlib.Path or None
+        Directory of the scenario file (for relative paths).
+    """
+
+    lin: LinearModel
+    Ts: float
+    delay: int
+    measured: tuple[str, ...]
+    noise: dict
+    limits: dict
+    rate_limits: dict
+    waves: WaveSpec
+    base_dir: object = None
+
+    @property
+    def locked(self) -> bool:
+        """True if the design model has the rod locked (no coordinate s)."""
+        return "s" not in self.lin.coords
+
+    @property
+    def commands(self) -> tuple[str, ...]:
+        """``M, F``, or ``M`` alone with the rod locked."""
+        return ("M",) if self.locked else ("M", "F")
+
+
+# ----------------------------------------------------------------------------- checks
+def _key(key: str) -> str:
+    return f"controller.parameters.{key}"
+
+
+def _check_keys(params: Mapping, accepted, recipe: str) -> None:
+    if not isinstance(params, Mapping):
+        raise ScenarioError("controller.parameters", f"must be a table, got {params!r}")
+    bad = [k for k in params if k not in accepted]
+    if bad:
+        raise ScenarioError(
+            _key(bad[0]),
+            f"unknown parameter of recipe {recipe!r}; accepted: {', '.join(sorted(accepted))}",
+        )
+
+
+def _num(params: Mapping, key: str, default, **limits) -> float:
+    try:
+        return as_float(params.get(key, default), _key(key), **limits)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(_key(key), str(exc)) from None
+
+
+def _flag(params: Mapping, key: str, default: bool) -> bool:
+    try:
+        return as_bool(params.get(key, default), _key(key))
+    except TypeError as exc:
+        raise ScenarioError(_key(key), str(exc)) from None
+
+
+def _choice(params: Mapping, key: str, accepted, default) -> str:
+    value = params.get(key, default)
+    if value not in accepted:
+        raise ScenarioError(_key(key), f"must be one of {', '.join(accepted)}; got {value!r}")
+    return value
+
+
+def _numbers(params: Mapping, key: str, default, n: int | None = None) -> tuple[float, ...]:
+    value = params.get(key, default)
+    values = value if isinstance(value, list | tuple) else [value]
+    if not values or (n is not None and len(values) != n):
+        size = "a non-empty list" if n is None else f"{n} values"
+        raise ScenarioError(_key(key), f"must be {size} of numbers > 0, got {value!r}")
+    out = []
+    for i, v in enumerate(values):
+        try:
+            out.append(as_float(v, f"{_key(key)}[{i}]", low=0.0, low_open=True))
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(_key(key), str(exc)) from None
+    return tuple(out)
+
+
+def _names(params: Mapping, key: str, default: tuple[str, ...], accepted) -> tuple[str, ...]:
+    value = params.get(key, list(default))
+    if (
+        not isinstance(value, list | tuple)
+        or not value
+        or not all(isinstance(v, str) and v in accepted for v in value)
+    ):
+        raise ScenarioError(
+            _key(key), f"must be a list of names from {', '.join(accepted)}; got {value!r}"
+        )
+    return tuple(value)
+
+
+def design_params(parameters: Mapping, params: CraneParams) -> CraneParams:
+    """The design model's parameters: ``params`` with ``parameters["design_params"]``.
+
+    Parameters
+    ----------
+    parameters : mapping
+        The recipe's parameter table.
+    params : CraneParams
+        The plant's parameters.
+
+    Returns
+    -------
+    CraneParams
+
+    Raises
+    ------
+    ScenarioError
+        For an unknown field or a bad value (naming ``controller.parameters.design_params``).
+    """
+    over = parameters.get("design_params", {}) if isinstance(parameters, Mapping) else {}
+    key = _key("design_params")
+    if not isinstance(over, Mapping):
+        raise ScenarioError(key, f"must be a table of CraneParams fields, got {over!r}")
+    bad = [k for k in over if k not in CraneParams.names()]
+    if bad:
+        raise ScenarioError(f"{key}.{bad[0]}", "unknown field; accepted: "
+                            + ", ".join(CraneParams.names()))
+    try:
+        return params.replace(**{k: as_float(v, f"{key}.{k}") for k, v in over.items()})
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(key, str(exc)) from None
+
+
+def _noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
+    given = params.get("noise")
+    if given is not None:
+        if not isinstance(given, Mapping) or set(given) != set(ctx.measured):
+            raise ScenarioError(_key("noise"), "must be a table with one sigma per measured "
+                                f"signal ({', '.join(ctx.measured)}); got {given!r}")
+        return {k: _num(given, k, None, low=0.0, low_open=True) for k in ctx.measured}
+    out = {}
+    for name in ctx.measured:
+        sigma = float(ctx.noise.get(name, 0.0))
+        if sigma <= 0:
+            sigma = NOISE.get(name, 0.0)
+        if sigma <= 0:
+            raise ScenarioError(_key("noise"), f"the sensor {name!r} has no noise, which a "
+                                f"Kalman filter cannot use: give noise = {{{name} = sigma}}")
+        out[name] = sigma
+    return out
+
+
+# ----------------------------------------------------------------------------- wave models
+_WAVE_KEYS = ("wave_model", "omegas", "jonswap_order", "Hs", "Tp", "gamma", "drift",
+              "input_bias", "bias_drift", "input_omegas")
+_DESIGN_KEYS = ("tolerance", "regulated", "noise", "design_params", "form")
+_EXACT_KEYS = ("exact_output", "exact_dynamics")
+
+
+def _default_omegas(waves: WaveSpec) -> tuple[float, ...]:
+    p = waves.parameters
+    if waves.kind == "report":
+        w = 2.0 * p["frequency"]  # sin^2(w t) oscillates at 2 w
+    elif waves.kind == "regular":
+        w = p["omega"]
+    else:
+        raise ScenarioError(_key("omegas"), "is required with wave_model = 'harmonics' and "
+                            "JONSWAP waves (frequencies in rad/s)")
+    return (w, 2.0 * w)  # the second harmonic: second-order kinematics and dynamics
+
+
+def wave_model(ctx: DesignContext, params: Mapping):
+    """The exosystem of a compensator recipe (wave forces and command biases).
+
+    Parameters
+    ----------
+    ctx : DesignContext
+        The design context.
+    params : mapping
+        The recipe's parameters (``wave_model``, ``omegas``, ``jonswap_order``, ``Hs``,
+        ``Tp``, ``gamma``, ``drift``, ``input_bias``, ``bias_drift``, ``input_omegas``).
+
+    Returns
+    -------
+    Exosystem
+    """
+    kind = _choice(params, "wave_model", WAVE_MODELS, "auto")
+    if kind == "auto":
+        kind = "jonswap" if ctx.waves.kind == "jonswap" else "harmonics"
+    drift = _num(params, "drift", 1e5, low=0.0, low_open=True)
+    parts = [bias(("Fw1", "Fw2"), drift=drift)]
+    if kind == "harmonics":
+        omegas = (_numbers(params, "omegas", None) if "omegas" in params
+                  else _default_omegas(ctx.waves))
+        parts.append(harmonics(("Fw1", "Fw2"), omegas, drift=drift))
+    elif kind == "jonswap":
+        wp = ctx.waves.parameters if ctx.waves.kind == "jonswap" else {}
+        for k in ("Hs", "Tp"):
+            if k not in params and k not in wp:
+                raise ScenarioError(_key(k), "is required for wave_model = 'jonswap' when the "
+                                    "scenario's waves are not JONSWAP")
+        Hs = _num(params, "Hs", wp.get("Hs"), low=0.0, low_open=True)
+        Tp = _num(params, "Tp", wp.get("Tp"), low=0.0, low_open=True)
+        gamma = _num(params, "gamma", wp.get("gamma", 3.3), low=1.0, high=10.0)
+        try:
+            order = as_int(params.get("jonswap_order", 2), _key("jonswap_order"), low=2, high=4)
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(_key("jonswap_order"), str(exc)) from None
+        if order not in (2, 4):
+            raise ScenarioError(_key("jonswap_order"), f"must be one of 2, 4; got {order}")
+        p = ctx.lin.model.params
+        wp_ = 2.0 * math.pi / Tp
+        omega = np.linspace(0.2 * wp_, 5.0 * wp_, 400)
+        force = (p.kw**2 + (p.dw * omega) ** 2) * jonswap_spectrum(omega, Hs, Tp, gamma)
+        parts.append(shaping_filter(fit_spectrum(omega, force, order), ("Fw1", "Fw2")))
+    bd = _numbers(params, "bias_drift", [1e5, 1e4][: len(ctx.commands)], len(ctx.commands))
+    if _flag(params, "input_bias", True):
+        parts.append(bias(ctx.commands, drift=bd))
+    if params.get("input_omegas"):
+        parts.append(harmonics(ctx.commands, _numbers(params, "input_omegas", None), drift=bd))
+    return combine(*parts)
+
+
+def _compensator(ctx: DesignContext, params: Mapping, wave: str | None = None):
+    params = dict(params)
+    if wave is not None:
+        params["wave_model"] = wave
+    tolerance = _num(params, "tolerance", 0.01, low=0.0, low_open=True)
+    outputs = ctx.lin.model.output_names()
+    regulated = _names(params, "regulated", ("yP",) if ctx.locked else ("xP", "yP"), outputs)
+    if len(regulated) != len(ctx.commands):
+        raise ScenarioError(_key("regulated"), f"must name {len(ctx.commands)} output(s), as "
+                            f"many as the commands {', '.join(ctx.commands)}; got {regulated}")
+    Q, R = compensation_weights(ctx.lin, limits={c: ctx.limits[c] for c in ctx.commands},
+                                tolerance=tolerance, regulated=regulated)
+    form = _choice(params, "form", FORMS, "filter")
+    comp = design_compensator(
+        ctx.lin, wave_model(ctx, params), Ts=ctx.Ts, measured=ctx.measured,
+        noise=_noise(ctx, params), inputs=ctx.commands, regulated=regulated, Q=Q, R=R,
+        form=form, delay=ctx.delay)
+    return comp
+
+
+def _exact(comp, params: Mapping):
+    """The compensator's controller: linear, or with the exact output and/or dynamics."""
+    output = _flag(params, "exact_output", False)
+    dynamics = _flag(params, "exact_dynamics", False)
+    if not (output or dynamics):
+        return comp.controller
+    try:
+        return exact_output_controller(comp, None if output else "linear", dynamics=dynamics)
+    except ValueError as exc:  # e.g. the model's inputs cannot represent its dynamics
+        raise ScenarioError(_key("exact_dynamics" if dynamics else "exact_output"),
+                            str(exc)) from None
+
+
+def compensator_for(ctx: DesignContext, params: Mapping):
+    """The :class:`~crane_lti.controllers.Compensator` of the ``compensator`` recipe.
+
+    (The recipes return its controller; this is the whole design, e.g. for
+    :func:`~crane_lti.controllers.predicted_rms`.)
+
+    Parameters
+    ----------
+    ctx : DesignContext
+        What to design for.
+    params : mapping
+        The recipe's parameters (``exact_output`` and ``exact_dynamics`` are ignored here).
+
+    Returns
+    -------
+    Compensator
+    """
+    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + _EXACT_KEYS, "compensator")
+    return _compensator(ctx, params)
+
+
+def _recipe_compensator(ctx: DesignContext, params: Mapping):
+    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + _EXACT_KEYS, "compensator")
+    return _exact(_compensator(ctx, params), params)
+
+
+def _recipe_dlqr(ctx: DesignContext, params: Mapping):
+    _check_keys(params, _DESIGN_KEYS + ("drift", "input_bias", "bias_drift") + _EXACT_KEYS,
+                "dlqr")
+    return _exact(_compensator(ctx, params, wave="bias"), params)
+
+
+def _recipe_mpc(ctx: DesignContext, params: Mapping):
+
+    _check_keys(params, _WAVE_KEYS + ("tolerance", "regulated", "noise", "design_params",
+                                      "horizon", "on_failure"), "mpc")
+    if ctx.delay != 0:
+        raise ScenarioError("controller.delay", "must be 0 for the mpc recipe (its prediction "
+                            "model has no computation delay)")
+    try:
+        N = as_int(params.get("horizon", 20), _key("horizon"), low=1, high=200)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(_key("horizon"), str(exc)) from None
+    on_failure = _choice(params, "on_failure", ON_FAILURE, "fallback")
+    comp = _compensator(ctx, params)
+    model, dplant = comp.model, comp.plant
+    cols = model.input_columns(comp.inputs)
+    n, nr = model.n, dplant.n
+    tolerance = _num(params, "tolerance", 0.01, low=0.0, low_open=True)
+    Cz = model.C(comp.regulated)[:, :nr]
+    Q = np.zeros((n, n))
+    Q[:nr, :nr] = Cz.T @ Cz / tolerance**2 + 1e-6 * np.eye(nr)
+    _, Rw = compensation_weights(ctx.lin, limits={c: ctx.limits[c] for c in ctx.commands},
+                                 tolerance=tolerance, regulated=comp.regulated)
+    R = np.diag([Rw[c] for c in comp.inputs])
+    lim = np.array([ctx.limits[c] for c in comp.inputs])
+    rate = np.array([ctx.rate_limits.get(c, np.inf) for c in comp.inputs])
+    mpc = MPC(model.A, model.B[:, cols], Q, R, Ts=ctx.Ts, measured=comp.measured,
+              commands=comp.inputs, C=model.C(comp.measured), L=comp.kalman.L_filter,
+              u_op=comp.u_op, y_op=comp.y_op, N=N, n_regulated=nr, u_min=-lim, u_max=lim,
+              rate_max=None if np.all(np.isinf(rate)) else rate,
+              state_names=model.states, on_failure=on_failure)
+    mpc.recipe = {"name": "mpc", "horizon": N, "on_failure": on_failure,
+                  "compensator": comp.controller.recipe}
+    return mpc
+
+
+def _recipe_file(ctx: DesignContext, params: Mapping):
+
+    _check_keys(params, ("path",), "file")
+    path = params.get("path")
+    if not isinstance(path, str | Path) or not str(path):
+        raise ScenarioError(_key("path"), f"must be the path of a controller file, got {path!r}")
+    path = Path(path)
+    if not path.is_absolute() and ctx.base_dir is not None:
+        path = Path(ctx.base_dir) / path
+    if not path.is_file():
+        raise ScenarioError(_key("path"), f"no such file: {path}")
+    ctrl = load_controller(path, plant=ctx.lin)
+    if not math.isclose(float(ctrl.Ts), ctx.Ts, rel_tol=1e-9):
+        raise ScenarioError("controller.Ts", f"the controller file {path.name} runs at Ts = "
+                            f"{ctrl.Ts:g} s; the scenario has Ts = {ctx.Ts:g} s")
+    missing = [m for m in ctrl.measured if m not in ctx.measured]
+    if missing:
+        raise ScenarioError("sensors.names", f"the controller file {path.name} measures "
+                            f"{', '.join(missing)}, which the sensors do not")
+    return ctrl
+
+
+#: Recipe names and their design functions ``(DesignContext, parameters) -> controller``.
+RECIPES: dict[str, Callable] = {
+    "compensator": _recipe_compensator,
+    "dlqr": _recipe_dlqr,
+    "mpc": _recipe_mpc,
+    "file": _recipe_file,
+}
+
+
+def build_controller(recipe: str, ctx: DesignContext, parameters: Mapping | None = None):
+    """Design (or load) the controller of a recipe.
+
+    Parameters
+    ----------
+    recipe : str
+        A name of :data:`RECIPES`.
+    ctx : DesignContext
+        What to design for.
+    parameters : mapping, optional
+        The recipe's parameters (``controller.parameters`` of the scenario).
+
+    Returns
+    -------
+    DiscreteController
+        A LinearController, ExactOutputController or MPC.
+
+    Raises
+    ------
+    ScenarioError
+        For an unknown recipe or a bad parameter (naming the key and accepted values).
+    """
+    if recipe not in RECIPES:
+        raise ScenarioError("controller.recipe",
+                            f"must be one of {', '.join(RECIPES)}; got {recipe!r}")
+    if not isinstance(ctx, DesignContext):
+        raise TypeError(f"ctx must be a DesignContext, got {type(ctx).__name__}")
+    return RECIPES[recipe](ctx, {} if parameters is None else parameters)

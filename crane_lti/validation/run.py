@@ -1,0 +1,151 @@
+"""``crane-lti validate``: run a scenario's Monte Carlo and write results.json and figures.
+
+:func:`validate` designs the scenario's controller once (in this process), hands it to
+the runs as a controller dictionary, runs :func:`~crane_lti.validation.runner.run_closed_loop`
+for the scenario's seeds on its executor (a process pool or a dask cluster; with one
+process worker the runs go in this process; tqdm counts completed runs) and writes,
+into the output folder,
+
+* ``results.json``: the scenario echo, units, the controller (kind, recipe, states),
+  the operating point, the seeds, the per-run table and the aggregate;
+* ``load_point.png``, ``inputs.png``, ``waves.png``: the first run's time series.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import json
+import math
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from crane_lti.checks import as_int
+from crane_lti.controllers.files import controller_to_dict
+from crane_lti.plotting.validation import validation_figures
+from crane_lti.validation.montecarlo import open_executor, run_monte_carlo, spawn_seeds
+from crane_lti.validation.runner import (
+    RunSpec,
+    design_controller,
+    operating_point,
+    run_closed_loop,
+    with_duration,
+)
+from crane_lti.validation.scenario_file import Scenario, load_scenario
+
+__all__ = ["UNITS", "validate"]
+
+#: Units of the per-run columns of results.json.
+UNITS = {
+    "rms_ref": "m", "peak_ref": "m", "rms_mean": "m", "peak_mean": "m", "rms_open": "m",
+    "peak_open": "m", "attenuation_db": "dB", "peak_M": "N m", "peak_F": "N",
+    "saturated_fraction": "1", "max_h": "m", "growth_ratio": "1", "stable": "bool",
+    "n_samples": "1", "stroke_fraction": "1", "rate_limited_fraction": "1", "time": "s",
+    "operating_point.th2": "rad", "operating_point.s": "m", "mpc_failures": "1",
+}
+
+
+def _plain(obj):
+    """JSON-ready copy: arrays to lists, non-finite floats to None."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _plain(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _plain(obj.item())
+    if isinstance(obj, float):
+        if not math.isfinite(obj):
+            return None
+        return 0.0 if obj == 0.0 else obj
+    return obj
+
+
+def validate(
+    scenario: Scenario | str | Path,
+    out: str | Path,
+    *,
+    runs: int | None = None,
+    workers: int | None = None,
+    duration: float | None = None,
+    figures: bool = True,
+    progress: bool = True,
+) -> dict:
+    """Run a scenario and write ``results.json`` (and figures) into ``out``.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or pathlib.Path
+        A checked scenario or a TOML file.
+    out : str or pathlib.Path
+        Output folder (must exist and be writable; the CLI checks it first).
+    runs : int, optional
+        Number of runs (default the scenario's).
+    workers : int, optional
+        Workers of the executor (default the scenario's).
+    duration : float, optional
+        Length of each run [s] (default the scenario's; the window becomes its second half).
+    figures : bool, optional
+        Write the figures of the first run (default True).
+    progress : bool, optional
+        Show the tqdm bar (default True).
+
+    Returns
+    -------
+    dict
+        What results.json holds.
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if runs is not None:
+        sc = replace(sc, runs=as_int(runs, "runs", low=1))
+    if duration is not None:
+        sc = with_duration(sc, duration)
+    n_workers = sc.executor.workers if workers is None else as_int(workers, "workers", low=1)
+    out = Path(out)
+    t_start = time.perf_counter()
+    ctrl, lin = design_controller(sc)
+    doc = controller_to_dict(ctrl, plant=lin)
+    op = operating_point(sc)
+    seeds = spawn_seeds(sc.seed, sc.runs)
+    # the first run also returns its time series (for the figures)
+    spec = RunSpec(sc, doc, series_seed=seeds[0] if figures else None)
+    n_workers = min(n_workers, sc.runs)
+    if sc.executor.kind == "process" and n_workers == 1:
+        # one worker: run in this process (no start-up, compiled code reused); the
+        # numbers are the same on any executor
+        executor = contextlib.nullcontext(concurrent.futures.ThreadPoolExecutor(1))
+    else:
+        executor = open_executor(sc.executor.kind, n_workers, sc.executor.address)
+    with executor as ex:
+        try:
+            mc = run_monte_carlo(run_closed_loop, spec, sc.runs, sc.seed, executor=ex,
+                                 progress=progress)
+        finally:
+            if isinstance(ex, concurrent.futures.ThreadPoolExecutor):
+                ex.shutdown()
+    series = mc.runs[0].pop("series", None)
+    results = {
+        "scenario": sc.to_dict(),
+        "units": UNITS,
+        "controller": {"kind": doc["kind"], "Ts": doc["Ts"], "measured": doc["measured"],
+                       "commands": doc["commands"], "states": len(doc.get("state_names", [])),
+                       "recipe": doc.get("recipe")},
+        "operating_point": {"q": dict(zip(("y1", "th1", "th2", "s"), op.q.tolist(),
+                                          strict=True)),
+                            "u": dict(zip(("Fw1", "Fw2", "M", "F"), op.u.tolist(), strict=True)),
+                            "P_ref": op.P_ref.tolist()},
+        "executor": {"kind": sc.executor.kind, "workers": n_workers},
+        **mc.to_dict(),
+        "wall_time_s": time.perf_counter() - t_start,
+    }
+    if series is not None:
+
+        results["figures"] = [p.name for p in validation_figures(series, out, window=sc.window,
+                                                                 name=sc.name)]
+    results = _plain(results)
+    (out / "results.json").write_text(json.dumps(results, indent=1, allow_nan=False))
+    return results

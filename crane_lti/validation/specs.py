@@ -1,0 +1,236 @@
+"""The checked contents of a closed-loop scenario: :class:`Scenario` and its tables.
+
+Each table of a scenario file (:mod:`crane_lti.validation.scenario_file`) becomes one
+frozen, picklable spec: :class:`ControllerSpec`, :class:`WaveSpec`,
+:class:`ActuatorSpec`, :class:`ExecutorSpec`; the plant, operating point and sensors are
+:class:`~crane_lti.params.CraneParams`, a dict and
+:class:`~crane_lti.simulation.sensors.Sensors`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from crane_lti.models.waves import WaveForces, hull_wave_forces, jonswap_sea, regular_sea
+from crane_lti.models.waves import report_wave_forces as _report_forces
+from crane_lti.params import CraneParams
+from crane_lti.simulation.actuators import Actuators
+from crane_lti.simulation.sensors import Sensors
+
+__all__ = [
+    "EXECUTORS",
+    "MODELS",
+    "WAVE_KINDS",
+    "ActuatorSpec",
+    "ControllerSpec",
+    "ExecutorSpec",
+    "Scenario",
+    "WaveSpec",
+]
+
+#: Plant models of a scenario.
+MODELS = ("dependent", "reduced", "reduced_locked")
+#: Wave kinds of a scenario.
+WAVE_KINDS = ("report", "regular", "jonswap")
+#: Executors of a scenario's runs.
+EXECUTORS = ("process", "dask")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """The controller of a scenario: a design recipe or a saved controller file.
+
+    Attributes
+    ----------
+    recipe : str or None
+        Name of a design recipe (the registry of the designs decides which exist).
+    file : pathlib.Path or None
+        A saved controller, absolute (resolved against the scenario's directory).
+    parameters : dict
+        Parameters of the recipe.
+    Ts : float
+        Sample period [s].
+    delay : int
+        Computation delay in samples (0 or 1).
+    """
+
+    recipe: str | None
+    file: Path | None
+    parameters: dict
+    Ts: float
+    delay: int
+
+
+@dataclass(frozen=True)
+class WaveSpec:
+    """The waves of a scenario; :meth:`build` makes the forces of one realization.
+
+    Attributes
+    ----------
+    kind : str
+        ``report``, ``regular`` or ``jonswap``.
+    parameters : dict
+        The checked parameters of that kind (without ``kind``).
+    """
+
+    kind: str
+    parameters: dict
+
+    def build(self, params: CraneParams, q_ref=None, seed: int | None = None) -> WaveForces:
+        """The wave forces of one realization.
+
+        Parameters
+        ----------
+        params : CraneParams
+            Crane parameters (kw, dw, hull geometry).
+        q_ref : array_like, shape (4,), optional
+            Reference pose whose hull-point x are used (default th1 = 0).
+        seed : int, optional
+            Seed of a JONSWAP realization (required for ``jonswap``).
+
+        Returns
+        -------
+        WaveForces
+        """
+        p = dict(self.parameters)
+        if self.kind == "report":
+            return _report_forces(**p)
+        hull = {k: p.pop(k) for k in ("sampling", "half_length") if k in p}
+        if self.kind == "regular":
+            sea = regular_sea(**p)
+        else:
+            if seed is None:
+                raise ValueError("a jonswap sea needs the seed of the realization")
+            sea = jonswap_sea(seed=seed, **p)
+        return hull_wave_forces(sea, params, q_ref=q_ref, **hull)
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """The actuators of a scenario and the rod's stroke limits (reported when hit).
+
+    Attributes
+    ----------
+    actuators : Actuators
+        Saturation, rate limits and lags of M and F.
+    s_range : (float, float) or None
+        Allowed rod extension [m].
+    s_rate : float or None
+        Allowed ``|ds/dt|`` [m/s].
+    """
+
+    actuators: Actuators
+    s_range: tuple[float, float] | None
+    s_rate: float | None
+
+
+@dataclass(frozen=True)
+class ExecutorSpec:
+    """Where the runs go.
+
+    Attributes
+    ----------
+    kind : str
+        ``process`` (a process pool) or ``dask`` (a dask.distributed cluster).
+    workers : int
+        Processes (process pool, or LocalCluster workers without ``address``).
+    address : str or None
+        Scheduler address of an existing dask cluster (None: start a LocalCluster).
+    """
+
+    kind: str
+    workers: int
+    address: str | None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A checked closed-loop scenario (see the module docstring for the file format).
+
+    Attributes
+    ----------
+    name : str
+        Name (default the file's stem).
+    description : str
+        Free text.
+    model : str
+        ``dependent``, ``reduced`` or ``reduced_locked``.
+    params : CraneParams
+        Crane parameters with the file's overrides.
+    operating_point : dict
+        ``{"th2": rad, "s": m}`` held by the trim.
+    controller : ControllerSpec
+        Recipe or file.
+    waves : WaveSpec
+        Waves.
+    sensors : Sensors
+        Measured signals and their noise.
+    actuators : ActuatorSpec
+        Actuators and stroke limits.
+    duration : float
+        Length of a run [s].
+    window : (float, float)
+        Window of the metrics [s].
+    runs : int
+        Number of runs.
+    seed : int
+        Root seed of the runs' SeedSequence.
+    executor : ExecutorSpec
+        Where the runs go.
+    source : pathlib.Path or None
+        The file read.
+    """
+
+    name: str
+    description: str
+    model: str
+    params: CraneParams
+    operating_point: dict
+    controller: ControllerSpec
+    waves: WaveSpec
+    sensors: Sensors
+    actuators: ActuatorSpec
+    duration: float
+    window: tuple[float, float]
+    runs: int
+    seed: int
+    executor: ExecutorSpec
+    source: Path | None = field(default=None, compare=False)
+
+    def to_dict(self) -> dict:
+        """The scenario as a plain (JSON-ready) dictionary, for results files."""
+        c = self.controller
+        return {
+            "name": self.name,
+            "description": self.description,
+            "plant": {"model": self.model, "params": self.params.as_dict()},
+            "operating_point": dict(self.operating_point),
+            "controller": {
+                "recipe": c.recipe,
+                "file": None if c.file is None else str(c.file),
+                "parameters": dict(c.parameters),
+                "Ts": c.Ts,
+                "delay": c.delay,
+            },
+            "waves": {"kind": self.waves.kind, **self.waves.parameters},
+            "sensors": self.sensors.as_dict(),
+            "actuators": {
+                **self.actuators.actuators.as_dict(),
+                "s_range": None if self.actuators.s_range is None else list(self.actuators.s_range),
+                "s_rate": self.actuators.s_rate,
+            },
+            "duration": self.duration,
+            "window": list(self.window),
+            "runs": self.runs,
+            "seed": self.seed,
+            "executor": {
+                "kind": self.executor.kind,
+                "workers": self.executor.workers,
+                "address": self.executor.address,
+            },
+            "source": None if self.source is None else str(self.source),
+        }
+
+
+# ---------------------------------------------------------------------------- parsing
