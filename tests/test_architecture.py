@@ -276,3 +276,13 @@ def test_each_subpackage_face_is_its_modules_all(module):
     assert len(set(pkg.__all__)) == len(pkg.__all__)
     for name in pkg.__all__:
         assert hasattr(pkg, name), f"{module}.__all__ names {name}, which it lacks"
+
+
+def test_the_documented_layers_are_the_tested_ones():
+    """docs/architecture.md's layer table is LAYERS, row for row."""
+    text = (PACKAGE.parent / "docs" / "architecture.md").read_text()
+    rows = [line for line in text.splitlines()
+            if line.startswith("| ") and line.split("|")[1].strip().isdigit()]
+    documented = [tuple(name.strip(" `") for name in row.split("|")[2].split(","))
+                  for row in rows]
+    assert documented == [tuple(names) for names in LAYERS]
