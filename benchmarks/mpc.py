@@ -29,7 +29,7 @@ import control
 import numpy as np
 
 from crane_lti.controllers import MAX_DEVIATION
-from crane_lti.controllers.mpc import MPC
+from crane_lti.controllers.mpc import MPC, MPCSettings
 from crane_lti.controllers.robust import trimmed_linearization
 
 TS, N = 0.1, 20
@@ -129,8 +129,8 @@ def main(argv=None) -> dict:
     lin, A, B, Q, R = ten_state_model()
     u_op = lin.u0[2:]
     mpc = MPC(A, B, Q, R, Ts=TS, measured=[f"x{i}" for i in range(10)], commands=["M", "F"],
-              C=np.eye(10), L=np.eye(10), u_op=u_op, y_op=np.zeros(10), N=N, n_regulated=8,
-              u_min=-LIMITS, u_max=LIMITS)
+              C=np.eye(10), L=np.eye(10), u_op=u_op, y_op=np.zeros(10),
+              settings=MPCSettings(horizon=N, n_regulated=8, u_min=-LIMITS, u_max=LIMITS))
     seq = record(mpc, A, B, args.steps)
     mpc.reset()
     ours = []
@@ -138,13 +138,13 @@ def main(argv=None) -> dict:
         ours.append(mpc.solve(x, u_prev).u)
     st = mpc.solve_stats()
     print(f"10 states, 2 inputs, N = {N}, {args.steps} steps")
-    print(f"  ours (condensed, whitened, OSQP eps {mpc.eps:g}): median {st['median_ms']:.3f} "
-          f"ms, p99 {st['p99_ms']:.3f} ms")
+    print(f"  ours (condensed, whitened, OSQP eps {mpc.settings.eps:g}): median "
+          f"{st['median_ms']:.3f} ms, p99 {st['p99_ms']:.3f} ms")
     out = {"states": 10, "inputs": 2, "N": N, "steps": args.steps,
            "ours_median_ms": st["median_ms"], "ours_p99_ms": st["p99_ms"]}
     active = float(np.mean([np.any(np.isclose(np.abs(u), LIMITS, rtol=1e-6)) for u in ours]))
     out["active_fraction"] = active
-    for label, eps in (("same_eps", mpc.eps), ("cvxpy_defaults", None)):
+    for label, eps in (("same_eps", mpc.settings.eps), ("cvxpy_defaults", None)):
         solve_cvx = cvxpy_mpc(A, B, Q, R, mpc.P, u_op, eps)
         solve_cvx(*seq[0])  # first call compiles the problem
         times, diffs, failed = [], [], 0

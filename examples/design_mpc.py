@@ -33,7 +33,7 @@ import numpy as np
 
 from crane_lti.controllers import MAX_DEVIATION, LoopContext
 from crane_lti.controllers.files import save_controller
-from crane_lti.controllers.mpc import MPC
+from crane_lti.controllers.mpc import MPC, MPCSettings
 from crane_lti.controllers.robust import trimmed_linearization
 
 TS = 0.1  # s
@@ -116,9 +116,10 @@ def design(limit_M: float = 2e8, N: int = 20):
         raise RuntimeError("filter and predictor Kalman gains disagree (A L_f != L_p)")
     Lf = Lfs * T[:, None]
     u_op = lin.u0[2:]
+    settings = MPCSettings(horizon=N, n_regulated=8, u_min=[-limit_M, -F_LIMIT],
+                           u_max=[limit_M, F_LIMIT])
     mpc = MPC(A, B, Q, R, Ts=TS, measured=MEASURED, commands=COMMANDS, C=C, L=Lf,
-              u_op=u_op, y_op=lin.q0, N=N, n_regulated=8, u_min=[-limit_M, -F_LIMIT],
-              u_max=[limit_M, F_LIMIT], state_names=list(sysd.state_labels))
+              u_op=u_op, y_op=lin.q0, state_names=list(sysd.state_labels), settings=settings)
     x_waves = np.zeros(n)
     x_waves[8:] = [0.0, WAVE_MEAN, -WAVE_MEAN, 0.0]  # Fw1 - mean = 5e7 sin, Fw2 = -5e7 cos
     return mpc, {"lin": lin, "sysd": sysd, "CP": CP, "x_waves": x_waves}

@@ -145,3 +145,57 @@ def test_run_tolerance_still_sees_a_single_precision_copy(ctrl):
     assert_same_commands(run(ctrl), run(ctrl))
     with pytest.raises(AssertionError, match="runs differ by"):
         assert_same_commands(run(rounded), run(ctrl), what="float32 copy")
+
+
+#: An MPC file as written before the MPC's options moved to MPCSettings (horizon "N",
+#: bounds, rate limits, soft output constraint, fallback; infinite bounds as null).
+OLD_MPC_FILE = {
+    "format": "crane_lti.controller", "version": 1, "kind": "MPC", "Ts": 0.1,
+    "measured": ["p", "v"], "commands": ["u1", "u2"], "state_names": ["p", "v", "d"],
+    "y_op": [0.0, 0.5], "u_op": [1.0, 0.0],
+    "mpc": {
+        "type": "mpc", "version": 1, "Ts": 0.1, "N": 5, "measured": ["p", "v"],
+        "commands": ["u1", "u2"], "state_names": ["p", "v", "d"],
+        "A": [[1.0, 0.1, 0.0], [0.0, 0.9, 0.1], [0.0, 0.0, 1.0]],
+        "B": [[0.005, 0.0], [0.1, 0.02], [0.0, 0.0]],
+        "Q": [[1.0, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.0]],
+        "R": [[0.01, 0.0], [0.0, 0.1]],
+        "P": [[2.0, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 0.0]], "n_regulated": 2,
+        "C": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "L": [[0.5, 0.0], [0.0, 0.4], [0.1, 0.2]],
+        "u_op": [1.0, 0.0], "y_op": [0.0, 0.5], "x_init": [0.0, 0.0, 0.1],
+        "u_min": [-1.0, -2.0], "u_max": [3.0, None], "rate_max": [10.0, None],
+        "Cz": [[1.0, 0.0, 0.0]], "z_min": [-0.2], "z_max": [0.2], "soft": True,
+        "soft_l1": 5.0, "soft_l2": 100.0, "on_failure": "fallback", "eps": 1e-07,
+        "max_iter": 4000,
+    },
+    "recipe": {"name": "by hand"}, "plant": None,
+}
+
+#: Its commands for four measurements, computed by the MPC that wrote it.
+OLD_MPC_COMMANDS = [[0.0, -0.015250713010354383], [0.06893089178431, -0.010618665995943261],
+                    [0.23597598581155632, -0.00949424156278598],
+                    [1.2046384833817871, 0.0037465744785099998]]
+
+
+def test_an_mpc_file_of_the_old_form_loads_and_is_written_back_unchanged(tmp_path):
+    from crane_lti.controllers.files import controller_to_dict
+    from crane_lti.controllers.mpc import MPC
+
+    path = tmp_path / "old_mpc.json"
+    path.write_text(json.dumps(OLD_MPC_FILE))
+    mpc = load_controller(path)
+    assert isinstance(mpc, MPC) and mpc.recipe == {"name": "by hand"}
+    s = mpc.settings
+    assert (s.horizon, s.n_regulated, s.on_failure, s.eps, s.max_iter) == (
+        5, 2, "fallback", 1e-7, 4000)
+    np.testing.assert_array_equal(mpc.constraints.u_max, [3.0, np.inf])
+    np.testing.assert_array_equal(mpc.constraints.rate_max, [10.0, np.inf])
+    u, out = np.array([1.0, 0.0]), []
+    for y in ([0.3, 0.5], [0.25, 0.3], [0.1, 0.6], [-0.1, 0.4]):
+        u = mpc.update(0, y, u)
+        assert mpc.last.status == "solved"
+        out.append(u)
+    # the first move is on the rate limit of u1 (1 per sample)
+    assert out[0][0] == pytest.approx(0.0, abs=1e-12)
+    assert_same_commands(np.array(out), np.array(OLD_MPC_COMMANDS), what="old MPC file")
+    assert controller_to_dict(mpc) == OLD_MPC_FILE  # the format is unchanged

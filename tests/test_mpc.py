@@ -1,5 +1,6 @@
 """Constrained MPC (OSQP): LQR equality, bounds, rate limits, soft and hard constraints."""
 
+import dataclasses
 import json
 
 import control
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 
 from crane_lti.controllers import DiscreteController, LoopContext
-from crane_lti.controllers.mpc import MPC, FilterEstimator
+from crane_lti.controllers.mpc import MPC, FilterEstimator, MPCSettings
 from crane_lti.controllers.robust import trimmed_linearization
 from crane_lti.controllers.sdp import solve_certified
 from crane_lti.errors import ConvergenceError, InfeasibleError
@@ -15,6 +16,7 @@ from crane_lti.errors import ConvergenceError, InfeasibleError
 TS = 0.1
 MEASURED = ["y1", "th1", "th2", "s"]
 LIMITS = np.array([2e8, 3e7])
+SETTINGS = {f.name for f in dataclasses.fields(MPCSettings)}
 
 
 @pytest.fixture(scope="module")
@@ -30,12 +32,15 @@ def design():
 
 
 def make(d, **kw):
+    """An MPC of the design; keywords of MPCSettings go to its settings."""
     args = dict(Ts=TS, measured=MEASURED, commands=["M", "F"], C=d["C"],
-                L=np.zeros((d["n"], 4)), u_op=d["u_op"], y_op=d["y_op"], u_min=-LIMITS,
-                u_max=LIMITS, state_names=list(d["lin"].states))
+                L=np.zeros((d["n"], 4)), u_op=d["u_op"], y_op=d["y_op"],
+                state_names=list(d["lin"].states))
+    options = dict(u_min=-LIMITS, u_max=LIMITS)
     A, B = kw.pop("A", d["A"]), kw.pop("B", d["B"])
-    args.update(kw)
-    return MPC(A, B, d["Q"], d["R"], **args)
+    for k, v in kw.items():
+        (options if k in SETTINGS else args)[k] = v
+    return MPC(A, B, d["Q"], d["R"], settings=MPCSettings(**options), **args)
 
 
 def dlqr_gain(d):
@@ -67,7 +72,7 @@ def test_matches_an_independent_cvxpy_formulation(design):
     d = design
     rate = np.array([5e8, 1e8])
     Cz = d["lin"].output_matrix(["yP"])
-    mpc = make(d, N=10, rate_max=rate, Cz=Cz, z_min=[-0.02], z_max=[0.02], soft_l1=10.0,
+    mpc = make(d, horizon=10, rate_max=rate, Cz=Cz, z_min=[-0.02], z_max=[0.02], soft_l1=10.0,
                soft_l2=1e3)
     rng = np.random.default_rng(5)
     x0 = rng.normal(size=d["n"]) * 3e-3
@@ -130,7 +135,8 @@ def test_never_exceeds_a_bound(design):
     for _ in range(100):
         x = rng.normal(size=design["n"]) * 10 ** rng.uniform(-4, -1)
         sol = mpc.solve(x)
-        assert np.all(sol.plan >= mpc.u_min) and np.all(sol.plan <= mpc.u_max)
+        assert np.all(sol.plan >= mpc.constraints.u_min)
+        assert np.all(sol.plan <= mpc.constraints.u_max)
         active += bool(np.any(np.isclose(np.abs(sol.u), [5e7, 3e7], rtol=1e-9)))
     assert active > 20  # the bounds were really active in many cases
 
@@ -255,8 +261,8 @@ def test_round_trip_to_dict(design):
 def test_bad_arguments(design):
     with pytest.raises(ValueError, match="u_min"):
         make(design, u_min=[1.0, 1.0], u_max=[0.0, 0.0])
-    with pytest.raises(ValueError, match="N"):
-        make(design, N=0)
+    with pytest.raises(ValueError, match="horizon"):
+        make(design, horizon=0)
     with pytest.raises(ValueError, match="on_failure"):
         make(design, on_failure="ignore")
     with pytest.raises(ValueError, match="Cz"):
@@ -278,11 +284,85 @@ def test_example_design_mpc(tmp_path):
     out_file = tmp_path / "mpc.json"
     out = mod.main(["--out", str(out_file), "--t-end", "40", "--limits", "5e7"])
     mpc = load_controller(out_file)  # the file of save_controller (kind "MPC")
-    assert isinstance(mpc, MPC) and mpc.N == 20 and mpc.Ts == TS and mpc.commands == ("M", "F")
-    np.testing.assert_allclose(mpc.u_max, [2e8, 3e7])
+    assert isinstance(mpc, MPC) and mpc.settings.horizon == 20 and mpc.Ts == TS
+    assert mpc.commands == ("M", "F")
+    np.testing.assert_allclose(mpc.constraints.u_max, [2e8, 3e7])
     (case,) = out["cases"]
     assert case["peak_M_mpc"] <= 5e7 * (1 + 1e-12)
     assert case["failures"] == 0
     assert np.isfinite(case["attenuation_db_mpc"]) and np.isfinite(case["attenuation_db_linear"])
     # the waves are attenuated even in this short run (measured: about 35 dB)
     assert case["attenuation_db_mpc"] > 10
+
+
+#: The keywords MPC() took before its options moved to MPCSettings, with their new name.
+OLD_KEYWORDS = {"N": "horizon", "P": "P", "n_regulated": "n_regulated", "u_min": "u_min",
+                "u_max": "u_max", "rate_max": "rate_max", "Cz": "Cz", "z_min": "z_min",
+                "z_max": "z_max", "soft": "soft", "soft_l1": "soft_l1", "soft_l2": "soft_l2",
+                "on_failure": "on_failure", "eps": "eps", "max_iter": "max_iter"}
+
+
+@pytest.mark.parametrize("old", list(OLD_KEYWORDS))
+def test_a_moved_keyword_names_its_new_place(design, old):
+    d = design
+    new = OLD_KEYWORDS[old]
+    with pytest.raises(TypeError) as info:
+        MPC(d["A"], d["B"], d["Q"], d["R"], Ts=TS, measured=MEASURED, commands=["M", "F"],
+            C=d["C"], L=np.zeros((d["n"], 4)), u_op=d["u_op"], y_op=d["y_op"], **{old: 1})
+    assert str(info.value) == (f"MPC() got the keyword {old}: pass "
+                               f"settings=MPCSettings({new}=...)")
+    assert new in SETTINGS
+
+
+def test_every_option_is_a_setting_and_the_new_names_are_refused_too(design):
+    assert SETTINGS == set(OLD_KEYWORDS.values()) | {"horizon"}
+    d = design
+    with pytest.raises(TypeError, match=r"keyword horizon: pass settings=MPCSettings\(horizon"):
+        MPC(d["A"], d["B"], d["Q"], d["R"], Ts=TS, measured=MEASURED, commands=["M", "F"],
+            C=d["C"], L=np.zeros((d["n"], 4)), u_op=d["u_op"], y_op=d["y_op"], horizon=5)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'bogus'"):
+        make(d, bogus=1)
+    with pytest.raises(TypeError, match="settings must be an MPCSettings"):
+        MPC(d["A"], d["B"], d["Q"], d["R"], Ts=TS, measured=MEASURED, commands=["M", "F"],
+            C=d["C"], L=np.zeros((d["n"], 4)), u_op=d["u_op"], y_op=d["y_op"],
+            settings={"horizon": 5})
+
+
+def test_settings_are_frozen_checked_copies():
+    from crane_lti.controllers import MPCSettings as exported
+
+    assert exported is MPCSettings
+    bound = np.array([2e8, 3e7])
+    s = MPCSettings(u_max=bound, horizon=np.int64(7))
+    bound[0] = 0.0  # the settings keep their own copy
+    assert s.u_max.tolist() == [2e8, 3e7] and s.horizon == 7 and type(s.horizon) is int
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.horizon = 3
+    with pytest.raises(ValueError, match="read-only"):
+        s.u_max[0] = 1.0
+    assert dataclasses.replace(s, eps=1e-5).u_max.tolist() == [2e8, 3e7]
+    with pytest.raises(TypeError):
+        MPCSettings(20)  # keywords only
+    bad = [({"rate_max": [1.0, 0.0]}, "rate_max must be > 0"),
+           ({"u_min": [np.nan, 0.0]}, "u_min must be finite or"),
+           ({"z_max": [1.0]}, "z_min / z_max need Cz"),
+           ({"Cz": [[1.0, 0.0]], "soft_l2": 0.0}, "soft_l1 > 0 or soft_l2 > 0"),
+           ({"soft_l1": -1.0}, "soft_l1"), ({"eps": 0.0}, "eps"), ({"max_iter": 0}, "max_iter"),
+           ({"n_regulated": 0}, "n_regulated"), ({"on_failure": "ignore"}, "on_failure"),
+           ({"P": [[np.inf]]}, "P")]
+    for kw, msg in bad:
+        with pytest.raises(ValueError, match=msg):
+            MPCSettings(**kw)
+    # a hard constraint needs no penalty
+    assert MPCSettings(Cz=[[1.0, 0.0]], soft=False, soft_l2=0.0).soft is False
+
+
+def test_settings_checked_against_the_model(design):
+    with pytest.raises(ValueError, match="n_regulated"):
+        make(design, n_regulated=design["n"] + 1)
+    with pytest.raises(ValueError, match="u_max must have 2 entries"):
+        make(design, u_max=[1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="z_min must be < z_max"):
+        make(design, Cz=design["lin"].output_matrix(["yP"]), z_min=[1.0], z_max=[0.0])
+    mpc = make(design, u_min=-1e8, u_max=1e8)  # a scalar bound applies to every command
+    np.testing.assert_array_equal(mpc.constraints.u_max, [1e8, 1e8])

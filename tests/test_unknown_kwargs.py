@@ -50,6 +50,9 @@ CALLS = {
     "compare_stabilizations": lambda: cl.compare_stabilizations(
         DM, (0.0, 0.1), cl.seed_initial_state(), bogus=1),
     "lqr": lambda: cl.lqr(cl.linearize(MODEL, Q), bogus=1),
+    "MPC": lambda: ct.MPC([[0.9]], [[1.0]], [1.0], [1.0], Ts=0.1, measured=["y"],
+                          commands=["u"], C=[[1.0]], L=[[0.5]], u_op=[0.0], y_op=[0.0],
+                          bogus=1),
     "reconstruct_wave_forces": lambda: cl.reconstruct_wave_forces(
         MODEL, lambda t: None, [0.0, 1.0], [0.0], bogus=1
     ),

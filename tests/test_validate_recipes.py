@@ -126,9 +126,10 @@ def test_mpc_recipe_bounds_and_file_round_trip(tmp_path):
     sc = scenario("mpc", {"horizon": 8}, waves={"kind": "report"},
                   actuators={"limits": [1e8, 3e7], "rate_limits": [5e8, 1e8]})
     mpc, lin = design_controller(sc)
-    assert isinstance(mpc, MPC) and mpc.N == 8 and mpc.on_failure == "fallback"
-    np.testing.assert_array_equal(mpc.u_max, [1e8, 3e7])
-    np.testing.assert_array_equal(mpc.rate_max, [5e8, 1e8])
+    assert isinstance(mpc, MPC) and mpc.settings.horizon == 8
+    assert mpc.settings.on_failure == "fallback"
+    np.testing.assert_array_equal(mpc.constraints.u_max, [1e8, 3e7])
+    np.testing.assert_array_equal(mpc.constraints.rate_max, [5e8, 1e8])
     path = save_controller(mpc, tmp_path / "mpc.json", plant=lin)
     back = load_controller(path, plant=lin)
     assert isinstance(back, MPC) and back.recipe["name"] == "mpc"

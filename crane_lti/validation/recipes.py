@@ -58,7 +58,7 @@ from crane_lti.controllers.compensator import NOISE, compensation_weights, desig
 from crane_lti.controllers.disturbance import bias, combine, fit_spectrum, harmonics, shaping_filter
 from crane_lti.controllers.exact import exact_output_controller
 from crane_lti.controllers.files import load_controller
-from crane_lti.controllers.mpc import MPC
+from crane_lti.controllers.mpc import MPC, MPCSettings
 from crane_lti.errors import ScenarioError
 from crane_lti.models.waves import jonswap_spectrum
 from crane_lti.params import CraneParams
@@ -397,11 +397,12 @@ def _recipe_mpc(ctx: DesignContext, params: Mapping):
     R = np.diag([Rw[c] for c in comp.inputs])
     lim = np.array([ctx.limits[c] for c in comp.inputs])
     rate = np.array([ctx.rate_limits.get(c, np.inf) for c in comp.inputs])
+    settings = MPCSettings(horizon=N, n_regulated=nr, u_min=-lim, u_max=lim,
+                           rate_max=None if np.all(np.isinf(rate)) else rate,
+                           on_failure=on_failure)
     mpc = MPC(model.A, model.B[:, cols], Q, R, Ts=ctx.Ts, measured=comp.measured,
               commands=comp.inputs, C=model.C(comp.measured), L=comp.kalman.L_filter,
-              u_op=comp.u_op, y_op=comp.y_op, N=N, n_regulated=nr, u_min=-lim, u_max=lim,
-              rate_max=None if np.all(np.isinf(rate)) else rate,
-              state_names=model.states, on_failure=on_failure)
+              u_op=comp.u_op, y_op=comp.y_op, state_names=model.states, settings=settings)
     mpc.recipe = {"name": "mpc", "horizon": N, "on_failure": on_failure,
                   "compensator": comp.controller.recipe}
     return mpc
