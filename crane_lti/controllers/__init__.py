@@ -12,9 +12,16 @@
 * :mod:`.sdp`: :func:`~crane_lti.controllers.sdp.solve_certified`, the one solve of every LMI
   design above: "optimal" or "optimal_inaccurate" accepted only with a verified
   certificate (the constraints at the returned point).
-* :mod:`.mpc`: :class:`MPC` (constrained MPC, OSQP, with a filter-form estimator).
+* :mod:`.mpc` (a package): :class:`MPC` (constrained MPC, OSQP, with a filter-form
+  estimator) and its :class:`MPCSettings` (horizon, terminal weight, constraints, solver
+  options); :mod:`.mpc.problem` (the condensed QP), :mod:`.mpc.solver` (OSQP, polish,
+  status), :mod:`.mpc.estimator` (:class:`FilterEstimator`), :mod:`.mpc.controller`
+  (:class:`MPC`, :class:`MPCSolution`, :class:`ClippedLinearController`).
 * :mod:`.loops`: :func:`feedback_loop` / :func:`closed_loop` (continuous or sampled
-  loops, delay, actuator lag), sensitivities, loop-at-a-time and disk margins.
+  loops, delay, actuator lag): :class:`FeedbackLoop`, open and closed loop, loop
+  transfer, sensitivities.
+* :mod:`.margins`: :class:`LoopMargins` (loop-at-a-time gain, phase and delay margins,
+  disk margins), :class:`WaveResponse`, :func:`balanced_realization`.
 * :mod:`.discrete`: :func:`sample_plant`, :func:`dlqr` (weights by signal name),
   :func:`dkalman` (filter and predictor forms).
 * :mod:`.disturbance`: wave-force exosystems (:func:`bias`, :func:`harmonics`,
@@ -42,6 +49,7 @@ from crane_lti.controllers import (
     files,
     lmi,
     loops,
+    margins,
     mpc,
     observers,
     outputfeedback,
@@ -60,6 +68,7 @@ from crane_lti.controllers.exact import *  # noqa: F403
 from crane_lti.controllers.files import *  # noqa: F403
 from crane_lti.controllers.lmi import *  # noqa: F403
 from crane_lti.controllers.loops import *  # noqa: F403
+from crane_lti.controllers.margins import *  # noqa: F403
 from crane_lti.controllers.mpc import *  # noqa: F403
 from crane_lti.controllers.observers import *  # noqa: F403
 from crane_lti.controllers.outputfeedback import *  # noqa: F403
@@ -81,6 +90,7 @@ __all__ = [
     *sdp.__all__,
     *mpc.__all__,
     *loops.__all__,
+    *margins.__all__,
     *discrete.__all__,
     *disturbance.__all__,
     *compensator.__all__,

@@ -1,4 +1,4 @@
-"""Closed-loop analysis: the loop of a plant and a controller, its sensitivities and margins.
+"""Closed-loop analysis: the loop of a plant and a controller and its sensitivities.
 
 :func:`feedback_loop` joins a linear plant and a linear controller into a
 :class:`FeedbackLoop`:
@@ -29,6 +29,10 @@ Everything is in deviation variables around the operating point; signals keep th
 names: the closed loop has the disturbance inputs (``Fw1``, ``Fw2``) and measurement
 noise inputs ``<signal>_noise``, outputs the performance signals (``xP``, ``yP``) and the
 commands (``M``, ``F``).
+
+What the loop measures of itself, :meth:`FeedbackLoop.margins` (loop-at-a-time, delay
+and disk margins) and :meth:`FeedbackLoop.wave_response`, is evaluated in
+:mod:`crane_lti.controllers.margins`.
 """
 
 from __future__ import annotations
@@ -38,24 +42,20 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-import scipy.linalg
 
-from crane_lti.analysis.frequency import FrequencyResponse, frf
+from crane_lti.analysis.frequency import frf
 from crane_lti.analysis.linearization import LinearModel
 from crane_lti.analysis.modal import EigenAnalysis, eigen_analysis
 from crane_lti.checks import as_bool, as_float, as_int, check_names
 from crane_lti.controllers._plant import as_plant
+from crane_lti.controllers.margins import LoopMargins, WaveResponse, loop_margins
 from crane_lti.controllers.observers import DISTURBANCES
 from crane_lti.controllers.outputfeedback import LQGController
 from crane_lti.controllers.protocol import LinearController, as_controller
 from crane_lti.controllers.statefeedback import StateFeedback
-from crane_lti.plotting.closedloop import plot_open_closed
 
 __all__ = [
     "FeedbackLoop",
-    "LoopMargins",
-    "WaveResponse",
-    "balanced_realization",
     "closed_loop",
     "feedback_loop",
 ]
@@ -84,41 +84,6 @@ def _named(A, B, C, D, dt, states, inputs, outputs, name) -> control.StateSpace:
                       inputs=list(inputs), outputs=list(outputs), name=name)
 
 
-def balanced_realization(sys: control.StateSpace) -> control.StateSpace:
-    """The same system in the diagonal state scaling that balances it.
-
-    ``[[A, B], [C, D]]`` is balanced by :func:`scipy.linalg.matrix_balance` (powers of
-    two, so the scaling itself is exact); its state part ``t_x`` gives the states
-    ``x = t_x x'``: ``A' = A t_x / t_x``, ``B' = B / t_x``, ``C' = C t_x``, ``D`` as it
-    is, the same transfer function. python-control's frequency response
-    (slycot's ``tb05ad``) of the crane's loops with an actuator lag or a delay (states
-    in N next to states in m) is off by 0.7 to 30 % of the peak, by an amount that
-    changes with the BLAS kernel; of the balanced realization it agrees with
-    :func:`~crane_lti.analysis.frequency.frf` to 1e-12.
-
-    Parameters
-    ----------
-    sys : control.StateSpace
-        A system (continuous or discrete), named or not.
-
-    Returns
-    -------
-    control.StateSpace
-        The balanced realization: same transfer function, ``dt``, input and output names;
-        the states keep their names in the scaled coordinates.
-    """
-    A, B, C, D = (np.asarray(getattr(sys, k), dtype=float) for k in "ABCD")
-    n = A.shape[0]
-    if n == 0:
-        return sys
-    _, (t, _) = scipy.linalg.matrix_balance(np.block([[A, B], [C, D]]), permute=False,
-                                            separate=True)
-    tx = t[:n]
-    return _named(A * tx[None, :] / tx[:, None], B / tx[:, None], C * tx[None, :], D,
-                  sys.dt, sys.state_labels, sys.input_labels, sys.output_labels,
-                  f"{sys.name}_balanced")
-
-
 def _select(sys, inputs: Sequence[str], outputs: Sequence[str]):
     """Matrices of ``sys`` restricted to named inputs and outputs."""
     cols = [list(sys.input_labels).index(i) for i in inputs]
@@ -127,21 +92,6 @@ def _select(sys, inputs: Sequence[str], outputs: Sequence[str]):
     C = np.asarray(sys.C, dtype=float)[rows, :]
     D = np.asarray(sys.D, dtype=float)[np.ix_(rows, cols)]
     return np.asarray(sys.A, dtype=float), B, C, D
-
-
-def _fmt(v: float, spec: str) -> str:
-    """A number for a table: ``inf``/``-inf`` as such, NaN (none found) as ``-``."""
-    if np.isnan(v):
-        return "-"
-    return format(v, spec) if np.isfinite(v) else ("inf" if v > 0 else "-inf")
-
-
-def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-    line = "  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True))
-    sep = "  ".join("-" * w for w in widths)
-    body = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
-    return "\n".join([line, sep, *body])
 
 
 # ------------------------------------------------------------------ the two sides
@@ -497,56 +447,15 @@ class FeedbackLoop:
             Frequencies [rad/s] (default :meth:`default_frequencies`): the loops are
             evaluated on this grid and :func:`control.stability_margins` interpolates
             their crossovers; the disk margins (:func:`control.disk_margins` of the
-            :func:`balanced_realization` of the loop) are the minimum over the grid (an
-            upper bound of the exact ones).
+            :func:`~crane_lti.controllers.margins.balanced_realization` of the loop) are
+            the minimum over the grid (an upper bound of the exact ones).
 
         Returns
         -------
         LoopMargins
+            Computed by :func:`crane_lti.controllers.margins.loop_margins`.
         """
-        w = self.default_frequencies() if omega is None else _grid(omega, self.dt)
-        gm, pm, sm, wpc, wgc, wms, dm, loop_alpha = ([] for _ in range(8))
-        for c in self.commands:
-            Lj = self.loop_at_a_time(c)
-            # frequency data on the grid (python-control's 'poly' method converts to a
-            # transfer function, which is inaccurate for a loop of this order and scale)
-            Lw = control.frd(frf(Lj, c, c, w).H[0, 0], w, smooth=True)
-            g, p, _, wp, wg, _ = control.stability_margins(Lw)
-            _, pa, _, _, wga, _ = control.stability_margins(Lw, returnall=True)
-            dist = np.abs(1.0 + Lw.frdata[0, 0])  # distance of the Nyquist curve to -1
-            gm.append(float(g))
-            pm.append(float(p))
-            sm.append(float(dist.min()))
-            wpc.append(float(wp))
-            wgc.append(float(wg))
-            wms.append(float(w[int(np.argmin(dist))]))
-            dm.append(_delay_margin(pa, wga))
-            # the disk margins from python-control's frequency response of a balanced
-            # realization: of the loop as built it is inaccurate with a lag or a delay
-            loop_alpha.append(float(control.disk_margins(balanced_realization(Lj), w,
-                                                         skew=0.0)[0]))
-        L = balanced_realization(self.loop_transfer())
-        alpha, dgm, dpm = control.disk_margins(L, w, skew=0.0)
-        a_all = control.disk_margins(L, w, skew=0.0, returnall=True)[0]
-        dm = np.array(dm)
-        return LoopMargins(
-            channels=self.commands,
-            gain_margin=np.array(gm),
-            phase_margin=np.array(pm),
-            stability_margin=np.array(sm),
-            stability_frequency=np.array(wms),
-            phase_crossover=np.array(wpc),
-            gain_crossover=np.array(wgc),
-            delay_margin=dm,
-            delay_margin_samples=dm / self.dt if self.dt else None,
-            loop_disk_margin=np.array(loop_alpha),
-            disk_margin=float(alpha),
-            disk_gain_margin_db=float(dgm),
-            disk_phase_margin=float(dpm),
-            disk_frequency=float(w[int(np.argmin(a_all))]),
-            dt=self.dt,
-            name=self.name,
-        )
+        return loop_margins(self, omega)
 
     def wave_response(self, w=None) -> WaveResponse:
         """Frequency responses from the disturbances to the performance signals.
@@ -568,164 +477,6 @@ class FeedbackLoop:
                        list(self.performance), w),
             name=self.name,
         )
-
-
-def _grid(omega, dt: float) -> np.ndarray:
-    w = np.asarray(omega, dtype=float)
-    if w.ndim != 1 or w.size < 2 or not np.all(np.isfinite(w)) or np.any(w <= 0):
-        raise ValueError(f"omega must be a 1-D array of at least 2 finite frequencies > 0 "
-                         f"rad/s, got {omega!r}")
-    if dt and w.max() > np.pi / dt * (1 + 1e-12):
-        raise ValueError(f"omega must be <= the Nyquist frequency pi/dt = {np.pi / dt:.6g} "
-                         f"rad/s, got max {w.max()!r}")
-    return w
-
-
-def _delay_margin(pm_deg, wgc) -> float:
-    """Smallest delay that closes a gain crossover's phase gap: ``min (pm mod 360) / wgc``."""
-    pm_deg, wgc = np.atleast_1d(pm_deg).astype(float), np.atleast_1d(wgc).astype(float)
-    ok = np.isfinite(pm_deg) & np.isfinite(wgc) & (wgc > 0)
-    if not np.any(ok):
-        return float("inf")
-    return float(np.min(np.deg2rad(np.mod(pm_deg[ok], 360.0)) / wgc[ok]))
-
-
-@dataclass(frozen=True, eq=False)
-class LoopMargins:
-    """Stability margins at the actuator inputs.
-
-    Attributes
-    ----------
-    channels : tuple of str
-        The loops (actuator inputs), one entry of each array per channel.
-    gain_margin : numpy.ndarray
-        Loop-at-a-time gain margin (factor; inf when the phase never crosses -180 deg).
-    phase_margin : numpy.ndarray
-        Loop-at-a-time phase margin [deg] (inf without a gain crossover).
-    stability_margin : numpy.ndarray
-        Smallest distance of the Nyquist curve to -1 on the grid, ``1 / max |S_j|``.
-    stability_frequency : numpy.ndarray
-        Where it occurs [rad/s].
-    phase_crossover, gain_crossover : numpy.ndarray
-        Frequencies of the gain and phase margins [rad/s] (NaN if none).
-    delay_margin : numpy.ndarray
-        Smallest extra delay that destabilizes the loop [s]: ``min (pm mod 360) / wgc``
-        over all gain crossovers.
-    delay_margin_samples : numpy.ndarray or None
-        The same in samples (``delay_margin / dt``) for a sampled loop.
-    loop_disk_margin : numpy.ndarray
-        SISO balanced disk margin ``alpha`` of each loop with the others closed.
-    disk_margin : float
-        MIMO balanced (``sigma = 0``) disk margin ``alpha = 1 / max mu(S - I/2)``
-        (simultaneous independent perturbations of all channels).
-    disk_gain_margin_db : float
-        Gain margin of that disk [dB] (the gain may change by ``+-`` this).
-    disk_phase_margin : float
-        Phase margin of that disk [deg].
-    disk_frequency : float
-        Frequency of the smallest disk margin on the grid [rad/s].
-    dt : float
-        Sample period [s] (0: continuous).
-    name : str
-        Name of the loop.
-    """
-
-    channels: tuple[str, ...]
-    gain_margin: np.ndarray
-    phase_margin: np.ndarray
-    stability_margin: np.ndarray
-    stability_frequency: np.ndarray
-    phase_crossover: np.ndarray
-    gain_crossover: np.ndarray
-    delay_margin: np.ndarray
-    delay_margin_samples: np.ndarray | None
-    loop_disk_margin: np.ndarray
-    disk_margin: float
-    disk_gain_margin_db: float
-    disk_phase_margin: float
-    disk_frequency: float
-    dt: float
-    name: str
-
-    @property
-    def gain_margin_db(self) -> np.ndarray:
-        """Loop-at-a-time gain margins [dB]."""
-        with np.errstate(divide="ignore"):
-            return 20.0 * np.log10(self.gain_margin)
-
-    def table(self) -> str:
-        """Loop-at-a-time margins, one row per channel, and the MIMO disk margin.
-
-        Returns
-        -------
-        str
-        """
-        head = ["loop", "GM [dB]", "w_pc [rad/s]", "PM [deg]", "w_gc [rad/s]",
-                "delay margin [s]"]
-        if self.dt:
-            head.append("[samples]")
-        head += ["1/Ms", "disk alpha"]
-        rows = []
-        for i, c in enumerate(self.channels):
-            r = [c, _fmt(self.gain_margin_db[i], ".2f"), _fmt(self.phase_crossover[i], ".4g"),
-                 _fmt(self.phase_margin[i], ".2f"), _fmt(self.gain_crossover[i], ".4g"),
-                 _fmt(self.delay_margin[i], ".4g")]
-            if self.dt:
-                r.append(_fmt(self.delay_margin_samples[i], ".3g"))
-            r += [_fmt(self.stability_margin[i], ".3f"), _fmt(self.loop_disk_margin[i], ".3f")]
-            rows.append(r)
-        kind = f"sampled, dt = {self.dt:g} s" if self.dt else "continuous"
-        mimo = (f"MIMO disk margin ({', '.join(self.channels)} together): alpha = "
-                f"{self.disk_margin:.4f} at {self.disk_frequency:.4g} rad/s, gain "
-                f"+-{self.disk_gain_margin_db:.2f} dB, phase +-{self.disk_phase_margin:.2f} deg")
-        return f"margins of {self.name!r} at the actuator inputs ({kind})\n" + _table(
-            head, rows) + "\n" + mimo
-
-    def __repr__(self) -> str:
-        return self.table()
-
-
-@dataclass(frozen=True, eq=False)
-class WaveResponse:
-    """Frequency responses from the wave forces to the load point, open and closed loop.
-
-    Attributes
-    ----------
-    open, closed : FrequencyResponse
-        Disturbances to performance signals [m/N], commands held at the operating point
-        and with the controller.
-    name : str
-        Name of the loop.
-    """
-
-    open: FrequencyResponse
-    closed: FrequencyResponse
-    name: str
-
-    def attenuation_db(self) -> np.ndarray:
-        """``20 log10 (|H_open| / |H_closed|)`` [dB], shape (n_out, n_in, n_w).
-
-        Returns
-        -------
-        numpy.ndarray
-        """
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return 20.0 * np.log10(np.abs(self.open.H) / np.abs(self.closed.H))
-
-    def plot(self, fig=None):
-        """Open versus closed loop ``|H|`` [m/N], one panel per channel, legend outside.
-
-        Parameters
-        ----------
-        fig : matplotlib.figure.Figure, optional
-            Figure to draw in.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-        """
-
-        return plot_open_closed(self.open, self.closed, title=self.name, fig=fig)
 
 
 # ------------------------------------------------------------------ builders

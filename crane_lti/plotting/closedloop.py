@@ -1,6 +1,6 @@
 """Plots of closed-loop analysis: open versus closed loop frequency responses.
 
-Draws results of :mod:`crane_lti.controllers.loops` (computes no physics) and
+Draws results of :mod:`crane_lti.controllers.margins` (computes no physics) and
 returns the :class:`matplotlib.figure.Figure`.
 """
 
