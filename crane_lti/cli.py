@@ -22,7 +22,7 @@ from crane_lti.analysis.equilibria import find_equilibria
 from crane_lti.errors import ConvergenceError
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
-from crane_lti.report.results import reproduce
+from crane_lti.report.run import reproduce
 from crane_lti.validation.run import validate
 from crane_lti.validation.scenario_file import load_scenario
 

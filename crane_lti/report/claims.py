@@ -8,17 +8,21 @@ the claims, so a test can re-check each one against the tables.
 The rule for a verdict: ``agrees`` if ``|ours - printed| <= atol`` element-wise (for
 complex values on the real and imaginary parts separately). ``atol`` is half a unit of
 the last printed digit unless a claim says otherwise.
+
+The number formats and the Markdown table of every section of ``report.md`` are here too.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from decimal import Decimal
+from typing import Any
 
 import numpy as np
 
-__all__ = ["Claim", "compare", "fmt", "fmt_complex", "clean_zero", "fixed", "print_tolerance",
-           "half_unit"]
+__all__ = ["Claim", "compare", "fmt", "fmt_complex", "fmt_tuple", "fmt_db", "fmt_mm", "clean_zero",
+           "fixed", "print_tolerance", "half_unit", "table_lines"]
 
 
 def clean_zero(x: float, scale: float = 1.0, rel: float = 1e-12) -> float:
@@ -101,6 +105,74 @@ def fmt_complex(z: complex, decimals: int = 4) -> str:
     re = np.round(z.real, decimals) + 0.0
     im = np.round(z.imag, decimals) + 0.0
     return f"{re:.{decimals}f} {'+' if im >= 0 else '-'} {abs(im):.{decimals}f}i"
+
+
+def fmt_tuple(values, digits: int = 6, scale: float | None = None) -> str:
+    """``(a, b, ...)`` with each value written by :func:`fmt`.
+
+    Parameters
+    ----------
+    values : iterable of float
+        Values.
+    digits : int, optional
+        Significant digits.
+    scale : float, optional
+        Magnitude for the round-off test of :func:`fmt`.
+
+    Returns
+    -------
+    str
+    """
+    return "(" + ", ".join(fmt(v, digits, scale) for v in values) + ")"
+
+
+def fmt_db(x: float | None) -> str:
+    """``x`` in dB with one decimal (``"n/a"`` for a missing value).
+
+    Parameters
+    ----------
+    x : float or None
+        Value [dB].
+
+    Returns
+    -------
+    str
+    """
+    return "n/a" if x is None else f"{fixed(x, 1)} dB"
+
+
+def fmt_mm(x: float | None) -> str:
+    """``x`` [m] in mm with two decimals (``"n/a"`` for a missing value).
+
+    Parameters
+    ----------
+    x : float or None
+        Value [m].
+
+    Returns
+    -------
+    str
+    """
+    return "n/a" if x is None else f"{fixed(1e3 * x, 2)} mm"
+
+
+def table_lines(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> list[str]:
+    """The lines of a Markdown table.
+
+    Parameters
+    ----------
+    header : sequence of str
+        Column titles.
+    rows : iterable of sequences
+        Cells of each row (written with ``str``).
+
+    Returns
+    -------
+    list of str
+        The header line, the rule and one line per row.
+    """
+    return (["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+            + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows])
 
 
 def half_unit(printed: float) -> float:
