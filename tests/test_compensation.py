@@ -1,4 +1,4 @@
-"""The compensation headline (crane_lti.cases.compensation, crane_lti.report.control).
+"""The compensation headline (crane_lti.cases.compensation, crane_lti.report.markdown_control).
 
 Short runs (60 s, 2 sea realizations, 2 torque limits): the structure and the identities
 of ``results["control"]``; the full headline runs in ``crane-lti reproduce``.
@@ -25,13 +25,8 @@ from crane_lti.cases.compensation import (
     trim_check,
 )
 from crane_lti.cli import main
-from crane_lti.report.control import (
-    TARGETS,
-    _get,
-    control_markdown,
-    judge,
-    statements,
-)
+from crane_lti.report.control_statements import TARGETS, _get, judge, statements
+from crane_lti.report.markdown_control import control_markdown
 from crane_lti.validation import spawn_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -155,7 +150,7 @@ def test_statements_recheck_against_their_source(headline):
     by = {s.key: s for s in sts}
     v = c["seed_compensation"]["attenuation_db"]
     assert by["report waves exact target"].met == (v >= TARGETS["report_waves"][0])
-    md = control_markdown(c)
+    md = "\n".join(control_markdown(c))
     for s in sts:
         assert s.text in md
 
@@ -169,7 +164,7 @@ def test_figures_have_units(headline, tmp_path):
 
     import matplotlib.pyplot as plt
 
-    from crane_lti.report.control import control_figures
+    from crane_lti.report.figures import control_figures
 
     _, data = headline
     drawn = []
@@ -196,7 +191,7 @@ def test_trim_infeasible_is_reported_not_raised():
     assert bad is not None and abs(bad["M"]) > 2e8
     c, data = control_results(heavy, LEVEL, progress=False)
     assert c["trim_infeasible"]["M"] == pytest.approx(bad["M"]) and data == {}
-    assert "Not run with these parameters" in control_markdown(c)
+    assert "Not run with these parameters" in "\n".join(control_markdown(c))
     assert statements(c) == []
     assert trim_check(CraneParams()) is None
 

@@ -10,37 +10,26 @@ import pytest
 matplotlib.use("Agg")
 
 from crane_lti import CraneParams  # noqa: E402
-from crane_lti.report.results import (  # noqa: E402  # noqa: E402
-    _problem1_figures,
-    _problem2_figures,
-    problem1_results,
-    problem2_results,
-)
+from crane_lti.report.figures import problem1_figures, problem2_figures  # noqa: E402
+from crane_lti.report.results import problem1_results, problem2_results  # noqa: E402
 
 UNIT = re.compile(r"\[[^\]]+\]")
 
 
 @pytest.fixture(scope="module")
-def figures(monkeypatch_module=None):
+def figures():
     import matplotlib.pyplot as plt
 
     _, obj1 = problem1_results(CraneParams(), t_final=60.0)
     _, obj2 = problem2_results(CraneParams(), wave_dt=0.1)
     captured = []
-    import crane_lti.report.results as rep
-
-    original = rep._save
 
     def keep(fig, out, name):
         captured.append((name, fig))
         return f"figures/{name}.png"
 
-    rep._save = keep
-    try:
-        _problem1_figures(obj1, None)
-        _problem2_figures(obj2, None)
-    finally:
-        rep._save = original
+    problem1_figures(obj1, None, keep)
+    problem2_figures(obj2, None, keep)
     yield captured
     for _, fig in captured:
         plt.close(fig)
@@ -158,3 +147,30 @@ def test_drift_floor_legend_counts():
 
     assert _floor_label(1, 1) == "1 sample below 2.2e-16 (1 exact zero)"
     assert _floor_label(289, 0) == "289 samples below 2.2e-16 (0 exact zeros)"
+
+
+def test_save_figure_writes_atomically_and_closes(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from crane_lti.report.figures import save_figure
+
+    fig = plt.figure()
+    fig.add_subplot().plot([0, 1], [0, 1])
+    assert save_figure(fig, tmp_path, "a") == "figures/a.png"
+    assert (tmp_path / "figures" / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not plt.fignum_exists(fig.number)
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == ["a.png"]
+
+    class Broken(type(fig)):
+        def savefig(self, fname, **kwargs):
+            with open(fname, "wb") as f:
+                f.write(b"half")
+            raise OSError("disk full")
+
+    broken = plt.figure(FigureClass=Broken)
+    with pytest.raises(OSError, match="disk full"):
+        save_figure(broken, tmp_path, "a")
+    # the earlier figure is intact and no temporary file is left behind
+    assert (tmp_path / "figures" / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == ["a.png"]
+    assert not plt.fignum_exists(broken.number)

@@ -13,12 +13,10 @@ import pytest
 
 from crane_lti import CraneParams
 from crane_lti.cli import main
+from crane_lti.errors import OperatingPointError
 from crane_lti.models.nonlinear import CraneModel
-from crane_lti.report.results import (
-    OperatingPointError,
-    problem1_results,
-    problem2_results,
-)
+from crane_lti.report.printed import REPORT
+from crane_lti.report.results import problem1_results, problem2_results
 
 
 def _lookup(results: dict, path: str):
@@ -167,7 +165,7 @@ def test_report_uses_the_equilibria_rule():
     for gone in ("operating_point", "scaled_distance", "COORD_SCALES", "BRANCH_TOL"):
         assert not hasattr(rep, gone)
     p2, obj = problem2_results(CraneParams(), wave_dt=0.1)
-    ref = dict(zip(("y1", "th1", "th2"), rep.REPORT["equilibria"][0], strict=True))
+    ref = dict(zip(("y1", "th1", "th2"), REPORT["equilibria"][0], strict=True))
     scales = coordinate_scales(CraneModel(lock_s=20.0))
     m = match_equilibrium(obj["equilibria"], ref, stable_only=True,
                           tol={c: rep.REPORT_TOL * scales[c] for c in ref})
@@ -192,3 +190,27 @@ def test_claim_wording_and_tolerances():
     assert not c.agrees and "not defined for these parameters" in c.text
     with pytest.raises(ValueError, match="printed"):
         compare("k", "a.b", [1.0], [1.0, 2.0], 0.1, "", "v", "x", "y")
+
+
+def test_report_modules_are_not_shadowed_by_the_face():
+    """Each module of crane_lti.report stays reachable as ``import a.b as m`` (no name of the
+    face is also a module's name), and each section returns its lines."""
+    import importlib
+    import pkgutil
+    import types
+
+    import crane_lti.report as report
+
+    names = [m.name for m in pkgutil.iter_modules(report.__path__)]
+    assert {"results", "figures", "run", "markdown_problem1", "markdown_problem2",
+            "markdown_control", "markdown_summary"} <= set(names)
+    for name in names:
+        assert isinstance(getattr(report, name), types.ModuleType), name
+        assert importlib.import_module(f"crane_lti.report.{name}") is getattr(report, name)
+        assert name not in report.__all__, name
+    from crane_lti.report.markdown_summary import header_markdown
+
+    lines = header_markdown(report.ReportContext(CraneParams(), {"operating_point":
+                                                                 {"moved": False}}))
+    assert lines[0] == "# crane_lti: reproduction of the report" and lines[-1] == ""
+    assert all(isinstance(line, str) for line in lines)
