@@ -14,7 +14,7 @@ from crane_lti.report.control_statements import Statement, statements
 
 __all__ = ["control_markdown"]
 
-#: The three headline cases: key in ``results["control"]`` and label of the table.
+#: The report's-waves cases of the headline table: key in ``results["control"]``, label.
 CASES = (("seed_compensation", "report's waves, exact P(q_hat) and dynamics"),
          ("seed_compensation_linear", "report's waves, linear C_P x"))
 #: The variants of the exact-model table, as the table names them.
