@@ -36,7 +36,8 @@ from numba import njit
 from scipy.integrate import solve_ivp
 
 from crane_lti.cases.scenarios import seed_initial_state, seed_inputs
-from crane_lti.models.dependent import DependentModel, _solve_state_dense
+from crane_lti.models.dependent import DependentModel
+from crane_lti.models.dependent.kernels import _solve_state_dense
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 from crane_lti.simulation import DOP853, DOPRI5, InputGrid, Inputs, integrate, simulate

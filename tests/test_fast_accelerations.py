@@ -9,12 +9,8 @@ import pytest
 
 import crane_lti as cl
 from crane_lti.controllers.exact import DynamicsCorrection
-from crane_lti.models.dependent import (
-    DependentModel,
-    _from_reduced,
-    kernel_parameters,
-    reduced_accelerations,
-)
+from crane_lti.models.dependent import DependentModel, kernel_parameters, reduced_accelerations
+from crane_lti.models.dependent.kernels import _from_reduced
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 

@@ -9,13 +9,8 @@ import crane_lti as cl
 import crane_lti.controllers as ct
 from crane_lti.cases.scenarios import seed_initial_state, seed_inputs
 from crane_lti.errors import SimulationError
-from crane_lti.models.dependent import (
-    PARAM_LAYOUT,
-    Slot,
-    _solve_state,
-    _solve_state_dense,
-    kernel_parameters,
-)
+from crane_lti.models.dependent import PARAM_LAYOUT, Slot, kernel_parameters
+from crane_lti.models.dependent.kernels import _solve_state, _solve_state_dense
 from crane_lti.simulation import (
     DOP853,
     InputGrid,

@@ -2,13 +2,14 @@
 
 ``geometry`` (points, Jacobians), ``nonlinear`` (:class:`CraneModel`, the reduced
 model), ``waves`` (seas and hull wave forces), ``dependent`` (the 9-coordinate model
-with multipliers; numba kernels).
+with multipliers: ``dependent.model`` is on this face, its numba ``dependent.kernels``
+are not).
 """
 
 from __future__ import annotations
 
 from crane_lti.models import dependent, geometry, nonlinear, waves
-from crane_lti.models.dependent import *  # noqa: F403
+from crane_lti.models.dependent.model import *  # noqa: F403
 from crane_lti.models.geometry import *  # noqa: F403
 from crane_lti.models.nonlinear import *  # noqa: F403
 from crane_lti.models.waves import *  # noqa: F403
@@ -17,5 +18,5 @@ __all__ = [
     *geometry.__all__,
     *nonlinear.__all__,
     *waves.__all__,
-    *dependent.__all__,
+    *dependent.model.__all__,
 ]
