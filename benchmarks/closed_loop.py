@@ -39,7 +39,7 @@ from scipy.integrate import solve_ivp
 import crane_lti as cl
 from crane_lti.controllers import bias, combine, design_compensator, harmonics
 from crane_lti.models.waves import hull_wave_forces, jonswap_sea
-from crane_lti.simulation import compensation_sensors
+from crane_lti.simulation import LoopSpec, SimOptions, compensation_sensors
 from crane_lti.validation import run_monte_carlo
 
 TS = 0.1
@@ -91,7 +91,7 @@ def mc_run(spec: dict, seed: int) -> dict:
     model, tr, lin, ctrl, waves = setup(seed)
     tic = time.perf_counter()
     res = cl.simulate(cl.DependentModel(), (0.0, spec["duration"]), lin.x0(), waves,
-                      controller=ctrl, sensors=compensation_sensors(), seed=seed)
+                      controller=ctrl, loop=LoopSpec(sensors=compensation_sensors(), seed=seed))
     P_ref = cl.Kinematics(model.params).position("P", tr.q)
     half = res.t >= spec["duration"] / 2
     d = np.hypot(res["xP"][half] - P_ref[0], res["yP"][half] - P_ref[1])
@@ -101,10 +101,10 @@ def mc_run(spec: dict, seed: int) -> dict:
 
 def overhead(dm, x0, ctrl, waves, sensors) -> dict[str, float]:
     """Where the time of a 60 s loop goes (cProfile tottime, by part) [s per sample]."""
-    cl.simulate(dm, (0.0, 1.0), x0, waves, controller=ctrl, sensors=sensors, seed=0)
+    cl.simulate(dm, (0.0, 1.0), x0, waves, controller=ctrl, loop=LoopSpec(sensors=sensors, seed=0))
     prof = cProfile.Profile()
     prof.enable()
-    cl.simulate(dm, (0.0, 60.0), x0, waves, controller=ctrl, sensors=sensors, seed=0)
+    cl.simulate(dm, (0.0, 60.0), x0, waves, controller=ctrl, loop=LoopSpec(sensors=sensors, seed=0))
     prof.disable()
     st = pstats.Stats(prof).stats
     parts = {"integrator": 0.0, "controller": 0.0, "waves_grid": 0.0, "loop_other": 0.0}
@@ -132,14 +132,16 @@ def main() -> None:
     dm = cl.DependentModel()
     x0 = lin.x0()
     sensors = compensation_sensors()
-    kw = dict(controller=ctrl, sensors=sensors, seed=3, rtol=RTOL, atol=ATOL)
+    loop = LoopSpec(sensors=sensors, seed=3)
     for method in ("dopri5", "dop853"):  # compile (or load) outside the timing
-        cl.simulate(dm, (0.0, 1.0), x0, waves, method=method, **kw)
+        cl.simulate(dm, (0.0, 1.0), x0, waves, controller=ctrl, loop=loop,
+                    options=SimOptions(method=method, rtol=RTOL, atol=ATOL))
     out: dict = {"duration_s": T, "Ts": TS, "controller_states": len(ctrl.state_names)}
     res = None
     for method in ("dopri5", "dop853"):
         tic = time.perf_counter()
-        r = cl.simulate(dm, (0.0, T), x0, waves, method=method, **kw)
+        r = cl.simulate(dm, (0.0, T), x0, waves, controller=ctrl, loop=loop,
+                        options=SimOptions(method=method, rtol=RTOL, atol=ATOL))
         wall = time.perf_counter() - tic
         print(f"sampled loop {method}: {T:g} s in {wall:.3f} s ({T / wall:.0f} sim-s per "
               f"wall-s), nfev {r.stats.nfev}, steps {r.stats.nsteps}, max |h| "

@@ -37,7 +37,7 @@ import numpy as np
 from crane_lti.cases.compensation import POSE, SEA, TS, jonswap_design
 from crane_lti.controllers.exact import DynamicsCorrection
 from crane_lti.models.dependent import DependentModel, kernel_parameters, reduced_accelerations
-from crane_lti.simulation import simulate
+from crane_lti.simulation import LoopSpec, simulate
 from crane_lti.validation.runner import design_controller, noise_seed, operating_point
 from crane_lti.validation.scenario_file import parse_scenario
 
@@ -64,8 +64,9 @@ def closed_loop(sc, ctrl, seed: int):
     if tuple(act.names) != tuple(ctrl.commands):
         raise RuntimeError(f"actuators {act.names} are not the commands {ctrl.commands}")
     return simulate(DependentModel(sc.params), (0.0, sc.duration), x0, waves,
-                    controller=ctrl, sensors=sc.sensors, actuators=act,
-                    delay=sc.controller.delay, seed=noise_seed(seed), u_initial=u_trim)
+                    controller=ctrl,
+                    loop=LoopSpec(sensors=sc.sensors, actuators=act, delay=sc.controller.delay,
+                                  seed=noise_seed(seed), u_initial=u_trim))
 
 
 def per_call(fn, args_list, calls: int, repeat: int) -> float:

@@ -39,7 +39,15 @@ from crane_lti.cases.scenarios import seed_initial_state, seed_inputs
 from crane_lti.models.dependent import DependentModel, _solve_state_dense
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
-from crane_lti.simulation import DOP853, DOPRI5, InputGrid, Inputs, integrate, simulate
+from crane_lti.simulation import (
+    DOP853,
+    DOPRI5,
+    InputGrid,
+    Inputs,
+    SimOptions,
+    integrate,
+    simulate,
+)
 from crane_lti.simulation.inputs import interp_inputs
 from crane_lti.simulation.rhs import dependent_args, dependent_rhs
 
@@ -191,8 +199,8 @@ def main() -> dict:
         for tab in (DOPRI5, DOP853):
             integrate(rhs, tab, x0, 0.0, 1.0, args, rtol=1e-6, atol=1e-6, t_eval=[1.0])
 
-    tight = simulate(dm, (0.0, T_END), x0r, u, t_eval=T_EVAL, method="dop853", rtol=1e-11,
-                     atol=1e-11)
+    tight = simulate(dm, (0.0, T_END), x0r, u, t_eval=T_EVAL,
+                     options=SimOptions(method="dop853", rtol=1e-11, atol=1e-11))
     red_t = tight.reduced[:, :4]
     scale = np.ptp(red_t, axis=0)
 
@@ -218,8 +226,8 @@ def main() -> dict:
               f"{r['nfev']:10d} {r['error']:9.2e}")
     ok = [t for t in OURS_TOLS if rows[f"both: DOP853, Schur, {t:g}"]["error"] <= 1e-6]
     tol = ok[0] if ok else OURS_TOLS[-1]
-    ours = simulate(dm, (0.0, T_END), x0r, u, t_eval=T_EVAL, method="dop853", rtol=tol,
-                    atol=tol)
+    ours = simulate(dm, (0.0, T_END), x0r, u, t_eval=T_EVAL,
+                    options=SimOptions(method="dop853", rtol=tol, atol=tol))
     ours_wall = rows[f"both: DOP853, Schur, {tol:g}"]["wall_s"]
     err_ours = float(np.max(np.abs(ours.reduced[:, :4] - red_t) / scale))
     equal = [t for t in OURS_TOLS

@@ -10,7 +10,7 @@ from crane_lti.controllers.files import controller_to_dict
 from crane_lti.models.geometry import Kinematics
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.models.waves import jonswap_sea
-from crane_lti.simulation import simulate
+from crane_lti.simulation import LoopSpec, SimOptions, simulate
 from crane_lti.validation import run_monte_carlo, spawn_seeds
 from crane_lti.validation.metrics import attenuation_db, compute_metrics
 from crane_lti.validation.runner import (
@@ -64,17 +64,17 @@ def test_run_matches_an_independent_simulation(short, spec):
     waves = short.waves.build(short.params, q_ref=op.q, seed=seed)
     np.testing.assert_array_equal(waves.sea.phases, sea.phases)
     x0 = np.concatenate([op.q, np.zeros(4)])
-    res = simulate(model, (0.0, 8.0), x0, waves, controller=ctrl, sensors=short.sensors,
-                   actuators=short.actuators.actuators, seed=noise_seed(seed),
-                   u_initial=op.u[2:])
+    res = simulate(model, (0.0, 8.0), x0, waves, controller=ctrl,
+                   loop=LoopSpec(sensors=short.sensors, actuators=short.actuators.actuators,
+                                 seed=noise_seed(seed), u_initial=op.u[2:]))
     # open loop: M, F held at the trim, the waves as plain inputs (no controller at all)
     def u_open(t):
         F = waves.forces(t)
         return np.concatenate([F, op.u[2:]]) if np.ndim(t) == 0 else np.column_stack(
             [F, np.broadcast_to(op.u[2:], (np.size(t), 2))])
 
-    ol = simulate(model, (0.0, 8.0), x0, u_open, t_eval=res.t, rtol=1e-10, atol=1e-10,
-                  feedback=False)
+    ol = simulate(model, (0.0, 8.0), x0, u_open, t_eval=res.t, loop=LoopSpec(feedback=False),
+                  options=SimOptions(rtol=1e-10, atol=1e-10))
     m_open = compute_metrics(ol.t, ol["xP"], ol["yP"], op.P_ref)
     m = compute_metrics(res.t, res["xP"], res["yP"], op.P_ref, M=res["M_applied"],
                         F=res["F_applied"], open_loop=m_open)

@@ -9,7 +9,7 @@ import crane_lti as cl
 import crane_lti.controllers as ct
 from crane_lti.cases.scenarios import seed_initial_state, seed_inputs
 from crane_lti.errors import DivergenceError, SimulationError
-from crane_lti.simulation import DEFAULT_ENVELOPE, Envelope, simulate
+from crane_lti.simulation import DEFAULT_ENVELOPE, Envelope, SimOptions, simulate
 from crane_lti.simulation.options import REDUCED_SIGNALS
 
 DM = cl.DependentModel()
@@ -47,7 +47,7 @@ def test_default_envelope_does_not_trip_on_the_seed_scenario():
     te = np.linspace(0.0, 300.0, 601)
     r = simulate(DM, (0.0, 300.0), seed_initial_state(), seed_inputs(), t_eval=te)
     free = simulate(DM, (0.0, 300.0), seed_initial_state(), seed_inputs(), t_eval=te,
-                    envelope=None)
+                    options=SimOptions(envelope=None))
     # the guard stops, it never changes a step: identical runs
     assert r.stats.nsteps == free.stats.nsteps and r.stats.nfev == free.stats.nfev
     np.testing.assert_array_equal(r.q, free.q)
@@ -93,7 +93,8 @@ def test_huge_force_on_the_reduced_model_stops_in_a_few_steps(equilibrium_state)
     for method in ("RK45", "Radau"):
         with pytest.warns(RuntimeWarning) if method == "RK45" else _no_warning():
             with pytest.raises(SimulationError) as e:
-                simulate(CM, (0.0, 100.0), x0, [0.0, 0.0, 0.0, 1e300], method=method)
+                simulate(CM, (0.0, 100.0), x0, [0.0, 0.0, 0.0, 1e300],
+                         options=SimOptions(method=method))
         err = e.value
         assert np.isfinite(err.t_reached) and 0.0 <= err.t_reached < 1.0
         assert err.partial.stats.nsteps < 100
@@ -104,7 +105,7 @@ def test_huge_initial_rates_on_the_dependent_model_stop_at_t0(equilibrium_state)
     x0 = np.concatenate([eq.q, np.full(4, 1e8)])
     for method in ("dopri5", "dop853", "RK45"):
         with pytest.raises(DivergenceError) as e:
-            simulate(DM, (0.0, 10.0), x0, method=method)
+            simulate(DM, (0.0, 10.0), x0, options=SimOptions(method=method))
         err = e.value
         assert err.t_reached == 0.0 and err.signal == "y1dot" and err.value == 1e8
         assert err.partial.stats.nsteps == 0 and err.partial.t.tolist() == [0.0]
@@ -119,13 +120,13 @@ def test_envelope_checked_at_every_step_not_only_at_outputs(method, timed):
     kw = {"max_wall_time_s": 1e6} if timed else {}
     with pytest.raises(DivergenceError, match="th2dot") as e:
         simulate(DM, (0.0, 300.0), seed_initial_state(), seed_inputs(), t_eval=[0.0, 300.0],
-                 envelope=env, method=method, **kw)
+                 options=SimOptions(envelope=env, method=method, **kw))
     err = e.value
     assert err.signal == "th2dot" and abs(err.value) > 0.2 and 0.0 < err.t_reached < 300.0
     assert err.partial.t.tolist() == [0.0]  # the second output was never reached
     # detected at the first accepted step beyond the bound: every step before is inside
-    free = simulate(DM, (0.0, 300.0), seed_initial_state(), seed_inputs(), envelope=None,
-                    method=method)
+    free = simulate(DM, (0.0, 300.0), seed_initial_state(), seed_inputs(),
+                    options=SimOptions(envelope=None, method=method))
     w = np.abs(free.reduced[:, 6])
     k = int(np.argmax(w > 0.2))
     if timed:  # the chunked run takes other steps (cut at the chunk ends)
@@ -141,8 +142,8 @@ def test_max_steps_honoured_on_the_other_paths(equilibrium_state):
     for model, method, ctl in ((CM, "BDF", None), (CM, "LSODA", None), (CM, "RK45", fb),
                                (lp, "RK45", None)):
         with pytest.raises(SimulationError, match="maximum number of steps") as e:
-            simulate(model, (0.0, 300.0), x0, seed_inputs(), controller=ctl, method=method,
-                     max_steps=15)
+            simulate(model, (0.0, 300.0), x0, seed_inputs(), controller=ctl,
+                     options=SimOptions(method=method, max_steps=15))
         assert np.isfinite(e.value.t_reached) and e.value.partial.stats.nsteps <= 15
 
 
@@ -150,7 +151,7 @@ def test_long_run_memory_is_what_t_eval_asks_for():
     """3000 s of the dependent model at rest: outputs are t_eval, not every step."""
     x0 = DM.from_reduced(np.array([0.0, 0.0, 1.2, 20.0]))
     te = np.linspace(0.0, 3000.0, 31)
-    r = simulate(DM, (0.0, 3000.0), x0, t_eval=te, rtol=1e-6, atol=1e-6)
+    r = simulate(DM, (0.0, 3000.0), x0, t_eval=te, options=SimOptions(rtol=1e-6, atol=1e-6))
     assert r.stats.nsteps > 10 * te.size
     assert r.t.shape == (31,) and r.q.shape == (31, 9) and r.reduced.shape == (31, 8)
     assert r.u.shape == (31, 4) and r.lam.shape == (31, 5)

@@ -111,7 +111,7 @@ def test_guide_defaults_and_structure():
     assert inspect.signature(cl.linearize).parameters["rtol"].default == 1e-8
     quoted("docs/guide.md", "sampled once on a 2 ms grid")
     quoted("docs/sampled_loop.md", "on the uniform `input_dt` grid (2 ms)")
-    assert inspect.signature(cl.simulate).parameters["input_dt"].default == 2e-3
+    assert cl.SimOptions().input_dt == 2e-3
     quoted("docs/guide.md", "(interpolation error above 1e-3 of the input)")
     assert INPUT_TOL == 1e-3
     quoted("docs/guide.md", "(y1 0.5 m, th1 0.02 rad, th2 0.05 rad, s 0.5 m, the same per "

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import crane_lti as cl
+from crane_lti.simulation import SimOptions
 
 
 @pytest.fixture(scope="module")
@@ -19,8 +20,8 @@ def _run(model, x0, amplitude):
         return amplitude * np.array([1e6 * np.sin(0.3 * t), 0.0, 1e6, 1e5])
 
     t = np.arange(0.0, 60.5, 0.5)
-    return cl.simulate(model, (0.0, 60.0), x0, u, t_eval=t, method="DOP853", rtol=1e-10,
-                       atol=1e-12)
+    return cl.simulate(model, (0.0, 60.0), x0, u, t_eval=t,
+                       options=SimOptions(method="DOP853", rtol=1e-10, atol=1e-12))
 
 
 @pytest.mark.slow
@@ -56,5 +57,6 @@ def test_affine_plant_keeps_the_drift():
 
 def test_linear_plant_at_rest_stays_at_the_operating_point(setup):
     _, lin, x0 = setup
-    res = cl.simulate(lin.plant(), (0.0, 10.0), x0, None, t_eval=[0.0, 10.0], method="DOP853")
+    res = cl.simulate(lin.plant(), (0.0, 10.0), x0, None, t_eval=[0.0, 10.0],
+                      options=SimOptions(method="DOP853"))
     np.testing.assert_allclose(res.q[-1], lin.q0, atol=1e-12)

@@ -2,6 +2,7 @@
 dependent plant against the linear loop, sensors, actuators, delay, errors."""
 
 import copy
+import dataclasses
 
 import control
 import numpy as np
@@ -13,7 +14,7 @@ from crane_lti.controllers.compensator import linear_loop
 from crane_lti.controllers.protocol import LinearController, LoopContext
 from crane_lti.errors import DivergenceError
 from crane_lti.models.waves import report_wave_forces
-from crane_lti.simulation import Actuators, Sensors
+from crane_lti.simulation import Actuators, LoopSpec, Sensors, SimOptions
 
 TS = 0.1
 STATES = ("y1", "th1", "th2", "s", "y1_dot", "th1_dot", "th2_dot", "s_dot")
@@ -96,7 +97,7 @@ def test_hold_exact_static_gain_python_control(op, gain):
     N = 101
     ref = control.initial_response(cl_d, np.arange(N) * TS, dx0).states.T
     res = cl.simulate(lin.plant(), (0.0, (N - 1) * TS), lin.x0() + dx0, controller=ctrl,
-                      rtol=1e-12, atol=1e-12)
+                      options=SimOptions(rtol=1e-12, atol=1e-12))
     assert np.allclose(res.t, np.arange(N) * TS, rtol=0, atol=1e-12)
     X = np.column_stack([res.q, res.qdot]) - lin.x0()
     peak = np.abs(ref).max(axis=0)
@@ -118,7 +119,8 @@ def test_hold_exact_controller_with_state(op, compensator, compensator_delayed, 
     N = 81
     dist = np.array([2e6, -1e6])
     res = cl.simulate(lin.plant(), (0.0, (N - 1) * TS), lin.x0(), {"Fw1": 2e6, "Fw2": -1e6},
-                      controller=ctrl, delay=delay, rtol=1e-12, atol=1e-12)
+                      controller=ctrl, loop=LoopSpec(delay=delay),
+                      options=SimOptions(rtol=1e-12, atol=1e-12))
     Xr, Ur = _recursion(lin, ctrl, np.zeros(8), N, delay, dist)
     X = np.column_stack([res.q, res.qdot]) - lin.x0()
     peak = np.abs(Xr).max(axis=0)
@@ -141,9 +143,10 @@ def test_discrete_statespace_controller(op):
     ss = control.ss([], [], [], np.zeros((2, 4)), TS, inputs=list(MEASURED),
                     outputs=["M", "F"])
     x0 = lin.x0()
-    res = cl.simulate(lin.plant(), (0.0, 2.0), x0, controller=ss, rtol=1e-11, atol=1e-11)
-    ref = cl.simulate(lin.plant(), (0.0, 2.0), x0, np.zeros(4), t_eval=res.t, rtol=1e-11,
-                      atol=1e-11)
+    res = cl.simulate(lin.plant(), (0.0, 2.0), x0, controller=ss,
+                      options=SimOptions(rtol=1e-11, atol=1e-11))
+    ref = cl.simulate(lin.plant(), (0.0, 2.0), x0, np.zeros(4), t_eval=res.t,
+                      options=SimOptions(rtol=1e-11, atol=1e-11))
     assert np.allclose(res.q, ref.q, rtol=0, atol=1e-8)
     assert np.all(res["M"] == 0.0) and np.all(res["F_applied"] == 0.0)
     assert "controller_states" not in res.signals
@@ -160,8 +163,10 @@ def test_dependent_second_order_in_wave_amplitude(op, compensator):
     errs, swing = [], None
     for A in (2e5, 4e5, 8e5):
         wf = report_wave_forces(A, 0.3)
-        kw = dict(controller=compensator, rtol=1e-11, atol=1e-11)
-        dep = cl.simulate(dm, (0.0, 40.0), x0, wf, method="dop853", **kw)
+        tight = SimOptions(rtol=1e-11, atol=1e-11)
+        kw = dict(controller=compensator, options=tight)
+        dep = cl.simulate(dm, (0.0, 40.0), x0, wf, controller=compensator,
+                          options=dataclasses.replace(tight, method="dop853"))
         lp = cl.simulate(lin.plant(), (0.0, 40.0), x0, wf, **kw)
         errs.append(np.max(np.abs(dep.reduced[:, :4] - lp.reduced[:, :4]), axis=0).max())
         if A == 8e5:
@@ -182,8 +187,8 @@ def test_lag_reaches_the_plant_exactly(op):
     act = Actuators(time_constants=[0.25, 0.4])
     dm = cl.DependentModel()
     te = np.linspace(0.0, 2.0, 201)
-    res = cl.simulate(dm, (0.0, 2.0), lin.x0(), controller=ctrl, actuators=act, t_eval=te,
-                      rtol=1e-10, atol=1e-10)
+    res = cl.simulate(dm, (0.0, 2.0), lin.x0(), controller=ctrl, t_eval=te,
+                      loop=LoopSpec(actuators=act), options=SimOptions(rtol=1e-10, atol=1e-10))
     held = res["M_applied"], res["F_applied"]
     Tk = res.signal_times("M_applied")
     # the lag state at the samples, from Actuators.lag_step
@@ -200,8 +205,8 @@ def test_lag_reaches_the_plant_exactly(op):
 
     U = np.array([u_exact(t) for t in te])
     assert np.allclose(res.u, U, rtol=1e-12, atol=1e-3)
-    ref = cl.simulate(dm, (0.0, 2.0), lin.x0(), u_exact, t_eval=te, method="RK45",
-                      rtol=1e-10, atol=1e-10, max_step=TS / 4)
+    ref = cl.simulate(dm, (0.0, 2.0), lin.x0(), u_exact, t_eval=te,
+                      options=SimOptions(method="RK45", rtol=1e-10, atol=1e-10, max_step=TS / 4))
     assert np.max(np.abs(res.reduced - ref.reduced)) < 1e-7
     # the controller saw the applied (held) command, not the lag output
     assert np.allclose(ctrl.seen[1:], np.column_stack(held)[:-1])
@@ -214,7 +219,7 @@ def test_noise_std_and_seed(op):
     sens = Sensors(MEASURED, sigma=sigma)
     hold = _hold(tr)
     dm = cl.DependentModel()
-    kw = dict(controller=hold, sensors=sens, seed=2024)
+    kw = dict(controller=hold, loop=LoopSpec(sensors=sens, seed=2024))
     res = cl.simulate(dm, (0.0, 600.0), lin.x0(), **kw)
     assert res.t.size == 6001
     err = np.column_stack([res[f"{m}_meas"] - res[m] for m in MEASURED])
@@ -222,7 +227,8 @@ def test_noise_std_and_seed(op):
     assert np.allclose(err.mean(axis=0) / sigma, 0.0, atol=0.05)
     again = cl.simulate(dm, (0.0, 600.0), lin.x0(), **kw)
     assert np.array_equal(again["th2_meas"], res["th2_meas"])
-    other = cl.simulate(dm, (0.0, 600.0), lin.x0(), controller=hold, sensors=sens, seed=7)
+    other = cl.simulate(dm, (0.0, 600.0), lin.x0(), controller=hold,
+                        loop=LoopSpec(sensors=sens, seed=7))
     assert not np.allclose(other["th2_meas"], res["th2_meas"])
     # the draws of Sensors.measure with the same generator, in C order
     ref = sens.measure(np.zeros((6001, 4)), np.random.default_rng(2024))
@@ -234,7 +240,7 @@ def test_sensors_points_and_rates(op):
     _, tr, lin = op
     sens = Sensors(MEASURED + ("xP", "yP", "th2_dot"), bias={"xP": 0.5}, quantum={"yP": 0.01})
     res = cl.simulate(cl.DependentModel(), (0.0, 3.0), lin.x0(), report_wave_forces(1e7),
-                      controller=_hold(tr), sensors=sens)
+                      controller=_hold(tr), loop=LoopSpec(sensors=sens))
     assert np.allclose(res["xP_meas"], res["xP"] + 0.5, rtol=0, atol=1e-12)
     assert np.allclose(res["yP_meas"], np.round(res["yP"] / 0.01) * 0.01, rtol=0, atol=1e-12)
     assert np.allclose(res["th2_dot_meas"], res["th2_dot"], rtol=0, atol=1e-15)
@@ -245,7 +251,8 @@ def test_saturation_and_rate_limit(op):
     _, tr, lin = op
     ctrl = _Sequence({3: [5e8, -1e9]}, tr.u[2:])
     act = Actuators(rate_limits=[1e8, np.inf])
-    res = cl.simulate(lin.plant(), (0.0, 3.0), lin.x0(), controller=ctrl, actuators=act)
+    res = cl.simulate(lin.plant(), (0.0, 3.0), lin.x0(), controller=ctrl,
+                      loop=LoopSpec(actuators=act))
     M, F = res["M_applied"], res["F_applied"]
     # F saturates at -3e7 at once; M ramps by 1e7 per sample from the trim up to 2e8
     assert np.all(F[3:] == -3e7) and np.all(res["F_saturated"][3:])
@@ -268,8 +275,8 @@ def test_delay_one_sample(op):
     _, tr, lin = op
     ctrl = _Sequence({2: [4e7, 1.4e7], 4: [3.5e7, 1.35e7]}, tr.u[2:])
     u_init = [3.3e7, 1.31e7]
-    res = cl.simulate(lin.plant(), (0.0, 1.0), lin.x0(), controller=ctrl, delay=1,
-                      u_initial=u_init)
+    res = cl.simulate(lin.plant(), (0.0, 1.0), lin.x0(), controller=ctrl,
+                      loop=LoopSpec(delay=1, u_initial=u_init))
     app = np.column_stack([res["M_applied"], res["F_applied"]])
     assert np.allclose(res.u[0, 2:], u_init)
     assert np.allclose(res.u[1:, 2:], app[:-1])
@@ -292,12 +299,12 @@ def test_partial_last_period_and_t_eval(op, gain):
     _, ctrl = gain
     te = np.linspace(0.0, 1.05, 22)
     res = cl.simulate(lin.plant(), (0.0, 1.05), lin.x0() + 0.01, controller=ctrl, t_eval=te,
-                      rtol=1e-11, atol=1e-11)
+                      options=SimOptions(rtol=1e-11, atol=1e-11))
     assert np.array_equal(res.t, te)
     assert res.signal_times("M_cmd").size == 11
     # the fine output at the samples equals a run with the default output times
-    base = cl.simulate(lin.plant(), (0.0, 1.0), lin.x0() + 0.01, controller=ctrl, rtol=1e-11,
-                       atol=1e-11)
+    base = cl.simulate(lin.plant(), (0.0, 1.0), lin.x0() + 0.01, controller=ctrl,
+                       options=SimOptions(rtol=1e-11, atol=1e-11))
     assert np.allclose(res.q[::2][:11], base.q, rtol=0, atol=1e-9)
 
 
@@ -308,7 +315,7 @@ def test_divergence_partial_result(op):
     env = cl.Envelope(s_min=20.0, s_max=30.0)  # without M, F the rod drops to 19.4 m
     with pytest.raises(DivergenceError) as info:
         cl.simulate(cl.DependentModel(), (0.0, 60.0), lin.x0(), controller=falling,
-                    u_initial=[0.0, 0.0], envelope=env)
+                    loop=LoopSpec(u_initial=[0.0, 0.0]), options=SimOptions(envelope=env))
     err = info.value
     assert 0.0 < err.t_reached < 60.0 and err.signal == "s"
     assert err.partial is not None and err.partial.t[-1] <= err.t_reached + 1e-12
@@ -320,26 +327,28 @@ def test_bad_arguments(op, gain):
     _, ctrl = gain
     x0 = lin.x0()
     with pytest.raises(ValueError, match="sampled-data loop"):
-        cl.simulate(model, (0.0, 1.0), x0, sensors=Sensors())
+        cl.simulate(model, (0.0, 1.0), x0, loop=LoopSpec(sensors=Sensors()))
     with pytest.raises(ValueError, match="delay"):
-        cl.simulate(model, (0.0, 1.0), x0, delay=1)
+        cl.simulate(model, (0.0, 1.0), x0, loop=LoopSpec(delay=1))
     with pytest.raises(ValueError, match="actuators="):
-        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, saturation={"M": 1e8})
+        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, loop=LoopSpec(saturation={"M": 1e8}))
     with pytest.raises(ValueError, match="commands replace"):
         cl.simulate(model, (0.0, 1.0), x0, {"M": 1e6}, controller=ctrl)
     with pytest.raises(ValueError, match="delay"):
-        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, delay=2)
+        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, loop=LoopSpec(delay=2))
     with pytest.raises(TypeError, match="seed"):
-        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, seed=1.5)
+        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, loop=LoopSpec(seed=1.5))
     with pytest.raises(ValueError, match="actuators"):
-        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, actuators=Actuators(("M",)))
+        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl,
+                    loop=LoopSpec(actuators=Actuators(("M",))))
     with pytest.raises(ValueError, match="sensors measure only"):
-        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, sensors=Sensors(MEASURED))
+        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl,
+                    loop=LoopSpec(sensors=Sensors(MEASURED)))
     with pytest.raises(ValueError, match="measured signal"):
         cl.simulate(model, (0.0, 1.0), x0, controller=ctrl,
-                    sensors=Sensors(STATES + ("zP",)))
+                    loop=LoopSpec(sensors=Sensors(STATES + ("zP",))))
     with pytest.raises(ValueError, match="u_initial"):
-        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, u_initial=[1.0])
+        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, loop=LoopSpec(u_initial=[1.0]))
     with pytest.raises(ValueError, match="dt > 0"):
         cl.simulate(model, (0.0, 1.0), x0, controller=control.ss([], [], [], np.zeros((2, 4)),
                                                                   inputs=list(MEASURED),

@@ -1,6 +1,9 @@
 """simulate(): dependent vs reduced model, constraint forces, drift, energy, errors."""
 
+import dataclasses
+import inspect
 import json
+import re
 
 import numpy as np
 import pytest
@@ -11,10 +14,10 @@ from crane_lti.models.dependent import DependentModel
 from crane_lti.models.geometry import Kinematics
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.report.results import seed_scenario_results
-from crane_lti.simulation import SimulationResult, simulate
+from crane_lti.simulation import LoopSpec, SimOptions, SimulationResult, simulate
 
 T_EVAL = np.arange(0.0, 301.0, 1.0)
-TIGHT = dict(rtol=1e-11, atol=1e-11)
+TIGHT = SimOptions(rtol=1e-11, atol=1e-11)
 
 
 @pytest.fixture(scope="module")
@@ -25,13 +28,13 @@ def x0():
 @pytest.fixture(scope="module")
 def dep_tight(x0):
     return simulate(DependentModel(), (0.0, 300.0), x0, seed_inputs(), t_eval=T_EVAL,
-                    input_dt=1e-3, **TIGHT)
+                    options=dataclasses.replace(TIGHT, input_dt=1e-3))
 
 
 @pytest.fixture(scope="module")
 def red_tight(x0):
     return simulate(CraneModel(), (0.0, 300.0), x0, seed_inputs(), t_eval=T_EVAL,
-                    method="DOP853", rtol=1e-10, atol=1e-10)
+                    options=SimOptions(method="DOP853", rtol=1e-10, atol=1e-10))
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +44,7 @@ def dep_default():
 
 @pytest.fixture(scope="module")
 def dep_projection():
-    return seed_scenario_simulation(stabilization="projection")
+    return seed_scenario_simulation(options=SimOptions(stabilization="projection"))
 
 
 def _rel_err(a, b):
@@ -141,7 +144,7 @@ def test_energy_conserved_without_dampers_and_inputs(x0):
     dm = DependentModel(p)
     x = seed_initial_state(p)
     x[:4] += [0.5, 0.05, 0.5, 1.0]
-    res = simulate(dm, (0.0, 300.0), x, None, t_eval=np.arange(0.0, 300.5, 0.5), **TIGHT)
+    res = simulate(dm, (0.0, 300.0), x, None, t_eval=np.arange(0.0, 300.5, 0.5), options=TIGHT)
     X = np.concatenate([res.q, res.qdot], axis=1)
     E = dm.energy(X)
     T = dm.kinetic_energy(X)
@@ -172,9 +175,10 @@ def test_closed_loop_inputs_agree_between_models(x0):
         return np.array([0.0, 0.0, -2e8 * e[2] - 3e8 * x[6], -5e6 * e[3] - 2e6 * x[7]])
 
     te = np.linspace(0.0, 30.0, 31)
-    a = simulate(DependentModel(), (0.0, 30.0), x0, controller, t_eval=te, rtol=1e-10,
-                 atol=1e-10)
-    b = simulate(CraneModel(), (0.0, 30.0), x0, controller, t_eval=te, rtol=1e-10, atol=1e-10)
+    a = simulate(DependentModel(), (0.0, 30.0), x0, controller, t_eval=te,
+                 options=SimOptions(rtol=1e-10, atol=1e-10))
+    b = simulate(CraneModel(), (0.0, 30.0), x0, controller, t_eval=te,
+                 options=SimOptions(rtol=1e-10, atol=1e-10))
     assert a.stats["method"] == "RK45"
     for name in ("y1", "th1", "th2", "s"):
         assert _rel_err(a[name], b[name]) < 1e-6
@@ -187,12 +191,12 @@ def test_closed_loop_inputs_agree_between_models(x0):
 def test_scipy_methods_and_compiled_agree(x0):
     dm = DependentModel()
     te = np.linspace(0.0, 20.0, 21)
-    base = simulate(dm, (0.0, 20.0), x0, seed_inputs(), t_eval=te, rtol=1e-10, atol=1e-10,
-                    input_dt=1e-3)
+    base = simulate(dm, (0.0, 20.0), x0, seed_inputs(), t_eval=te,
+                    options=SimOptions(rtol=1e-10, atol=1e-10, input_dt=1e-3))
     assert base.stats["method"] == "dop853"  # "auto" on an open-loop dependent model
     for method in ("RK45", "DOP853", "Radau"):
-        r = simulate(dm, (0.0, 20.0), x0, seed_inputs(), t_eval=te, method=method, rtol=1e-9,
-                     atol=1e-9)
+        r = simulate(dm, (0.0, 20.0), x0, seed_inputs(), t_eval=te,
+                     options=SimOptions(method=method, rtol=1e-9, atol=1e-9))
         assert r.stats["method"] == method
         for name in ("y1", "th1", "th2", "s"):
             assert _rel_err(r[name], base[name]) < 1e-5, (method, name)
@@ -268,7 +272,7 @@ def test_inconsistent_initial_state_rejected_or_projected(x0):
     bad[3] += 1e-3
     with pytest.raises(ValueError, match="project_initial"):
         simulate(dm, (0.0, 1.0), bad)
-    res = simulate(dm, (0.0, 1.0), bad, project_initial=True)
+    res = simulate(dm, (0.0, 1.0), bad, options=SimOptions(project_initial=True))
     assert np.max(np.abs(dm.constraints(res.q[0]))) < 1e-12
     with pytest.raises(ValueError, match=r"x0 must have shape \(8,\)"):
         simulate(dm, (0.0, 1.0), np.zeros(9))
@@ -290,23 +294,86 @@ def test_bad_arguments(x0):
     with pytest.raises(ValueError, match="unknown input name"):
         simulate(dm, (0.0, 1.0), x0, {"Fw3": 1.0})
     with pytest.raises(ValueError, match="unknown method"):
-        simulate(dm, (0.0, 1.0), x0, method="euler")
+        simulate(dm, (0.0, 1.0), x0, options=SimOptions(method="euler"))
     with pytest.raises(ValueError, match="unknown stabilization"):
-        simulate(dm, (0.0, 1.0), x0, stabilization="penalty")
+        simulate(dm, (0.0, 1.0), x0, options=SimOptions(stabilization="penalty"))
     with pytest.raises(TypeError, match="tolerance"):
         simulate(dm, (0.0, 1.0), x0, tolerance=1e-6)
     with pytest.raises(ValueError, match="rtol"):
-        simulate(dm, (0.0, 1.0), x0, rtol=0.0)
+        simulate(dm, (0.0, 1.0), x0, options=SimOptions(rtol=0.0))
     with pytest.raises(ValueError, match="t_span"):
         simulate(dm, (1.0, 0.0), x0)
     with pytest.raises(ValueError, match="t_eval"):
         simulate(dm, (0.0, 1.0), x0, t_eval=[0.0, 2.0])
     with pytest.raises(ValueError, match="closed-loop"):
-        simulate(dm, (0.0, 1.0), x0, lambda t, x: np.zeros(4), method="dopri5")
+        simulate(dm, (0.0, 1.0), x0, lambda t, x: np.zeros(4), options=SimOptions(method="dopri5"))
     with pytest.raises(ValueError, match="stabilization='projection' needs method='dopri5'"):
-        simulate(dm, (0.0, 1.0), x0, method="RK45", stabilization="projection")
+        simulate(dm, (0.0, 1.0), x0, options=SimOptions(method="RK45", stabilization="projection"))
     with pytest.raises(TypeError, match="model must be"):
         simulate("crane", (0.0, 1.0), x0)
+
+
+#: The 22 former keywords of simulate and where each lives now.
+FORMER = {**dict.fromkeys(("method", "rtol", "atol", "max_step", "first_step", "stabilization",
+                           "alpha", "beta", "project_initial", "consistency_tol",
+                           "projection_tol", "input_dt", "max_steps", "envelope",
+                           "max_wall_time_s"), "options=SimOptions"),
+          **dict.fromkeys(("saturation", "feedback", "sensors", "actuators", "delay", "seed",
+                           "u_initial"), "loop=LoopSpec")}
+
+
+@pytest.mark.parametrize("name", sorted(FORMER))
+def test_a_former_keyword_names_its_new_place(name, x0):
+    assert len(FORMER) == 22
+    text = f"simulate() got the keyword {name}: pass {FORMER[name]}({name}=...)"
+    with pytest.raises(TypeError, match=re.escape(text)):
+        simulate(DependentModel(), (0.0, 1.0), x0, **{name: None})
+
+
+def test_the_groups_hold_the_former_keywords():
+    from dataclasses import fields
+
+    grouped = {f.name: "options=SimOptions" for f in fields(SimOptions) if not f.kw_only}
+    grouped |= {f.name: "loop=LoopSpec" for f in fields(LoopSpec)}
+    assert grouped == FORMER
+    assert set(inspect.signature(simulate).parameters) == {
+        "model", "t_span", "x0", "inputs", "controller", "t_eval", "loop", "options",
+        "kwargs"}
+    with pytest.raises(TypeError, match="unexpected keyword argument 'tolerance'.*"
+                                        "the keyword rtol: pass options"):
+        simulate(DependentModel(), (0.0, 1.0), seed_initial_state(), tolerance=1, rtol=1)
+
+
+def test_options_and_loop_are_checked_frozen_values():
+    o = SimOptions(rtol=1e-9, atol=[1e-8] * 18, max_steps=np.int64(5))
+    assert o.atol == (1e-8,) * 18 and type(o.max_steps) is int
+    assert dataclasses.replace(o, method="RK45").rtol == 1e-9
+    assert SimOptions() == SimOptions() and hash(SimOptions()) == hash(SimOptions())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        o.rtol = 1.0
+    with pytest.raises(ValueError, match="rtol"):
+        dataclasses.replace(o, rtol=-1.0)
+    with pytest.raises(ValueError, match="atol must be a number > 0 or 18 of them"):
+        simulate(DependentModel(), (0.0, 1.0), seed_initial_state(),
+                 options=SimOptions(atol=[1e-8] * 8))
+    for bad, err in ((dict(atol=True), TypeError), (dict(atol=0.0), ValueError),
+                     (dict(max_steps=0), ValueError), (dict(envelope={}), TypeError),
+                     (dict(project_initial=1), TypeError), (dict(input_dt=0.0), ValueError)):
+        with pytest.raises(err, match=next(iter(bad))):
+            SimOptions(**bad)
+    loop = LoopSpec(u_initial=np.array([1.0, 2.0]), seed=np.int64(3))
+    assert loop.u_initial == (1.0, 2.0) and loop.seed == 3 and loop.sampled_only == [
+        "seed", "u_initial"]
+    for bad, err in ((dict(saturation=[1.0]), TypeError), (dict(feedback="yes"), TypeError),
+                     (dict(sensors="xP"), TypeError), (dict(actuators=("M",)), TypeError),
+                     (dict(delay=2), ValueError), (dict(seed=-1), TypeError),
+                     (dict(u_initial=[np.nan]), ValueError)):
+        with pytest.raises(err, match=next(iter(bad))):
+            LoopSpec(**bad)
+    with pytest.raises(TypeError, match="options must be a SimOptions"):
+        simulate(DependentModel(), (0.0, 1.0), seed_initial_state(), options={"rtol": 1e-6})
+    with pytest.raises(TypeError, match="loop must be a LoopSpec"):
+        simulate(DependentModel(), (0.0, 1.0), seed_initial_state(), loop=SimOptions())
 
 
 def test_dict_inputs_equal_callable(x0):
@@ -332,7 +399,8 @@ def test_dict_inputs_equal_callable(x0):
 
 def test_solver_failure_raises_with_time_reached(x0):
     with pytest.raises(SimulationError, match=r"failed at t = .*maximum number of steps") as e:
-        simulate(DependentModel(), (0.0, 300.0), x0, seed_inputs(), max_steps=50)
+        simulate(DependentModel(), (0.0, 300.0), x0, seed_inputs(),
+                 options=SimOptions(max_steps=50))
     assert 0.0 < e.value.t_reached < 300.0
 
 
@@ -347,7 +415,7 @@ def test_every_output_time_reached(x0):
     res = simulate(DependentModel(), (0.0, 0.1 + 0.2), x0, seed_inputs(), t_eval=te)
     assert np.array_equal(res.t, te)
     res = simulate(DependentModel(), (0.0, 0.3), x0, seed_inputs(), t_eval=np.linspace(0, 0.3, 7),
-                   stabilization="projection")
+                   options=SimOptions(stabilization="projection"))
     assert res.t.size == 7 and res.max_abs_h < 1e-12
 
 
@@ -363,8 +431,8 @@ def test_default_method_error_as_documented():
     doc = (Path(__file__).parents[1] / "docs" / "simulation.md").read_text()
     dm = DependentModel()
     x0, u, te = seed_initial_state(), seed_inputs(), np.arange(0.0, 301.0)
-    tight = simulate(dm, (0.0, 300.0), x0, u, t_eval=te, method="dop853", rtol=1e-11,
-                     atol=1e-11)
+    tight = simulate(dm, (0.0, 300.0), x0, u, t_eval=te,
+                     options=SimOptions(method="dop853", rtol=1e-11, atol=1e-11))
     ref = tight.reduced[:, :4]
     scale = np.ptp(ref, axis=0)
     rows = {"DP5, 1e-8": ("dopri5", 1e-8), "**DOP853, 1e-8": ("auto", None),
@@ -373,7 +441,7 @@ def test_default_method_error_as_documented():
     errors = {}
     for label, (method, tol) in rows.items():
         kw = {} if tol is None else dict(rtol=tol, atol=tol)
-        r = simulate(dm, (0.0, 300.0), x0, u, t_eval=te, method=method, **kw)
+        r = simulate(dm, (0.0, 300.0), x0, u, t_eval=te, options=SimOptions(method=method, **kw))
         err = float(np.max(np.abs(r.reduced[:, :4] - ref) / scale))
         errors[label] = err
         m = re.search(re.escape(label) + r"[^|]*\| " + num + r"(?: to " + num + r")? \| "

@@ -19,6 +19,8 @@ from crane_lti.models.dependent import (
 from crane_lti.simulation import (
     DOP853,
     InputGrid,
+    LoopSpec,
+    SimOptions,
     SolverStats,
     Status,
     dependent_args,
@@ -50,7 +52,7 @@ def test_result_is_frozen_compares_by_identity_and_unpacks(short):
     # t = 2: two steps), 2 for the initial state and the initial step selection
     assert st.nfev == 2 + 12 * (st.nsteps + st.n_rejected) + 3 * 2
     dp5 = simulate(DM, (0.0, 2.0), seed_initial_state(), seed_inputs(), t_eval=[0.0, 1.0, 2.0],
-                   method="dopri5").stats
+                   options=SimOptions(method="dopri5")).stats
     assert dp5.nfev == 2 + 6 * (dp5.nsteps + dp5.n_rejected)  # 6 new stages per attempt
     with pytest.raises(ValueError, match="unknown solver statistic"):
         st["bogus"]
@@ -61,7 +63,8 @@ def test_max_steps_on_every_path_with_partial_result():
     for model, method in ((DM, "dopri5"), (DM, "dop853"), (DM, "RK45"), (cl.CraneModel(), "RK45"),
                           (cl.CraneModel(), "Radau")):
         with pytest.raises(SimulationError, match="maximum number of steps") as e:
-            simulate(model, (0.0, 300.0), x0, seed_inputs(), method=method, max_steps=20)
+            simulate(model, (0.0, 300.0), x0, seed_inputs(),
+                     options=SimOptions(method=method, max_steps=20))
         err = e.value
         assert 0.0 < err.t_reached < 300.0 and np.isfinite(err.t_reached)
         part = err.partial
@@ -71,7 +74,7 @@ def test_max_steps_on_every_path_with_partial_result():
 
 def test_t_eval_bounds_memory_on_scipy_path():
     r = simulate(cl.CraneModel(), (0.0, 30.0), seed_initial_state(), seed_inputs(),
-                 t_eval=[0.0, 15.0, 30.0], method="DOP853")
+                 t_eval=[0.0, 15.0, 30.0], options=SimOptions(method="DOP853"))
     assert r.t.tolist() == [0.0, 15.0, 30.0] and r.stats.nsteps > 3
     assert r.stats.n_rejected is not None
 
@@ -81,8 +84,10 @@ def test_dop853_compiled_equals_scipy_dop853_on_the_dependent_model():
     x0 = seed_initial_state()
     u = [5e7, 5e7, 8e7, 1e7]
     te = np.linspace(0.0, 20.0, 21)
-    a = simulate(DM, (0.0, 20.0), x0, u, method="dop853", t_eval=te, rtol=1e-9, atol=1e-9)
-    b = simulate(DM, (0.0, 20.0), x0, u, method="DOP853", t_eval=te, rtol=1e-9, atol=1e-9)
+    a = simulate(DM, (0.0, 20.0), x0, u, t_eval=te,
+                 options=SimOptions(method="dop853", rtol=1e-9, atol=1e-9))
+    b = simulate(DM, (0.0, 20.0), x0, u, t_eval=te,
+                 options=SimOptions(method="DOP853", rtol=1e-9, atol=1e-9))
     assert a.stats.nsteps == b.stats.nsteps and a.stats.n_rejected == b.stats.n_rejected
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-9)
 
@@ -165,8 +170,9 @@ def test_lqg_runs_on_the_dependent_model_through_the_core(lqg_setup):
     model, lin, c, x1 = lqg_setup
     t = np.linspace(0.0, 20.0, 41)
     red = simulate(model, (0.0, 20.0), x1, {"Fw1": 5e4}, controller=c, t_eval=t,
-                   atol=1e-10)
-    dep = simulate(DM, (0.0, 20.0), x1, {"Fw1": 5e4}, controller=c, t_eval=t, atol=1e-10)
+                   options=SimOptions(atol=1e-10))
+    dep = simulate(DM, (0.0, 20.0), x1, {"Fw1": 5e4}, controller=c, t_eval=t,
+                   options=SimOptions(atol=1e-10))
     swing = np.abs(red.reduced[:, :4] - lin.x0()[:4]).max(axis=0)
     assert np.all(np.abs(dep.reduced[:, :4] - red.reduced[:, :4]).max(axis=0) <= 1e-5 * swing)
     for r in (red, dep):
@@ -185,11 +191,11 @@ def test_lqg_runs_on_the_dependent_model_through_the_core(lqg_setup):
 def test_controller_argument_checks(lqg_setup):
     model, lin, c, x1 = lqg_setup
     with pytest.raises(ValueError, match="saturation applies to a controller"):
-        simulate(model, (0.0, 1.0), x1, saturation={"M": 1.0})
+        simulate(model, (0.0, 1.0), x1, loop=LoopSpec(saturation={"M": 1.0}))
     with pytest.raises(ValueError, match="closed-loop u"):
         simulate(model, (0.0, 1.0), x1, lambda t, x: np.zeros(4), controller=c)
     with pytest.raises(ValueError, match="closed-loop inputs"):
-        simulate(DM, (0.0, 1.0), x1, controller=c.regulator, method="dop853")
+        simulate(DM, (0.0, 1.0), x1, controller=c.regulator, options=SimOptions(method="dop853"))
     with pytest.raises(TypeError, match="controller must be"):
         simulate(model, (0.0, 1.0), x1, controller="lqr")
 
@@ -206,15 +212,16 @@ def test_envelope_stops_a_run_with_time_signal_value_and_partial_result(model, m
     env = cl.Envelope(s_min=x0[3] - 0.05, s_max=x0[3] + 0.05)
     te = np.arange(0.0, 300.5, 0.5)
     with pytest.raises(DivergenceError, match=r"s = .* left the envelope") as e:
-        simulate(model, (0.0, 300.0), x0, seed_inputs(), method=method, envelope=env,
-                 t_eval=te)
+        simulate(model, (0.0, 300.0), x0, seed_inputs(), t_eval=te,
+                 options=SimOptions(method=method, envelope=env))
     err = e.value
     assert err.signal == "s" and abs(err.value - x0[3]) > 0.05
     part = err.partial
     assert 0.0 < err.t_reached < 300.0 and part.t[-1] <= err.t_reached
     # inside the envelope up to the last output stored
     assert np.all(np.abs(part["s"][:-1] - x0[3]) <= 0.05 + 1e-12)
-    full = simulate(model, (0.0, 300.0), x0, seed_inputs(), method=method, t_eval=te)
+    full = simulate(model, (0.0, 300.0), x0, seed_inputs(), t_eval=te,
+                    options=SimOptions(method=method))
     k = part.t.size
     np.testing.assert_allclose(part["s"], full["s"][:k], rtol=0, atol=1e-6)
 
@@ -224,11 +231,12 @@ def test_guards_keep_the_result_and_check_arguments():
     te = np.linspace(0.0, 20.0, 21)
     free = simulate(DM, (0.0, 20.0), x0, seed_inputs(), t_eval=te)
     wide = simulate(DM, (0.0, 20.0), x0, seed_inputs(), t_eval=te,
-                    envelope=cl.Envelope(th1_max=1.0), max_wall_time_s=1e6)
+                    options=SimOptions(envelope=cl.Envelope(th1_max=1.0), max_wall_time_s=1e6))
     np.testing.assert_allclose(wide.q, free.q, rtol=1e-6, atol=1e-9)  # chunked: other steps
     with pytest.raises(SimulationError, match="wall-time limit"):
-        simulate(cl.CraneModel(), (0.0, 300.0), x0, seed_inputs(), max_wall_time_s=1e-3)
+        simulate(cl.CraneModel(), (0.0, 300.0), x0, seed_inputs(),
+                 options=SimOptions(max_wall_time_s=1e-3))
     with pytest.raises(TypeError, match="envelope must be an Envelope"):
-        simulate(DM, (0.0, 1.0), x0, envelope={"th1_max": 0.1})
+        simulate(DM, (0.0, 1.0), x0, options=SimOptions(envelope={"th1_max": 0.1}))
     with pytest.raises(ValueError, match="max_wall_time_s"):
-        simulate(DM, (0.0, 1.0), x0, max_wall_time_s=0.0)
+        simulate(DM, (0.0, 1.0), x0, options=SimOptions(max_wall_time_s=0.0))

@@ -5,6 +5,7 @@ import pytest
 
 import crane_lti as cl
 from crane_lti.cases.scenarios import seed_inputs
+from crane_lti.simulation import SimOptions
 
 
 @pytest.fixture(scope="module")
@@ -22,21 +23,22 @@ def step(t):
 def test_step_input_runs_with_exact_inputs_under_auto(x0):
     dm = cl.DependentModel()
     t = np.array([0.25, 0.2502, 1.0])
-    res = cl.simulate(dm, (0.0, 1.0), x0, step, t_eval=t, rtol=1e-10, atol=1e-10)
+    res = cl.simulate(dm, (0.0, 1.0), x0, step, t_eval=t,
+                      options=SimOptions(rtol=1e-10, atol=1e-10))
     assert res.stats["method"] == "RK45" and "not resolved" in res.stats["input_check"]
     # the applied input is the step itself, not a 2 ms ramp
     assert res.u[1, 3] == 1e7 and res.u[0, 3] == 0.0
-    ref = cl.simulate(dm, (0.0, 1.0), x0, step, t_eval=t, rtol=1e-10, atol=1e-10,
-                      method="DOP853", max_step=1e-3)
+    ref = cl.simulate(dm, (0.0, 1.0), x0, step, t_eval=t,
+                      options=SimOptions(rtol=1e-10, atol=1e-10, method="DOP853", max_step=1e-3))
     np.testing.assert_allclose(res.reduced[-1], ref.reduced[-1], rtol=1e-6, atol=1e-9)
 
 
 def test_step_input_refused_by_explicit_dopri5_and_projection(x0):
     dm = cl.DependentModel()
     with pytest.raises(ValueError, match="not resolved by linear interpolation"):
-        cl.simulate(dm, (0.0, 1.0), x0, step, method="dopri5")
+        cl.simulate(dm, (0.0, 1.0), x0, step, options=SimOptions(method="dopri5"))
     with pytest.raises(ValueError, match="not resolved by linear interpolation"):
-        cl.simulate(dm, (0.0, 1.0), x0, step, stabilization="projection")
+        cl.simulate(dm, (0.0, 1.0), x0, step, options=SimOptions(stabilization="projection"))
 
 
 def test_smooth_inputs_pass_the_check_off_grid(x0):
@@ -53,9 +55,9 @@ def test_smooth_inputs_pass_the_check_off_grid(x0):
 def test_tolerances_and_non_finite_right_hand_side(x0):
     dm = cl.DependentModel()
     with pytest.raises(ValueError, match="atol must be a number > 0"):
-        cl.simulate(dm, (0.0, 1.0), x0, None, atol=0.0)
+        cl.simulate(dm, (0.0, 1.0), x0, None, options=SimOptions(atol=0.0))
     with pytest.raises(ValueError, match="rtol must be >= "):
-        cl.simulate(dm, (0.0, 1.0), x0, None, rtol=1e-30)
+        cl.simulate(dm, (0.0, 1.0), x0, None, options=SimOptions(rtol=1e-30))
     with pytest.raises(cl.SimulationError, match="simulation failed"):
         cl.simulate(dm, (0.0, 1.0), x0, lambda t: np.full(4, 1e308) * np.ones_like(t)[..., None])
 

@@ -84,10 +84,10 @@ def _kwargs_callables():
 
 def test_every_kwargs_function_is_tested():
     found = dict(_kwargs_callables())
-    assert "simulate" not in found  # no **kwargs on the front end
+    assert "simulate" in found  # **kwargs only to name the new place of a former keyword
     missing = sorted(set(found) - set(CALLS))
     assert not missing, f"functions taking **kwargs without an unknown-keyword test: {missing}"
-    assert len(found) >= 8
+    assert len(found) >= 7
 
 
 @pytest.mark.parametrize("name", list(CALLS))

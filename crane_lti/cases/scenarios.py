@@ -11,7 +11,7 @@ equilibrium it starts from is written once, :data:`PROBLEM2_EQUILIBRIUM`.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -20,7 +20,8 @@ from crane_lti.checks import check_names
 from crane_lti.models.dependent import DependentModel
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.simulation.front import simulate
-from crane_lti.simulation.options import STABILIZATIONS
+from crane_lti.simulation.options import STABILIZATIONS, SimOptions
+from crane_lti.simulation.result import SimulationResult
 
 __all__ = ["ramp", "seed_inputs", "MeasuredMotion", "measured_motion_2_3",
            "PROBLEM2_EQUILIBRIUM", "seed_initial_state", "seed_scenario_simulation",
@@ -191,7 +192,8 @@ def seed_initial_state(params=None) -> np.ndarray:
     return np.concatenate([q, np.zeros(4)])
 
 
-def seed_scenario_simulation(params=None, **options):
+def seed_scenario_simulation(params=None, *, t_eval=None,
+                             options: SimOptions | None = None) -> SimulationResult:
     """Simulate the seed scenario (300 s, output every 1 s) on the dependent model.
 
     300 s from rest at :func:`seed_initial_state`, inputs :func:`seed_inputs`,
@@ -202,18 +204,19 @@ def seed_scenario_simulation(params=None, **options):
     ----------
     params : CraneParams, optional
         Parameters (defaults if omitted).
-    **options
-        Passed to :func:`crane_lti.simulation.simulate` (e.g. ``stabilization``,
-        ``rtol``, ``method``); an unknown keyword raises TypeError.
+    t_eval : array_like, optional
+        Output times (default every 1 s, 0 to 300 s).
+    options : SimOptions, optional
+        The numerics (e.g. ``SimOptions(stabilization="projection", rtol=1e-10)``).
 
     Returns
     -------
     SimulationResult
     """
 
-    options.setdefault("t_eval", np.arange(0.0, 301.0, 1.0))
+    t_eval = np.arange(0.0, 301.0, 1.0) if t_eval is None else t_eval
     return simulate(DependentModel(params), (0.0, 300.0), seed_initial_state(params),
-                    seed_inputs(), **options)
+                    seed_inputs(), t_eval=t_eval, options=options)
 
 
 def compare_stabilizations(
@@ -222,7 +225,9 @@ def compare_stabilizations(
     x0,
     inputs=None,
     stabilizations: Sequence[str] = ("baumgarte", "projection", "none"),
-    **options,
+    *,
+    t_eval=None,
+    options: SimOptions | None = None,
 ) -> dict[str, dict]:
     """Run the same simulation with several stabilizations and tabulate the drift.
 
@@ -238,9 +243,11 @@ def compare_stabilizations(
         Inputs (see :func:`crane_lti.simulation.simulate`).
     stabilizations : sequence of str, optional
         Values of ``stabilization`` to compare (from ``STABILIZATIONS``).
-    **options
-        Further keyword arguments of :func:`crane_lti.simulation.simulate` (``rtol``,
-        ``t_eval``, ...); an unknown keyword raises TypeError.
+    t_eval : array_like, optional
+        Output times (see :func:`crane_lti.simulation.simulate`).
+    options : SimOptions, optional
+        The other numerics (``rtol``, ``method``, ...); its ``stabilization`` is
+        replaced by each of ``stabilizations``.
 
     Returns
     -------
@@ -252,9 +259,11 @@ def compare_stabilizations(
     if not isinstance(model, DependentModel):
         raise TypeError(f"model must be a DependentModel, got {type(model).__name__}")
     check_names(list(stabilizations), STABILIZATIONS, "stabilization")
+    options = SimOptions() if options is None else options
     out = {}
     for stab in stabilizations:
-        r = simulate(model, t_span, x0, inputs, stabilization=stab, **options)
+        r = simulate(model, t_span, x0, inputs, t_eval=t_eval,
+                     options=replace(options, stabilization=stab))
         out[stab] = {
             "max_abs_h": r.max_abs_h,
             "max_abs_hdot": float(np.max(np.abs(r.hdot))),

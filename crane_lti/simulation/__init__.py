@@ -5,9 +5,12 @@ Layout (one job per module):
 ==================  =================================================================
 module              job
 ==================  =================================================================
-``front``           :func:`simulate`: check everything into one :class:`SimOptions`,
-                    then dispatch (numerics: orchestration)
-``options``         :class:`SimOptions`, :func:`check_options`, ``METHODS``
+``front``           :func:`simulate`: bind the :class:`SimOptions` to the run, then
+                    dispatch (orchestration)
+``options``         :class:`SimOptions` (the numerics, checked when made),
+                    :class:`Envelope`, ``METHODS``
+``loop_spec``       :class:`LoopSpec` (closed-loop hardware and timing: saturation,
+                    feedback, sensors, actuators, delay, seed, u_initial)
 ``inputs``          :class:`Inputs` (normal form of ``inputs``), :class:`InputGrid`
                     (uniform sampling, compiled interpolation, midpoint check)
 ``integrator``      the compiled Runge-Kutta integrator, generic over a compiled
@@ -54,10 +57,11 @@ continuing the step size, appending outputs at requested times" is one call::
     y_k1, h_prev = r.y_end, r.h_next       # r.t, r.y: the outputs; r.status: a Status
 
 (``post=dependent_project`` adds the projection.) :mod:`.sampled` is that loop:
-``simulate(model, t_span, x0, waves, controller=discrete_controller, sensors=...,
-actuators=..., delay=..., seed=...)``; its :class:`SimulationResult` has the signal
-groups ``commands``, ``applied``, ``saturated``, ``measured`` and
-``controller_states`` at the sampling instants (:class:`SignalGroup`).
+``simulate(model, t_span, x0, waves, controller=discrete_controller,
+loop=LoopSpec(sensors=..., actuators=..., delay=..., seed=...))``; its
+:class:`SimulationResult` has the signal groups ``commands``, ``applied``,
+``saturated``, ``measured`` and ``controller_states`` at the sampling instants
+(:class:`SignalGroup`).
 """
 
 from __future__ import annotations
@@ -68,6 +72,7 @@ from crane_lti.simulation import (
     front,
     inputs,
     integrator,
+    loop_spec,
     options,
     result,
     rhs,
@@ -78,6 +83,7 @@ from crane_lti.simulation.continuous import *  # noqa: F403
 from crane_lti.simulation.front import *  # noqa: F403
 from crane_lti.simulation.inputs import *  # noqa: F403
 from crane_lti.simulation.integrator import *  # noqa: F403
+from crane_lti.simulation.loop_spec import *  # noqa: F403
 from crane_lti.simulation.options import *  # noqa: F403
 from crane_lti.simulation.result import *  # noqa: F403
 from crane_lti.simulation.rhs import *  # noqa: F403
@@ -86,6 +92,7 @@ from crane_lti.simulation.sensors import *  # noqa: F403
 __all__ = [
     *front.__all__,
     *options.__all__,
+    *loop_spec.__all__,
     *inputs.__all__,
     *integrator.__all__,
     *result.__all__,

@@ -1,8 +1,9 @@
 """Closed-loop simulation of a continuous controller on the nonlinear model (legacy view).
 
 The closed loop runs through the one simulation core:
-``crane_lti.simulation.simulate(model, t_span, x0, inputs, controller=...)`` (same
-argument order and defaults as an open-loop run; the result is a
+``crane_lti.simulation.simulate(model, t_span, x0, inputs, controller=...,
+loop=LoopSpec(saturation=...), options=SimOptions(...))`` (same argument order and
+defaults as an open-loop run; the result is a
 :class:`~crane_lti.simulation.SimulationResult` with the signal groups ``commands``,
 ``measured`` and ``controller_states``). :func:`simulate_closed_loop` keeps the
 former signature ``(model, controller, x0, t_span, disturbance, ...)`` and tolerances
@@ -22,6 +23,8 @@ from crane_lti.checks import check_names
 from crane_lti.models.dependent import DependentModel
 from crane_lti.models.geometry import COORDS
 from crane_lti.simulation.front import simulate
+from crane_lti.simulation.loop_spec import LoopSpec
+from crane_lti.simulation.options import SimOptions
 from crane_lti.simulation.result import SimulationResult
 
 __all__ = ["ClosedLoopResult", "simulate_closed_loop"]
@@ -108,7 +111,9 @@ def simulate_closed_loop(
 ) -> ClosedLoopResult:
     """Simulate the nonlinear model under the state feedback ``u0 - K (x - x0)``.
 
-    A view of ``simulate(model, t_span, x0, disturbance, controller=controller, ...)``.
+    A view of ``simulate(model, t_span, x0, disturbance, controller=controller,
+    t_eval=t_eval, loop=LoopSpec(saturation=saturation), options=SimOptions(method=method,
+    rtol=rtol, atol=atol, max_step=max_step))``.
 
     Parameters
     ----------
@@ -155,9 +160,9 @@ def simulate_closed_loop(
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (len(states),) or not np.all(np.isfinite(x0)):
         raise ValueError(f"x0 must be {len(states)} finite states, got shape {x0.shape}")
-    res = simulate(model, t_span, x0, disturbance, controller=controller,
-                   saturation=saturation, t_eval=t_eval, method=method, rtol=rtol,
-                   atol=atol, max_step=max_step)
+    res = simulate(model, t_span, x0, disturbance, controller=controller, t_eval=t_eval,
+                   loop=LoopSpec(saturation=saturation),
+                   options=SimOptions(method=method, rtol=rtol, atol=atol, max_step=max_step))
     X = res.reduced if dependent else np.concatenate([res.q, res.qdot], axis=1)
     xh = res.signals.get("controller_states")
     return ClosedLoopResult(t=res.t, x=X, u=res.u, states=states, inputs=tuple(model.inputs),

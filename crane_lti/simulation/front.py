@@ -1,9 +1,13 @@
-"""The front end: :func:`simulate` checks into one options object, then dispatches."""
+"""The front end: :func:`simulate` binds its options to the run, then dispatches.
+
+The numerics come as one :class:`~crane_lti.simulation.options.SimOptions`, the
+closed-loop hardware and timing as one :class:`~crane_lti.simulation.loop_spec.LoopSpec`
+(both checked when made); a former keyword raises TypeError naming its new place.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 
@@ -22,13 +26,12 @@ from crane_lti.simulation.feedback import controller_loop
 from crane_lti.simulation.initial import initial_dependent
 from crane_lti.simulation.inputs import INPUT_TOL, InputGrid, Inputs
 from crane_lti.simulation.integrator import DOPRI5, Status, integrate
+from crane_lti.simulation.loop_spec import LoopSpec
 from crane_lti.simulation.options import (
     COMPILED_METHODS,
     DEFAULT_ENVELOPE,
     SCIPY_METHODS,
-    Envelope,
     SimOptions,
-    check_options,
 )
 from crane_lti.simulation.result import SimulationResult, SolverStats
 from crane_lti.simulation.rhs import (
@@ -78,6 +81,13 @@ def _finish(run: Run, result: SimulationResult | None, opts: SimOptions) -> Simu
     return result
 
 
+#: Where each former keyword of :func:`simulate` lives now.
+_MOVED: dict[str, str] = {
+    **{f.name: "options=SimOptions" for f in fields(SimOptions) if not f.kw_only},
+    **{f.name: "loop=LoopSpec" for f in fields(LoopSpec)},
+}
+
+
 def simulate(
     model: DependentModel | CraneModel | LinearPlant,
     t_span: tuple[float, float],
@@ -85,31 +95,27 @@ def simulate(
     inputs=None,
     *,
     controller=None,
-    saturation: Mapping | None = None,
-    method: str = "auto",
-    rtol: float = 1e-8,
-    atol: float | Sequence[float] = 1e-8,
-    max_step: float = np.inf,
-    first_step: float | None = None,
     t_eval=None,
-    stabilization: str | None = None,
-    alpha: float = 10.0,
-    beta: float = 1.0,
-    project_initial: bool = False,
-    consistency_tol: float = 1e-8,
-    projection_tol: float = 1e-12,
-    input_dt: float = 2e-3,
-    feedback: bool | None = None,
-    max_steps: int = 10_000_000,
-    envelope: Envelope | None = DEFAULT_ENVELOPE,
-    max_wall_time_s: float = np.inf,
-    sensors=None,
-    actuators=None,
-    delay: int = 0,
-    seed=None,
-    u_initial=None,
+    loop: LoopSpec | None = None,
+    options: SimOptions | None = None,
+    **kwargs,
 ) -> SimulationResult:
     """Simulate the dependent or the reduced model, open or closed loop.
+
+    The numerics are one :class:`~crane_lti.simulation.options.SimOptions`
+    (``options=``), the closed-loop hardware and timing one
+    :class:`~crane_lti.simulation.loop_spec.LoopSpec` (``loop=``), as scipy's
+    ``solve_ivp`` options and do-mpc's simulator settings are grouped:
+
+    =====================  ===================================================================
+    argument               fields
+    =====================  ===================================================================
+    ``options=SimOptions`` ``method, rtol, atol, max_step, first_step, stabilization, alpha,
+                           beta, project_initial, consistency_tol, projection_tol, input_dt,
+                           max_steps, envelope, max_wall_time_s``
+    ``loop=LoopSpec``      ``saturation, feedback, sensors, actuators, delay, seed,
+                           u_initial``
+    =====================  ===================================================================
 
     Parameters
     ----------
@@ -121,89 +127,38 @@ def simulate(
         Initial state. For a :class:`CraneModel`: its state (q, qd), shape (2n,). For a
         :class:`DependentModel`: either reduced ``(y1, th1, th2, s, rates)`` (shape
         (8,), mapped to a consistent dependent state) or dependent ``(q, qdot)``
-        (shape (18,)), which must satisfy the constraints (see ``consistency_tol``)
-        unless ``project_initial`` is True.
+        (shape (18,)), which must satisfy the constraints (``consistency_tol``) unless
+        ``SimOptions(project_initial=True)``.
     inputs : None, callable, dict, array_like or WaveForces, optional
         ``(Fw1, Fw2, M, F)``: zero (None), constants (shape (4,)), a callable ``u(t)``
         (open loop; vectorized over t if possible), a callable ``u(t, x)`` (closed loop;
         ``x`` is the reduced state ``(y1, th1, th2, s, rates)``, or the
-        :class:`CraneModel`'s own state), a dict ``{name: number or u_name(t)}``
-        with the missing inputs zero, or a :class:`~crane_lti.models.waves.WaveForces`
-        (``Fw1, Fw2`` from its ``forces(t)``). With a continuous ``controller``: the
-        open-loop inputs added to its commands (e.g. wave forces); with a sampled one:
-        the disturbance inputs, zero on the commanded inputs (the commands replace them).
+        :class:`CraneModel`'s own state; ``LoopSpec(feedback=...)`` forces the reading),
+        a dict ``{name: number or u_name(t)}`` with the missing inputs zero, or a
+        :class:`~crane_lti.models.waves.WaveForces` (``Fw1, Fw2`` from its
+        ``forces(t)``). With a continuous ``controller``: the open-loop inputs added to
+        its commands (e.g. wave forces); with a sampled one: the disturbance inputs,
+        zero on the commanded inputs (the commands replace them).
     controller : StateFeedback, LQGController, DiscreteController or StateSpace, optional
         A continuous controller in the loop (see :mod:`crane_lti.simulation.feedback`;
-        signal groups ``commands``, and for LQG ``measured``, ``controller_states``), or
-        a discrete one (a :class:`~crane_lti.controllers.protocol.DiscreteController`,
-        or a discrete named :class:`control.StateSpace`): the sampled-data loop of
-        :mod:`crane_lti.simulation.sampled` (zero-order hold at ``controller.Ts``; signal
-        groups ``commands``, ``applied``, ``saturated``, ``measured``,
-        ``controller_states``; default ``t_eval`` the sample times).
-    saturation : mapping, optional
-        With a continuous controller: ``{input: max |u|}`` or ``{input: (lo, hi)}``
-        limits on the absolute feedback of actuated inputs (before the open-loop inputs
-        are added). A sampled controller takes ``actuators`` instead.
-    method : str, optional
-        One of :data:`~crane_lti.simulation.options.METHODS`: ``"dopri5"`` /
-        ``"dop853"`` compiled (dependent model, open loop, gridded inputs), a scipy
-        method with the exact inputs, or ``"auto"`` (``"dop853"`` for an open-loop
-        dependent model whose inputs resolve on the input grid: at the same tolerance
-        it errs 2.7 times less than ``"dopri5"`` on the seed scenario and is faster,
-        docs/simulation.md; else ``"RK45"``; a sampled-data loop: ``"dopri5"``). See
-        :mod:`crane_lti.simulation`.
-    rtol : float, optional
-        Relative tolerance (>= 100 eps).
-    atol : float or array_like, optional
-        Absolute tolerance (> 0), scalar or one per state.
-    max_step : float, optional
-        Largest step [s] (> 0, inf allowed).
-    first_step : float, optional
-        First step [s]; chosen automatically if omitted.
+        signal groups ``commands``, and for LQG ``measured``, ``controller_states``;
+        ``LoopSpec(saturation=...)`` limits its commands), or a discrete one (a
+        :class:`~crane_lti.controllers.protocol.DiscreteController`, or a discrete
+        named :class:`control.StateSpace`): the sampled-data loop of
+        :mod:`crane_lti.simulation.sampled` (zero-order hold at ``controller.Ts``;
+        ``LoopSpec(sensors, actuators, delay, seed, u_initial)``; signal groups
+        ``commands``, ``applied``, ``saturated``, ``measured``, ``controller_states``;
+        default ``t_eval`` the sample times).
     t_eval : array_like, optional
         Output times inside ``t_span``, increasing; default: every accepted step.
-    stabilization : str, optional
-        Dependent model only: ``"baumgarte"`` (default), ``"projection"`` (no Baumgarte
-        terms; positions and velocities projected onto the constraint manifold after
-        every step and at every output time), ``"both"`` or ``"none"``.
-    alpha, beta : float, optional
-        Baumgarte parameters of (1.101) (defaults 10 and 1; >= 0).
-    project_initial : bool, optional
-        Project an inconsistent dependent x0 onto the constraints instead of raising.
-    consistency_tol : float, optional
-        Largest ``|h|`` and ``|W^T qdot|`` accepted in a dependent x0.
-    projection_tol : float, optional
-        Position tolerance ``max |h|`` of the projection.
-    input_dt : float, optional
-        Sampling interval of open-loop inputs for the compiled methods [s] (linear
-        interpolation in between, checked at the midpoints against ``INPUT_TOL``).
-    feedback : bool, optional
-        Force the callable ``inputs`` to be treated as ``u(t, x)`` (True) or ``u(t)``
-        (False); default: from its number of required arguments.
-    max_steps : int, optional
-        Step limit (accepted plus rejected where the solver tells; accepted for the
-        implicit scipy methods).
-    envelope : Envelope or None, optional
-        Divergence envelope (capsize angle ``|th1|``, range of ``s``, rate bounds,
-        finite values), checked on the initial state and after every accepted step on
-        every path; default :data:`~crane_lti.simulation.options.DEFAULT_ENVELOPE`
-        (limits no legitimate run comes near, see :class:`Envelope`); None: no check.
-    max_wall_time_s : float, optional
-        Wall-time limit of the integration [s] (default: none).
-    sensors : Sensors, optional
-        Sampled controller only: the sensors (:class:`crane_lti.validation.Sensors`;
-        default noise-free sensors of ``controller.measured``).
-    actuators : Actuators, optional
-        Sampled controller only: saturation, rate limits and lags
-        (:class:`crane_lti.validation.Actuators`; default ``Actuators(controller.commands)``,
-        ``|M| <= 2e8 N m``, ``|F| <= 3e7 N`` on the total command).
-    delay : int, optional
-        Sampled controller only: computation delay in samples, 0 (default) or 1.
-    seed : None, int, numpy.random.SeedSequence or numpy.random.Generator, optional
-        Sampled controller only: the source of the sensor noise (reproducible by seed).
-    u_initial : array_like, optional
-        Sampled controller only: total command applied before sample 0 (order of
-        ``controller.commands``); default the controller's ``u_op``, else the trim.
+    loop : LoopSpec, optional
+        Closed-loop hardware and timing (default ``LoopSpec()``: none).
+    options : SimOptions, optional
+        The numerics (default ``SimOptions()``: ``method="auto"``, ``rtol = atol =
+        1e-8``, the default envelope; see :class:`SimOptions`).
+    **kwargs
+        Not accepted: a former keyword (e.g. ``rtol=``, ``sensors=``) raises TypeError
+        naming its place.
 
     Returns
     -------
@@ -228,63 +183,35 @@ def simulate(
     >>> res = simulate(dm, (0.0, 10.0), x0, seed_inputs(), t_eval=np.arange(0.0, 10.5, 1.0))
     >>> res.q.shape, res.lam.shape
     ((11, 9), (11, 5))
+    >>> tight = simulate(dm, (0.0, 1.0), x0, seed_inputs(), options=SimOptions(rtol=1e-10))
+    >>> tight.stats.rtol
+    1e-10
     """
+    if kwargs:
+        raise _moved_keywords(kwargs)
+    options = _given(options, SimOptions, "options")
+    loop = _given(loop, LoopSpec, "loop")
     dependent = isinstance(model, DependentModel)
     if not (dependent or isinstance(model, CraneModel | LinearPlant)):
         raise TypeError(
             "model must be a DependentModel, a CraneModel or a LinearPlant, got "
             f"{type(model).__name__}"
         )
-    sampled = controller is not None and is_sampled(controller)
-    if not sampled:
-        given = [k for k, v in (("sensors", sensors), ("actuators", actuators),
-                                ("seed", seed), ("u_initial", u_initial)) if v is not None]
-        if delay != 0:
-            given.append("delay")
-        if given:
-            raise ValueError(f"{', '.join(given)} apply to a sampled-data loop: pass a "
-                             "discrete controller (a DiscreteController or a discrete "
-                             f"StateSpace); got controller={type(controller).__name__}")
-    else:
-        if saturation is not None:
-            raise ValueError("saturation applies to a continuous controller; a sampled "
-                             "controller's commands are limited by actuators=Actuators(...)")
-        if feedback:
-            raise ValueError("with a sampled controller, inputs are open-loop disturbances "
-                             "u(t); feedback=True is not accepted")
-        opts = check_options(18 if dependent else 2 * model.n, t_span, method=method,
-                             rtol=rtol, atol=atol, max_step=max_step, first_step=first_step,
-                             t_eval=t_eval, stabilization=stabilization, alpha=alpha,
-                             beta=beta, project_initial=project_initial,
-                             consistency_tol=consistency_tol, projection_tol=projection_tol,
-                             input_dt=input_dt, feedback=False, max_steps=max_steps,
-                             envelope=envelope, max_wall_time_s=max_wall_time_s)
-        return simulate_sampled(model, x0, inputs, controller, sensors=sensors,
-                                actuators=actuators, delay=delay, seed=seed,
-                                u_initial=u_initial, opts=opts)
-    if isinstance(inputs, WaveForces):
-        inputs = wave_inputs(inputs).fn
-    inp = Inputs(inputs, feedback, "input" if controller is None else "disturbance input")
-    loop = None
-    if controller is not None:
-        if inp.feedback:
-            raise ValueError("with a controller, inputs are open-loop inputs u(t) added to "
-                             "its commands; got a closed-loop u(t, x)")
-        loop = controller_loop(controller, model, saturation, inp.value, dependent)
-    elif saturation is not None:
-        raise ValueError("saturation applies to a controller's commands; pass controller=")
     n_plant = 18 if dependent else 2 * model.n
-    n_extra = 0 if loop is None else loop.n_extra
-    opts = check_options(n_plant + n_extra, t_span, method=method, rtol=rtol, atol=atol,
-                         max_step=max_step, first_step=first_step, t_eval=t_eval,
-                         stabilization=stabilization, alpha=alpha, beta=beta,
-                         project_initial=project_initial, consistency_tol=consistency_tol,
-                         projection_tol=projection_tol, input_dt=input_dt, feedback=feedback,
-                         max_steps=max_steps, envelope=envelope,
-                         max_wall_time_s=max_wall_time_s)
-    if loop is not None and loop.lqg is None:  # a static feedback is a closed-loop input
+    if controller is not None and is_sampled(controller):
+        _check_sampled_loop(loop)
+        return simulate_sampled(model, x0, inputs, controller, loop,
+                                options.bind(n_plant, t_span, t_eval))
+    if loop.sampled_only:
+        raise ValueError(f"{', '.join(loop.sampled_only)} apply to a sampled-data loop: pass "
+                         "a discrete controller (a DiscreteController or a discrete "
+                         f"StateSpace); got controller={type(controller).__name__}")
+    inp, cloop = _continuous_loop(model, inputs, controller, loop, dependent)
+    n_extra = 0 if cloop is None else cloop.n_extra
+    opts = options.bind(n_plant + n_extra, t_span, t_eval)
+    if cloop is not None and cloop.lqg is None:  # a static feedback is a closed-loop input
         def u_static(t, x):
-            return loop.command(x) + loop.d(t)
+            return cloop.command(x) + cloop.d(t)
 
         inp = Inputs(u_static, True)
     closed = inp.feedback or n_extra > 0
@@ -294,8 +221,56 @@ def simulate(
             f"({', '.join(SCIPY_METHODS)}); method={opts.method!r} takes open-loop inputs u(t)"
         )
     if dependent:
-        return _simulate_dependent(model, x0, inp, loop, opts)
-    return _simulate_reduced(model, x0, inp, loop, opts)
+        return _simulate_dependent(model, x0, inp, cloop, opts)
+    return _simulate_reduced(model, x0, inp, cloop, opts)
+
+
+def _moved_keywords(kwargs: dict) -> TypeError:
+    """The error of former (or unknown) keywords: each named with its new place."""
+    parts = []
+    for name in kwargs:
+        home = _MOVED.get(name)
+        parts.append(f"simulate() got an unexpected keyword argument {name!r}" if home is None
+                     else f"simulate() got the keyword {name}: pass {home}({name}=...)")
+    return TypeError("; ".join(parts))
+
+
+def _given(value, kind: type, name: str):
+    """``value``, or ``kind()`` for None; a TypeError for anything else."""
+    if value is None:
+        return kind()
+    if not isinstance(value, kind):
+        raise TypeError(f"{name} must be a {kind.__name__} or None, got "
+                        f"{type(value).__name__}")
+    return value
+
+
+def _check_sampled_loop(loop: LoopSpec) -> None:
+    """Reject the fields a sampled controller does not take."""
+    if loop.saturation is not None:
+        raise ValueError("saturation applies to a continuous controller; a sampled "
+                         "controller's commands are limited by "
+                         "LoopSpec(actuators=Actuators(...))")
+    if loop.feedback:
+        raise ValueError("with a sampled controller, inputs are open-loop disturbances "
+                         "u(t); LoopSpec(feedback=True) is not accepted")
+
+
+def _continuous_loop(model, inputs, controller, loop: LoopSpec, dependent: bool):
+    """The normal form of ``inputs`` and the :class:`ControllerLoop` (or None)."""
+    if isinstance(inputs, WaveForces):
+        inputs = wave_inputs(inputs).fn
+    inp = Inputs(inputs, loop.feedback,
+                 "input" if controller is None else "disturbance input")
+    if controller is None:
+        if loop.saturation is not None:
+            raise ValueError("saturation applies to a controller's commands; pass "
+                             "controller=")
+        return inp, None
+    if inp.feedback:
+        raise ValueError("with a controller, inputs are open-loop inputs u(t) added to "
+                         "its commands; got a closed-loop u(t, x)")
+    return inp, controller_loop(controller, model, loop.saturation, inp.value, dependent)
 
 
 def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimOptions):
@@ -324,8 +299,9 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
                    f"grid: relative error {grid.error:.2e} > {INPUT_TOL:g} at the midpoints "
                    "(a step or kink off the grid?)")
             if not auto or project:
-                raise ValueError(msg + "; pass a smaller input_dt or a scipy method, e.g. "
-                                 "method='RK45' with max_step below the input's time scale")
+                raise ValueError(msg + "; pass a smaller SimOptions(input_dt=...) or a scipy "
+                                 "method, e.g. SimOptions(method='RK45') with max_step below "
+                                 "the input's time scale")
             method = "RK45"
             extra["input_check"] = msg + "; ran scipy RK45 with exact inputs"
             grid = None

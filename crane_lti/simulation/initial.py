@@ -37,7 +37,7 @@ def initial_dependent(model: DependentModel, x0, opts: SimOptions) -> np.ndarray
         raise ValueError(
             f"x0 is not consistent with the constraints: max |h| = {np.max(np.abs(h)):.3e}, "
             f"max |W^T qdot| = {np.max(np.abs(hd)):.3e} > consistency_tol = "
-            f"{opts.consistency_tol:g}; pass project_initial=True to project it, or give "
-            "reduced coordinates (shape (8,))"
+            f"{opts.consistency_tol:g}; pass options=SimOptions(project_initial=True) to "
+            "project it, or give reduced coordinates (shape (8,))"
         )
     return x0.copy()

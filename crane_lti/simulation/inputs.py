@@ -100,7 +100,7 @@ class Inputs:
             self.const = arr
             self.feedback = False
         if feedback and self.fn is None:
-            raise ValueError("feedback=True needs inputs to be a callable u(t, x)")
+            raise ValueError("LoopSpec(feedback=True) needs inputs to be a callable u(t, x)")
 
     @staticmethod
     def _check(val, t) -> np.ndarray:

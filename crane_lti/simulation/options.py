@@ -1,8 +1,10 @@
-"""The checked options of one simulation, in one frozen object.
+"""The numerics of a simulation, in one frozen object checked once.
 
-:func:`check_options` turns the keyword arguments of
-:func:`crane_lti.simulation.simulate` into :class:`SimOptions` through
-:mod:`crane_lti.checks` (one message format); the run paths read only this.
+:class:`SimOptions` is ``simulate(..., options=SimOptions(...))``: the method, the
+tolerances, the steps, the stabilization, the input grid and the guards, checked when
+made through :mod:`crane_lti.checks` (one message format). :meth:`SimOptions.bind`
+adds what one run knows (time span, output times, number of states); the run paths
+read only the bound options.
 
 Guards: an :class:`Envelope` (on by default, :data:`DEFAULT_ENVELOPE`: capsize angle
 ``|th1|``, a range of ``s``, bounds on the rates, finite values) and a wall-time
@@ -18,7 +20,7 @@ outputs is missed). With a wall-time limit the compiled path integrates in
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
@@ -26,8 +28,7 @@ from numba import njit
 from crane_lti.checks import as_bool, as_float, as_int, check_names, check_span
 
 __all__ = ["METHODS", "STABILIZATIONS", "SCIPY_METHODS", "COMPILED_METHODS", "SimOptions",
-           "Envelope", "DEFAULT_ENVELOPE", "REDUCED_SIGNALS", "envelope_index", "check_options",
-           "GUARD_CHUNKS"]
+           "Envelope", "DEFAULT_ENVELOPE", "REDUCED_SIGNALS", "envelope_index", "GUARD_CHUNKS"]
 
 #: Chunks of the compiled path when a wall-time limit is set.
 GUARD_CHUNKS = 100
@@ -84,8 +85,7 @@ class Envelope:
     Notes
     -----
     Non-finite values of any reduced signal are always a violation. ``inf`` switches
-    a bound off; ``envelope=None`` in :func:`crane_lti.simulation.simulate` switches the
-    check off entirely.
+    a bound off; ``SimOptions(envelope=None)`` switches the check off entirely.
     """
 
     th1_max: float = float(np.pi / 2)
@@ -166,68 +166,155 @@ DEFAULT_ENVELOPE = Envelope()
 NO_LIMITS = np.array([np.inf, -np.inf, np.inf, np.inf, np.inf])
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class SimOptions:
-    """Checked options of one simulation (see :func:`crane_lti.simulation.simulate`).
+    """The numerics of a simulation, checked once when made (frozen).
+
+    ``simulate(model, t_span, x0, inputs, options=SimOptions(rtol=1e-10))``; the
+    defaults are :func:`crane_lti.simulation.simulate`'s. A variant is
+    ``dataclasses.replace(options, method="RK45")`` (checked again).
+
+    Parameters
+    ----------
+    method : str, optional
+        One of :data:`METHODS`: ``"dopri5"`` / ``"dop853"`` compiled (dependent model,
+        open loop, gridded inputs), a scipy method with the exact inputs, or ``"auto"``
+        (default: ``"dop853"`` for an open-loop dependent model whose inputs resolve on
+        the input grid: at the same tolerance it errs 2.7 times less than ``"dopri5"``
+        on the seed scenario and is faster, docs/simulation.md; else ``"RK45"``; a
+        sampled-data loop: ``"dopri5"``). See :mod:`crane_lti.simulation`.
+    rtol : float, optional
+        Relative tolerance (>= 100 eps; default 1e-8).
+    atol : float or sequence of float, optional
+        Absolute tolerance (> 0; default 1e-8), scalar or one per state (the length is
+        checked by the run, which knows the number of states).
+    max_step : float, optional
+        Largest step [s] (> 0, inf allowed, the default).
+    first_step : float, optional
+        First step [s]; chosen automatically if omitted.
+    stabilization : str, optional
+        Dependent model only: ``"baumgarte"`` (default), ``"projection"`` (no Baumgarte
+        terms; positions and velocities projected onto the constraint manifold after
+        every step and at every output time), ``"both"`` or ``"none"``.
+    alpha, beta : float, optional
+        Baumgarte parameters of (1.101) (defaults 10 and 1; >= 0).
+    project_initial : bool, optional
+        Project an inconsistent dependent x0 onto the constraints instead of raising.
+    consistency_tol : float, optional
+        Largest ``|h|`` and ``|W^T qdot|`` accepted in a dependent x0 (default 1e-8).
+    projection_tol : float, optional
+        Position tolerance ``max |h|`` of the projection (default 1e-12).
+    input_dt : float, optional
+        Sampling interval of open-loop inputs for the compiled methods [s] (default
+        2e-3; linear interpolation in between, checked at the midpoints against
+        ``INPUT_TOL``).
+    max_steps : int, optional
+        Step limit (accepted plus rejected where the solver tells; accepted for the
+        implicit scipy methods; default 1e7).
+    envelope : Envelope or None, optional
+        Divergence envelope (capsize angle ``|th1|``, range of ``s``, rate bounds,
+        finite values), checked on the initial state and after every accepted step on
+        every path; default :data:`DEFAULT_ENVELOPE` (limits no legitimate run comes
+        near, see :class:`Envelope`); None: no check.
+    max_wall_time_s : float, optional
+        Wall-time limit of the integration [s] (default: none).
 
     Attributes
     ----------
-    t0, t1 : float
-        Time span [s].
-    method : str
-        One of :data:`METHODS`.
-    rtol : float
-        Relative tolerance.
-    atol : numpy.ndarray, shape (n_state,)
-        Absolute tolerances.
-    atol_given : float or list of float
-        ``atol`` as given (for the statistics).
-    max_step : float
-        Largest step [s].
-    first_step : float or None
-        First step [s].
-    t_eval : numpy.ndarray or None
-        Output times.
-    stabilization : str or None
-        Dependent model: one of :data:`STABILIZATIONS`.
-    alpha, beta : float
-        Baumgarte parameters.
-    project_initial : bool
-        Project an inconsistent dependent x0.
-    consistency_tol, projection_tol : float
-        Tolerances of the initial state check and of the projection.
-    input_dt : float
-        Input grid spacing of the compiled path [s].
-    feedback : bool or None
-        How to read a callable ``inputs``.
-    max_steps : int
-        Step limit (accepted plus rejected, where the solver tells).
-    envelope : Envelope or None
-        Divergence envelope.
-    max_wall_time_s : float
-        Wall-time limit of the integration [s].
+    t0, t1, t_eval, atol_array
+        Set by :meth:`bind` for one run (None until then; not compared): the time
+        span, the checked output times and ``atol`` as one value per state.
+
+    Raises
+    ------
+    ValueError, TypeError
+        Naming the option and the accepted range.
     """
 
-    t0: float
-    t1: float
-    method: str
-    rtol: float
-    atol: np.ndarray
-    atol_given: float | list
-    max_step: float
-    first_step: float | None
-    t_eval: np.ndarray | None
-    stabilization: str | None
-    alpha: float
-    beta: float
-    project_initial: bool
-    consistency_tol: float
-    projection_tol: float
-    input_dt: float
-    feedback: bool | None
-    max_steps: int
-    envelope: Envelope | None = None
+    method: str = "auto"
+    rtol: float = 1e-8
+    atol: float | tuple[float, ...] = 1e-8
+    max_step: float = np.inf
+    first_step: float | None = None
+    stabilization: str | None = None
+    alpha: float = 10.0
+    beta: float = 1.0
+    project_initial: bool = False
+    consistency_tol: float = 1e-8
+    projection_tol: float = 1e-12
+    input_dt: float = 2e-3
+    max_steps: int = 10_000_000
+    envelope: Envelope | None = DEFAULT_ENVELOPE
     max_wall_time_s: float = np.inf
+    t0: float | None = field(default=None, kw_only=True, repr=False, compare=False)
+    t1: float | None = field(default=None, kw_only=True, repr=False, compare=False)
+    t_eval: np.ndarray | None = field(default=None, kw_only=True, repr=False, compare=False)
+    atol_array: np.ndarray | None = field(default=None, kw_only=True, repr=False,
+                                          compare=False)
+
+    def __post_init__(self) -> None:
+        check_names(self.method, METHODS, "method")
+        if self.stabilization is not None:
+            check_names(self.stabilization, STABILIZATIONS, "stabilization")
+        first = self.first_step
+        checked = dict(
+            rtol=as_float(self.rtol, "rtol", low=100 * np.finfo(float).eps),
+            atol=_check_atol(self.atol),
+            max_step=as_float(self.max_step, "max_step", low=0.0, low_open=True,
+                              allow_inf=True),
+            first_step=None if first is None else as_float(first, "first_step", low=0.0,
+                                                           low_open=True),
+            alpha=as_float(self.alpha, "alpha", low=0.0),
+            beta=as_float(self.beta, "beta", low=0.0),
+            project_initial=as_bool(self.project_initial, "project_initial"),
+            consistency_tol=as_float(self.consistency_tol, "consistency_tol", low=0.0,
+                                     low_open=True),
+            projection_tol=as_float(self.projection_tol, "projection_tol", low=0.0,
+                                    low_open=True),
+            input_dt=as_float(self.input_dt, "input_dt", low=0.0, low_open=True),
+            max_steps=as_int(self.max_steps, "max_steps", low=1),
+            envelope=_check_envelope(self.envelope),
+            max_wall_time_s=as_float(self.max_wall_time_s, "max_wall_time_s", low=0.0,
+                                     low_open=True, allow_inf=True),
+        )
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+
+    def bind(self, n_state: int, t_span, t_eval=None) -> SimOptions:
+        """These options for one run: its time span, output times and number of states.
+
+        Parameters
+        ----------
+        n_state : int
+            Number of states (for ``atol``).
+        t_span : (float, float)
+            Time span [s].
+        t_eval : array_like, optional
+            Output times inside ``t_span``, increasing.
+
+        Returns
+        -------
+        SimOptions
+            With ``t0``, ``t1``, ``t_eval`` and ``atol_array`` set.
+
+        Raises
+        ------
+        ValueError
+            For a bad span, bad output times or ``atol`` of the wrong length.
+        """
+        t0, t1 = check_span(t_span)
+        atol = np.asarray(self.atol, dtype=float)
+        atol = np.full(n_state, float(atol)) if atol.ndim == 0 else atol
+        if atol.shape != (n_state,):
+            raise ValueError(f"atol must be a number > 0 or {n_state} of them, got "
+                             f"{self.atol!r}")
+        return replace(self, t0=t0, t1=t1, t_eval=_check_t_eval(t_eval, t0, t1),
+                       atol_array=atol)
+
+    @property
+    def atol_given(self) -> float | list:
+        """``atol`` as given: a number, or a list of one per state (for the statistics)."""
+        return self.atol if np.ndim(self.atol) == 0 else list(np.asarray(self.atol))
 
     @property
     def guarded(self) -> bool:
@@ -240,73 +327,32 @@ class SimOptions:
         return bool(np.isfinite(self.max_wall_time_s))
 
 
-def check_options(n_state: int, t_span, *, method, rtol, atol, max_step, first_step, t_eval,
-                  stabilization, alpha, beta, project_initial, consistency_tol,
-                  projection_tol, input_dt, feedback, max_steps, envelope=DEFAULT_ENVELOPE,
-                  max_wall_time_s=np.inf) -> SimOptions:
-    """Check every option of :func:`crane_lti.simulation.simulate` once.
-
-    Parameters
-    ----------
-    n_state : int
-        Number of states (for ``atol``).
-    t_span : (float, float)
-        Time span [s].
-    method, rtol, atol, max_step, first_step, t_eval, stabilization : optional
-        See :func:`crane_lti.simulation.simulate`.
-    alpha, beta, project_initial, consistency_tol, projection_tol : optional
-        See :func:`crane_lti.simulation.simulate`.
-    input_dt, feedback, max_steps, envelope, max_wall_time_s : optional
-        See :func:`crane_lti.simulation.simulate`.
-
-    Returns
-    -------
-    SimOptions
-
-    Raises
-    ------
-    ValueError, TypeError
-        Naming the argument and the accepted range.
-    """
-    check_names(method, METHODS, "method")
-    if stabilization is not None:
-        check_names(stabilization, STABILIZATIONS, "stabilization")
-    t0, t1 = check_span(t_span)
-    eps100 = 100 * np.finfo(float).eps
-    rtol = as_float(rtol, "rtol", low=eps100)
+def _check_atol(atol) -> float | tuple[float, ...]:
+    """A number > 0, or a tuple of them (one per state)."""
+    text = f"atol must be a number > 0 or one per state, got {atol!r}"
     if isinstance(atol, bool | np.bool_):
-        raise TypeError(f"atol must be a number > 0 or {n_state} of them, got {atol!r}")
-    atol_arr = np.asarray(atol, dtype=float)
-    if atol_arr.ndim == 0:
-        atol_arr = np.full(n_state, float(atol_arr))
-    if atol_arr.shape != (n_state,) or not np.all(np.isfinite(atol_arr)) or np.any(atol_arr <= 0):
-        raise ValueError(f"atol must be a number > 0 or {n_state} of them, got {atol!r}")
-    if t_eval is not None:
-        t_eval = np.asarray(t_eval, dtype=float)
-        if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
-            raise ValueError("t_eval must be a non-empty 1-D array of finite times")
-        if np.any(np.diff(t_eval) <= 0):
-            raise ValueError("t_eval must be strictly increasing")
-        if t_eval[0] < t0 or t_eval[-1] > t1:
-            raise ValueError(f"t_eval must lie within t_span = ({t0}, {t1})")
-    return SimOptions(
-        t0=t0, t1=t1, method=method, rtol=rtol, atol=atol_arr,
-        atol_given=atol if np.ndim(atol) == 0 else list(atol_arr),
-        max_step=as_float(max_step, "max_step", low=0.0, low_open=True, allow_inf=True),
-        first_step=None if first_step is None else as_float(first_step, "first_step", low=0.0,
-                                                            low_open=True),
-        t_eval=t_eval, stabilization=stabilization,
-        alpha=as_float(alpha, "alpha", low=0.0), beta=as_float(beta, "beta", low=0.0),
-        project_initial=as_bool(project_initial, "project_initial"),
-        consistency_tol=as_float(consistency_tol, "consistency_tol", low=0.0, low_open=True),
-        projection_tol=as_float(projection_tol, "projection_tol", low=0.0, low_open=True),
-        input_dt=as_float(input_dt, "input_dt", low=0.0, low_open=True),
-        feedback=None if feedback is None else as_bool(feedback, "feedback"),
-        max_steps=as_int(max_steps, "max_steps", low=1),
-        envelope=_check_envelope(envelope),
-        max_wall_time_s=as_float(max_wall_time_s, "max_wall_time_s", low=0.0, low_open=True,
-                                 allow_inf=True),
-    )
+        raise TypeError(text)
+    try:
+        arr = np.asarray(atol, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(text) from None
+    if arr.ndim > 1 or arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError(text)
+    return float(arr) if arr.ndim == 0 else tuple(float(a) for a in arr)
+
+
+def _check_t_eval(t_eval, t0: float, t1: float) -> np.ndarray | None:
+    """Output times: a non-empty, strictly increasing 1-D array inside ``(t0, t1)``."""
+    if t_eval is None:
+        return None
+    t_eval = np.asarray(t_eval, dtype=float)
+    if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
+        raise ValueError("t_eval must be a non-empty 1-D array of finite times")
+    if np.any(np.diff(t_eval) <= 0):
+        raise ValueError("t_eval must be strictly increasing")
+    if t_eval[0] < t0 or t_eval[-1] > t1:
+        raise ValueError(f"t_eval must lie within t_span = ({t0}, {t1})")
+    return t_eval
 
 
 def _check_envelope(envelope):

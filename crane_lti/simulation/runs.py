@@ -125,7 +125,7 @@ def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions,
     env = opts.envelope
     if env is not None and guard is None:
         raise ValueError("an envelope on the compiled path needs the compiled guard")
-    kw = dict(rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step, post=post,
+    kw = dict(rtol=opts.rtol, atol=opts.atol_array, max_step=opts.max_step, post=post,
               guard=None if env is None else guard,
               limits=None if env is None else env.limits)
     tic = time.perf_counter()
@@ -206,7 +206,7 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
     -------
     Run
     """
-    kw = dict(rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step)
+    kw = dict(rtol=opts.rtol, atol=opts.atol_array, max_step=opts.max_step)
     if opts.first_step is not None:
         kw["first_step"] = opts.first_step
     tic = time.perf_counter()

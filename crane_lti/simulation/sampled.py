@@ -45,7 +45,7 @@ from numba import njit
 
 from crane_lti.analysis.equilibria import trim
 from crane_lti.analysis.linearization import LinearPlant
-from crane_lti.checks import as_array, as_int, check_names
+from crane_lti.checks import check_names
 from crane_lti.controllers.protocol import DiscreteController, LoopContext, as_controller
 from crane_lti.errors import DivergenceError, SimulationError
 from crane_lti.models.dependent import (
@@ -62,6 +62,7 @@ from crane_lti.simulation.actuators import Actuators
 from crane_lti.simulation.initial import initial_dependent
 from crane_lti.simulation.inputs import INPUT_TOL, InputGrid, Inputs, interp_inputs
 from crane_lti.simulation.integrator import TABLEAUS, Status, compiled_loop
+from crane_lti.simulation.loop_spec import LoopSpec
 from crane_lti.simulation.options import COMPILED_METHODS, NO_LIMITS, SCIPY_METHODS, SimOptions
 from crane_lti.simulation.result import SignalGroup, SimulationResult, SolverStats
 from crane_lti.simulation.rhs import dependent_args, dependent_guard, dependent_project
@@ -248,15 +249,6 @@ def _warmup(P: np.ndarray, method: str, project: bool):
 
 
 # ----------------------------------------------------------------------------- checks
-def _rng(seed) -> np.random.Generator:
-    if seed is None or isinstance(seed, np.random.SeedSequence | np.random.Generator):
-        return np.random.default_rng(seed)
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise TypeError("seed must be None, an int >= 0, a numpy.random.SeedSequence or a "
-                        f"numpy.random.Generator, got {seed!r}")
-    return np.random.default_rng(int(seed))
-
-
 def _available(model) -> tuple[str, ...]:
     """Signals a sensor may measure on this model."""
     params = getattr(model, "params", None)
@@ -295,8 +287,6 @@ class _Outputs:
 def _sensors(sensors, ctrl, model) -> tuple[Sensors, np.ndarray]:
     if sensors is None:
         sensors = Sensors(tuple(ctrl.measured))
-    elif not isinstance(sensors, Sensors):
-        raise TypeError(f"sensors must be a closedloop.Sensors, got {type(sensors).__name__}")
     missing = [n for n in ctrl.measured if n not in sensors.names]
     if missing:
         raise ValueError(f"the controller measures {missing} but sensors measure only "
@@ -308,9 +298,6 @@ def _sensors(sensors, ctrl, model) -> tuple[Sensors, np.ndarray]:
 def _actuators(actuators, commands: tuple[str, ...]) -> tuple[Actuators, np.ndarray]:
     if actuators is None:
         return Actuators(commands), np.arange(len(commands))
-    if not isinstance(actuators, Actuators):
-        raise TypeError(f"actuators must be a closedloop.Actuators, got "
-                        f"{type(actuators).__name__}")
     if sorted(actuators.names) != sorted(commands):
         raise ValueError(f"actuators {list(actuators.names)} must be the controller's "
                          f"commands {list(commands)}")
@@ -348,8 +335,7 @@ def _check_open_loop(inp: Inputs | None, T: np.ndarray, cols: list[int],
 
 
 # ----------------------------------------------------------------------------- the loop
-def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=None,
-                     delay: int = 0, seed=None, u_initial=None,
+def simulate_sampled(model, x0, inputs, controller, loop: LoopSpec,
                      opts: SimOptions) -> SimulationResult:
     """Run the sampled-data loop (see the module notes and :func:`simulate`).
 
@@ -363,21 +349,16 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
         Open-loop (disturbance) inputs; commanded inputs must be zero in them.
     controller : DiscreteController or control.StateSpace
         The controller (a StateSpace through :func:`as_controller`).
-    sensors : Sensors, optional
-        Default: noise-free sensors of ``controller.measured``.
-    actuators : Actuators, optional
-        Default ``Actuators(controller.commands)`` (|M| <= 2e8 N m, |F| <= 3e7 N).
-    delay : int, optional
-        Computation delay in samples, 0 or 1.
-    seed : None, int, SeedSequence or Generator, optional
-        Source of the sensor noise.
-    u_initial : array_like, optional
-        Total command applied before sample 0 (order of ``controller.commands``);
-        default the controller's ``u_op`` if it has one, else the plant's trim
-        (``LinearPlant``: its ``u0``; otherwise :func:`crane_lti.trim` of the reduced
-        model holding the initial th2 and s).
+    loop : LoopSpec
+        Sensors (default: noise-free sensors of ``controller.measured``), actuators
+        (default ``Actuators(controller.commands)``: |M| <= 2e8 N m, |F| <= 3e7 N),
+        delay, noise seed and ``u_initial``: the total command applied before sample 0
+        (order of ``controller.commands``); default the controller's ``u_op`` if it
+        has one, else the plant's trim (``LinearPlant``: its ``u0``; otherwise
+        :func:`crane_lti.trim` of the reduced model holding the initial th2 and s).
     opts : SimOptions
-        Checked options; ``t_eval`` None means the sample times.
+        Bound options (:meth:`SimOptions.bind`); ``t_eval`` None means the sample
+        times.
 
     Returns
     -------
@@ -393,10 +374,10 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
     Ts = float(ctrl.Ts)
     if not (math.isfinite(Ts) and Ts > 0):
         raise ValueError(f"controller.Ts must be > 0 s, got {ctrl.Ts!r}")
-    sensors, meas_idx = _sensors(sensors, ctrl, model)
-    act, act_order = _actuators(actuators, commands)
-    delay = as_int(delay, "delay", low=0, high=1)
-    rng = _rng(seed)
+    sensors, meas_idx = _sensors(loop.sensors, ctrl, model)
+    act, act_order = _actuators(loop.actuators, commands)
+    delay = loop.delay
+    rng = loop.rng()
     cols = [INPUTS.index(c) for c in act.names]  # plant columns, in actuator order
     ctrl_of_act = np.array([list(act.names).index(c) for c in commands], dtype=int)
     dependent = isinstance(model, DependentModel)
@@ -437,10 +418,10 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
                 f"model use one of {', '.join(SCIPY_METHODS)} (or 'auto')")
         red0 = _reduce_reduced(model, y)
     m = len(commands)
-    if u_initial is None:
+    if loop.u_initial is None:
         u_init_ctrl = _default_u_initial(ctrl, model, red0, commands)
     else:
-        u_init_ctrl = as_array(u_initial, "u_initial", real=True).reshape(-1)
+        u_init_ctrl = np.array(loop.u_initial, dtype=float)
         if u_init_ctrl.shape != (m,):
             raise ValueError(f"u_initial must have {m} values ({', '.join(commands)}), got "
                              f"shape {u_init_ctrl.shape}")
@@ -474,7 +455,8 @@ def simulate_sampled(model, x0, inputs, controller, *, sensors=None, actuators=N
                        f"a {grid.dt:.3g} s grid: relative error {grid.error:.2e} > "
                        f"{INPUT_TOL:g} at the midpoints")
                 if opts.method != "auto" or project:
-                    raise ValueError(msg + "; pass a smaller input_dt or a scipy method")
+                    raise ValueError(msg + "; pass a smaller SimOptions(input_dt=...) or a "
+                                     "scipy method")
                 method, grid = "RK45", None
                 extra["input_check"] = msg + "; ran scipy RK45 with exact inputs"
         if grid is not None:
@@ -677,7 +659,7 @@ class _CompiledStepper:
         self.cols = slice(cols[0], cols[0] + len(cols)) if contiguous else cols
         self.call, self.project = call, project
         self.h = 0.0 if opts.first_step is None else float(opts.first_step)
-        self.atol = np.ascontiguousarray(np.broadcast_to(opts.atol, (18,)), dtype=float)
+        self.atol = np.ascontiguousarray(np.broadcast_to(opts.atol_array, (18,)), dtype=float)
         self.none = np.empty(0)
         self.stats = [0, 0, 0, 0]
         self.env = opts.envelope

@@ -40,6 +40,7 @@ from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import stroke_report
 from crane_lti.simulation.front import simulate
+from crane_lti.simulation.loop_spec import LoopSpec
 from crane_lti.validation.metrics import compute_metrics
 from crane_lti.validation.recipes import DesignContext, build_controller, design_params
 from crane_lti.validation.scenario_file import Scenario
@@ -369,10 +370,11 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         act = type(act)(ctrl.commands, limits=act.limits[keep],
                         rate_limits=act.rate_limits[keep],
                         time_constants=act.time_constants[keep])
-    res = simulate(plant, t_span, x0, waves, controller=ctrl, sensors=sc.sensors,
-                   actuators=act, delay=sc.controller.delay, seed=noise_seed(seed),
-                   u_initial=u_trim)
-    ol = simulate(plant, t_span, x0, waves, controller=_hold(ctrl, u_trim), u_initial=u_trim)
+    res = simulate(plant, t_span, x0, waves, controller=ctrl,
+                   loop=LoopSpec(sensors=sc.sensors, actuators=act, delay=sc.controller.delay,
+                                 seed=noise_seed(seed), u_initial=u_trim))
+    ol = simulate(plant, t_span, x0, waves, controller=_hold(ctrl, u_trim),
+                  loop=LoopSpec(u_initial=u_trim))
     t = np.asarray(res.t)
     if not np.array_equal(np.asarray(ol.t), t):
         raise RuntimeError("the open and closed loops were sampled at different times")
