@@ -45,6 +45,7 @@ from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 from crane_lti.report.printed import REPORT
 from crane_lti.simulation.front import simulate
+from crane_lti.simulation.options import SimOptions
 
 __all__ = [
     "OPERATING_POINT_RULE",
@@ -345,7 +346,7 @@ def _seed_runs(params: CraneParams, dm: DependentModel, t_final: float) -> dict:
     x0 = np.concatenate([start.q, np.zeros(4)])
     runs = compare_stabilizations(dm, (0.0, t_final), x0, seed_inputs(), t_eval=t_eval)
     reduced = simulate(CraneModel(params), (0.0, t_final), x0, seed_inputs(), t_eval=t_eval,
-                       method="DOP853", rtol=1e-10, atol=1e-10)
+                       options=SimOptions(method="DOP853", rtol=1e-10, atol=1e-10))
     return {"distance": start.distance, "x0": x0, "runs": runs,
             "seed": runs["baumgarte"]["result"], "reduced": reduced}
 
