@@ -34,7 +34,7 @@ import timeit
 
 import numpy as np
 
-from crane_lti.cases.compensation import POSE, SEA, TS, jonswap_design
+from crane_lti.cases.compensation_cases import POSE, SEA, TS, jonswap_design
 from crane_lti.controllers.exact import DynamicsCorrection
 from crane_lti.models.dependent import DependentModel, kernel_parameters, reduced_accelerations
 from crane_lti.simulation import simulate

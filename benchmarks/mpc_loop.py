@@ -16,13 +16,11 @@ import json
 import time
 
 from crane_lti import CraneParams
-from crane_lti.cases.compensation import (
-    MPC_HORIZON,
-    TOLERANCE_MPC,
-    _clipped_design,
-    _design,
-    _scenario,
-    report_design,
+from crane_lti.cases.compensation_cases import (
+    clipped_design,
+    headline_design,
+    headline_scenario,
+    mpc_design,
 )
 from crane_lti.validation.runner import RunSpec, run_closed_loop
 
@@ -39,15 +37,12 @@ def main(argv=None) -> dict:
     ap.add_argument("--duration", type=float, default=600.0, help="run length [s]")
     ap.add_argument("--limit", type=float, default=5e7, help="torque limit |M| [N m]")
     args = ap.parse_args(argv)
-    par = report_design(exact=False, tolerance=TOLERANCE_MPC)
-    par.pop("exact_output")
-    par.pop("exact_dynamics")
-    par["horizon"] = MPC_HORIZON
-    sc = _scenario(CraneParams(), waves="report", duration=args.duration, parameters=par,
-                   recipe="mpc", limit_M=args.limit)
-    d_mpc, d_lin = _design(sc), _clipped_design(sc)
-    warm = _scenario(CraneParams(), waves="report", duration=2.0, parameters=par,
-                     recipe="mpc", limit_M=args.limit)
+    par = mpc_design()
+    sc = headline_scenario(CraneParams(), waves="report", duration=args.duration,
+                           parameters=par, recipe="mpc", limit_M=args.limit)
+    d_mpc, d_lin = headline_design(sc), clipped_design(sc)
+    warm = headline_scenario(CraneParams(), waves="report", duration=2.0, parameters=par,
+                             recipe="mpc", limit_M=args.limit)
     run_closed_loop(RunSpec(warm, controller=d_mpc.doc), 1)  # compile outside the timing
     t0 = time.perf_counter()
     r_lin = run_closed_loop(RunSpec(sc, controller=d_lin.doc), 1)

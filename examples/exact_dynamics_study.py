@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import argparse
 
-from crane_lti.cases.compensation import POSE, SEA, TS, jonswap_design
+from crane_lti.cases.compensation_cases import POSE, SEA, TS, jonswap_design
 from crane_lti.validation.runner import RunSpec, run_closed_loop
 from crane_lti.validation.scenario_file import parse_scenario
 

@@ -1,4 +1,5 @@
-"""The compensation headline (crane_lti.cases.compensation, crane_lti.report.control).
+"""The compensation headline (crane_lti.cases.compensation, crane_lti.cases.compensation_cases,
+crane_lti.report.control).
 
 Short runs (60 s, 2 sea realizations, 2 torque limits): the structure and the identities
 of ``results["control"]``; the full headline runs in ``crane-lti reproduce``.
@@ -13,16 +14,13 @@ import numpy as np
 import pytest
 
 from crane_lti import CraneParams
-from crane_lti.cases.compensation import (
-    LEVELS,
+from crane_lti.cases.compensation import LEVELS, HeadlineLevel, control_results, trim_check
+from crane_lti.cases.compensation_cases import (
     TOLERANCE,
-    HeadlineLevel,
-    _design,
-    _max_abs_z,
-    _scenario,
-    control_results,
+    headline_design,
+    headline_scenario,
+    max_abs_z,
     report_design,
-    trim_check,
 )
 from crane_lti.cli import main
 from crane_lti.report.control import (
@@ -204,12 +202,12 @@ def test_trim_infeasible_is_reported_not_raised():
 def test_the_headline_weights_survive_a_one_sample_delay():
     """Why TOLERANCE = 0.5 m: with 0.01 m the same controller loses stability."""
     p = CraneParams()
-    robust = _scenario(p, waves="report", duration=60.0, parameters=report_design())
-    fragile = _scenario(p, waves="report", duration=60.0,
-                        parameters=report_design(tolerance=0.01))
+    robust = headline_scenario(p, waves="report", duration=60.0, parameters=report_design())
+    fragile = headline_scenario(p, waves="report", duration=60.0,
+                                parameters=report_design(tolerance=0.01))
     assert TOLERANCE == 0.5
-    assert _max_abs_z(_design(robust), robust, 1, 0.0) < 1.0
-    assert _max_abs_z(_design(fragile), fragile, 1, 0.0) > 1.0
+    assert max_abs_z(headline_design(robust), robust, 1, 0.0) < 1.0
+    assert max_abs_z(headline_design(fragile), fragile, 1, 0.0) > 1.0
 
 
 def test_recipe_equals_the_example_design():
@@ -220,9 +218,9 @@ def test_recipe_equals_the_example_design():
     finally:
         sys.path.pop(0)
     comp, _ = design_lqg.design()
-    sc = _scenario(CraneParams(), waves="report", duration=60.0,
-                   parameters=report_design(exact=False, tolerance=0.01))
-    ours = _design(sc).controller
+    sc = headline_scenario(CraneParams(), waves="report", duration=60.0,
+                           parameters=report_design(exact=False, tolerance=0.01))
+    ours = headline_design(sc).controller
     ref = comp.controller
     for k in ("A", "By", "Bu", "C", "Dy", "Du"):
         a, b = getattr(ours, k), getattr(ref, k)

@@ -77,6 +77,53 @@ class WaveSpec:
     kind: str
     parameters: dict
 
+    @classmethod
+    def report(cls, amplitude: float = 1e8, frequency: float = 0.1) -> WaveSpec:
+        """The report's forces ``amplitude sin^2(frequency t)`` at H1 and H2.
+
+        Parameters
+        ----------
+        amplitude : float, optional
+            Peak force [N] (a scenario file's default).
+        frequency : float, optional
+            ``w`` of ``sin^2(w t)`` [rad/s] (a scenario file's default).
+
+        Returns
+        -------
+        WaveSpec
+        """
+        return cls("report", {"amplitude": float(amplitude), "frequency": float(frequency)})
+
+    @classmethod
+    def jonswap(cls, Hs: float = 2.0, Tp: float = 10.0, gamma: float = 3.3, *,
+                n_components: int = 400, jitter: bool = True, exact_m0: bool = False,
+                heading: float = 0.0, sampling: str = "point") -> WaveSpec:
+        """A JONSWAP sea (:func:`~crane_lti.models.waves.jonswap_sea`) at the hull.
+
+        The defaults are a scenario file's.
+
+        Parameters
+        ----------
+        Hs, Tp, gamma : float, optional
+            Significant wave height [m], peak period [s], peak enhancement.
+        n_components : int, optional
+            Components of a realization.
+        jitter, exact_m0 : bool, optional
+            As :func:`~crane_lti.models.waves.jonswap_sea`.
+        heading : float, optional
+            Wave heading [rad].
+        sampling : str, optional
+            Hull sampling (:data:`~crane_lti.models.waves.SAMPLINGS`).
+
+        Returns
+        -------
+        WaveSpec
+        """
+        return cls("jonswap", {
+            "Hs": float(Hs), "Tp": float(Tp), "gamma": float(gamma),
+            "n_components": int(n_components), "jitter": bool(jitter),
+            "exact_m0": bool(exact_m0), "heading": float(heading), "sampling": sampling})
+
     def build(self, params: CraneParams, q_ref=None, seed: int | None = None) -> WaveForces:
         """The wave forces of one realization.
 
@@ -115,14 +162,14 @@ class ActuatorSpec:
     actuators : Actuators
         Saturation, rate limits and lags of M and F.
     s_range : (float, float) or None
-        Allowed rod extension [m].
+        Allowed rod extension [m] (default None: no limit).
     s_rate : float or None
-        Allowed ``|ds/dt|`` [m/s].
+        Allowed ``|ds/dt|`` [m/s] (default None: no limit).
     """
 
     actuators: Actuators
-    s_range: tuple[float, float] | None
-    s_rate: float | None
+    s_range: tuple[float, float] | None = None
+    s_rate: float | None = None
 
 
 @dataclass(frozen=True)
@@ -132,16 +179,17 @@ class ExecutorSpec:
     Attributes
     ----------
     kind : str
-        ``process`` (a process pool) or ``dask`` (a dask.distributed cluster).
+        ``process`` (a process pool, the default) or ``dask`` (a dask.distributed
+        cluster).
     workers : int
-        Processes (process pool, or LocalCluster workers without ``address``).
+        Processes (process pool, or LocalCluster workers without ``address``; default 1).
     address : str or None
         Scheduler address of an existing dask cluster (None: start a LocalCluster).
     """
 
-    kind: str
-    workers: int
-    address: str | None
+    kind: str = "process"
+    workers: int = 1
+    address: str | None = None
 
 
 @dataclass(frozen=True)
@@ -231,6 +279,3 @@ class Scenario:
             },
             "source": None if self.source is None else str(self.source),
         }
-
-
-# ---------------------------------------------------------------------------- parsing
