@@ -255,6 +255,32 @@ def _default_omegas(waves: WaveSpec) -> tuple[float, ...]:
     return (w, 2.0 * w)  # the second harmonic: second-order kinematics and dynamics
 
 
+def _jonswap_filter(ctx: DesignContext, params: Mapping):
+    """The shaping filter of the forces ``(kw^2 + dw^2 w^2) S(w)`` of a JONSWAP sea.
+
+    ``Hs``, ``Tp``, ``gamma`` default to the scenario's sea; ``jonswap_order`` 2 or 4.
+    """
+    wp = ctx.waves.parameters if ctx.waves.kind == "jonswap" else {}
+    for k in ("Hs", "Tp"):
+        if k not in params and k not in wp:
+            raise ScenarioError(_key(k), "is required for wave_model = 'jonswap' when the "
+                                "scenario's waves are not JONSWAP")
+    Hs = _num(params, "Hs", wp.get("Hs"), low=0.0, low_open=True)
+    Tp = _num(params, "Tp", wp.get("Tp"), low=0.0, low_open=True)
+    gamma = _num(params, "gamma", wp.get("gamma", 3.3), low=1.0, high=10.0)
+    try:
+        order = as_int(params.get("jonswap_order", 2), _key("jonswap_order"), low=2, high=4)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(_key("jonswap_order"), str(exc)) from None
+    if order not in (2, 4):
+        raise ScenarioError(_key("jonswap_order"), f"must be one of 2, 4; got {order}")
+    p = ctx.lin.model.params
+    wp_ = 2.0 * math.pi / Tp
+    omega = np.linspace(0.2 * wp_, 5.0 * wp_, 400)
+    force = (p.kw**2 + (p.dw * omega) ** 2) * jonswap_spectrum(omega, Hs, Tp, gamma)
+    return shaping_filter(fit_spectrum(omega, force, order), ("Fw1", "Fw2"))
+
+
 def wave_model(ctx: DesignContext, params: Mapping):
     """The exosystem of a compensator recipe (wave forces and command biases).
 
@@ -280,25 +306,7 @@ def wave_model(ctx: DesignContext, params: Mapping):
                   else _default_omegas(ctx.waves))
         parts.append(harmonics(("Fw1", "Fw2"), omegas, drift=drift))
     elif kind == "jonswap":
-        wp = ctx.waves.parameters if ctx.waves.kind == "jonswap" else {}
-        for k in ("Hs", "Tp"):
-            if k not in params and k not in wp:
-                raise ScenarioError(_key(k), "is required for wave_model = 'jonswap' when the "
-                                    "scenario's waves are not JONSWAP")
-        Hs = _num(params, "Hs", wp.get("Hs"), low=0.0, low_open=True)
-        Tp = _num(params, "Tp", wp.get("Tp"), low=0.0, low_open=True)
-        gamma = _num(params, "gamma", wp.get("gamma", 3.3), low=1.0, high=10.0)
-        try:
-            order = as_int(params.get("jonswap_order", 2), _key("jonswap_order"), low=2, high=4)
-        except (TypeError, ValueError) as exc:
-            raise ScenarioError(_key("jonswap_order"), str(exc)) from None
-        if order not in (2, 4):
-            raise ScenarioError(_key("jonswap_order"), f"must be one of 2, 4; got {order}")
-        p = ctx.lin.model.params
-        wp_ = 2.0 * math.pi / Tp
-        omega = np.linspace(0.2 * wp_, 5.0 * wp_, 400)
-        force = (p.kw**2 + (p.dw * omega) ** 2) * jonswap_spectrum(omega, Hs, Tp, gamma)
-        parts.append(shaping_filter(fit_spectrum(omega, force, order), ("Fw1", "Fw2")))
+        parts.append(_jonswap_filter(ctx, params))
     bd = _numbers(params, "bias_drift", [1e5, 1e4][: len(ctx.commands)], len(ctx.commands))
     if _flag(params, "input_bias", True):
         parts.append(bias(ctx.commands, drift=bd))
@@ -320,11 +328,10 @@ def _compensator(ctx: DesignContext, params: Mapping, wave: str | None = None):
     Q, R = compensation_weights(ctx.lin, limits={c: ctx.limits[c] for c in ctx.commands},
                                 tolerance=tolerance, regulated=regulated)
     form = _choice(params, "form", FORMS, "filter")
-    comp = design_compensator(
+    return design_compensator(
         ctx.lin, wave_model(ctx, params), Ts=ctx.Ts, measured=ctx.measured,
         noise=_noise(ctx, params), inputs=ctx.commands, regulated=regulated, Q=Q, R=R,
         form=form, delay=ctx.delay)
-    return comp
 
 
 def _exact(comp, params: Mapping):
@@ -372,10 +379,8 @@ def _recipe_dlqr(ctx: DesignContext, params: Mapping):
     return _exact(_compensator(ctx, params, wave="bias"), params)
 
 
-def _recipe_mpc(ctx: DesignContext, params: Mapping):
-
-    _check_keys(params, _WAVE_KEYS + ("tolerance", "regulated", "noise", "design_params",
-                                      "horizon", "on_failure"), "mpc")
+def _mpc_options(ctx: DesignContext, params: Mapping) -> tuple[int, str]:
+    """``horizon`` and ``on_failure`` of the mpc recipe (checked; the loop has no delay)."""
     if ctx.delay != 0:
         raise ScenarioError("controller.delay", "must be 0 for the mpc recipe (its prediction "
                             "model has no computation delay)")
@@ -383,18 +388,30 @@ def _recipe_mpc(ctx: DesignContext, params: Mapping):
         N = as_int(params.get("horizon", 20), _key("horizon"), low=1, high=200)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(_key("horizon"), str(exc)) from None
-    on_failure = _choice(params, "on_failure", ON_FAILURE, "fallback")
-    comp = _compensator(ctx, params)
-    model, dplant = comp.model, comp.plant
-    cols = model.input_columns(comp.inputs)
-    n, nr = model.n, dplant.n
-    tolerance = _num(params, "tolerance", 0.01, low=0.0, low_open=True)
+    return N, _choice(params, "on_failure", ON_FAILURE, "fallback")
+
+
+def _mpc_weights(ctx: DesignContext, comp, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """``Q`` on the compensator model's states (the regulated outputs against
+    ``tolerance``, zero on the wave states) and ``R`` of the compensation preset."""
+    model, nr = comp.model, comp.plant.n
     Cz = model.C(comp.regulated)[:, :nr]
-    Q = np.zeros((n, n))
+    Q = np.zeros((model.n, model.n))
     Q[:nr, :nr] = Cz.T @ Cz / tolerance**2 + 1e-6 * np.eye(nr)
     _, Rw = compensation_weights(ctx.lin, limits={c: ctx.limits[c] for c in ctx.commands},
                                  tolerance=tolerance, regulated=comp.regulated)
-    R = np.diag([Rw[c] for c in comp.inputs])
+    return Q, np.diag([Rw[c] for c in comp.inputs])
+
+
+def _recipe_mpc(ctx: DesignContext, params: Mapping):
+    _check_keys(params, _WAVE_KEYS + ("tolerance", "regulated", "noise", "design_params",
+                                      "horizon", "on_failure"), "mpc")
+    N, on_failure = _mpc_options(ctx, params)
+    comp = _compensator(ctx, params)
+    model = comp.model
+    cols = model.input_columns(comp.inputs)
+    nr = comp.plant.n
+    Q, R = _mpc_weights(ctx, comp, _num(params, "tolerance", 0.01, low=0.0, low_open=True))
     lim = np.array([ctx.limits[c] for c in comp.inputs])
     rate = np.array([ctx.rate_limits.get(c, np.inf) for c in comp.inputs])
     mpc = MPC(model.A, model.B[:, cols], Q, R, Ts=ctx.Ts, measured=comp.measured,
@@ -408,7 +425,6 @@ def _recipe_mpc(ctx: DesignContext, params: Mapping):
 
 
 def _recipe_file(ctx: DesignContext, params: Mapping):
-
     _check_keys(params, ("path",), "file")
     path = params.get("path")
     if not isinstance(path, str | Path) or not str(path):

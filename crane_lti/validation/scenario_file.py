@@ -186,6 +186,18 @@ def _operating_point(data: Mapping) -> dict:
     }
 
 
+def _controller_file(file, base_dir: Path | None, check_files: bool) -> Path:
+    """``controller.file``, resolved against the scenario's directory."""
+    if not isinstance(file, str) or not file:
+        raise ScenarioError("controller.file", f"must be a path, got {file!r}")
+    path = Path(file)
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if check_files and not path.is_file():
+        raise ScenarioError("controller.file", f"no such file: {path}")
+    return path
+
+
 def _controller(data: Mapping, base_dir: Path | None, check_files: bool) -> ControllerSpec:
     if "controller" not in data:
         raise ScenarioError("controller", "is required: a [controller] table with recipe or file")
@@ -196,19 +208,10 @@ def _controller(data: Mapping, base_dir: Path | None, check_files: bool) -> Cont
         raise ScenarioError("controller", "give exactly one of recipe (a design name) or file")
     if recipe is not None and (not isinstance(recipe, str) or not recipe.strip()):
         raise ScenarioError("controller.recipe", f"must be a non-empty name, got {recipe!r}")
-
     if recipe is not None and recipe not in RECIPES:
         raise ScenarioError("controller.recipe",
                             f"must be one of {', '.join(RECIPES)}; got {recipe!r}")
-    path = None
-    if file is not None:
-        if not isinstance(file, str) or not file:
-            raise ScenarioError("controller.file", f"must be a path, got {file!r}")
-        path = Path(file)
-        if not path.is_absolute() and base_dir is not None:
-            path = base_dir / path
-        if check_files and not path.is_file():
-            raise ScenarioError("controller.file", f"no such file: {path}")
+    path = None if file is None else _controller_file(file, base_dir, check_files)
     parameters = sec.get("parameters", {})
     if not isinstance(parameters, Mapping):
         raise ScenarioError("controller.parameters", f"must be a table, got {parameters!r}")
@@ -222,38 +225,54 @@ def _controller(data: Mapping, base_dir: Path | None, check_files: bool) -> Cont
     )
 
 
+def _report_waves(sec: Mapping) -> dict:
+    d, w = WaveSpec.report().parameters, "waves"
+    return {"amplitude": _float(sec, "amplitude", w, d["amplitude"], low=0.0),
+            "frequency": _float(sec, "frequency", w, d["frequency"], low=0.0, low_open=True)}
+
+
+def _regular_waves(sec: Mapping) -> dict:
+    w = "waves"
+    return {"amplitude": _float(sec, "amplitude", w, None, low=0.0, low_open=True),
+            "omega": _float(sec, "omega", w, None, low=0.0, low_open=True),
+            "phase": _float(sec, "phase", w, 0.0)}
+
+
+def _jonswap_waves(sec: Mapping) -> dict:
+    d, w = WaveSpec.jonswap().parameters, "waves"
+    p = {"Hs": _float(sec, "Hs", w, d["Hs"], low=0.0, low_open=True),
+         "Tp": _float(sec, "Tp", w, d["Tp"], low=0.0, low_open=True),
+         "gamma": _float(sec, "gamma", w, d["gamma"], low=1.0, high=10.0),
+         "n_components": _int(sec, "n_components", w, d["n_components"], low=1, high=100000)}
+    if "omega_range" in sec:
+        p["omega_range"] = _pair(sec["omega_range"], "waves.omega_range")
+        if p["omega_range"][0] <= 0:
+            raise ScenarioError("waves.omega_range", "must be > 0 rad/s")
+    p["jitter"] = _bool(sec, "jitter", w, d["jitter"])
+    p["exact_m0"] = _bool(sec, "exact_m0", w, d["exact_m0"])
+    return p
+
+
+def _hull(sec: Mapping) -> dict:
+    """Heading and hull sampling of a sea (regular or JONSWAP)."""
+    d, w = WaveSpec.jonswap().parameters, "waves"
+    p = {"heading": _float(sec, "heading", w, d["heading"]),
+         "sampling": _choice(sec, "sampling", w, SAMPLINGS, d["sampling"])}
+    if "half_length" in sec:
+        if p["sampling"] != "half_hull":
+            raise ScenarioError("waves.half_length", "is only used with sampling = 'half_hull'")
+        p["half_length"] = _float(sec, "half_length", w, None, low=0.0, low_open=True)
+    return p
+
+
 def _waves(data: Mapping) -> WaveSpec:
     sec = _section(data, "waves")
     kind = _choice(sec, "kind", "waves", WAVE_KINDS, "jonswap")
     _keys(sec, _WAVE_KEYS[kind], "waves")
-    w = "waves"
-    p: dict = {}
     if kind == "report":
-        p["amplitude"] = _float(sec, "amplitude", w, 1e8, low=0.0)
-        p["frequency"] = _float(sec, "frequency", w, 0.1, low=0.0, low_open=True)
-    elif kind == "regular":
-        p["amplitude"] = _float(sec, "amplitude", w, None, low=0.0, low_open=True)
-        p["omega"] = _float(sec, "omega", w, None, low=0.0, low_open=True)
-        p["phase"] = _float(sec, "phase", w, 0.0)
-    else:
-        p["Hs"] = _float(sec, "Hs", w, 2.0, low=0.0, low_open=True)
-        p["Tp"] = _float(sec, "Tp", w, 10.0, low=0.0, low_open=True)
-        p["gamma"] = _float(sec, "gamma", w, 3.3, low=1.0, high=10.0)
-        p["n_components"] = _int(sec, "n_components", w, 400, low=1, high=100000)
-        if "omega_range" in sec:
-            p["omega_range"] = _pair(sec["omega_range"], "waves.omega_range")
-            if p["omega_range"][0] <= 0:
-                raise ScenarioError("waves.omega_range", "must be > 0 rad/s")
-        p["jitter"] = _bool(sec, "jitter", w, True)
-        p["exact_m0"] = _bool(sec, "exact_m0", w, False)
-    if kind != "report":
-        p["heading"] = _float(sec, "heading", w, 0.0)
-        p["sampling"] = _choice(sec, "sampling", w, SAMPLINGS, "point")
-        if "half_length" in sec:
-            if p["sampling"] != "half_hull":
-                raise ScenarioError("waves.half_length", "is only used with sampling = 'half_hull'")
-            p["half_length"] = _float(sec, "half_length", w, None, low=0.0, low_open=True)
-    return WaveSpec(kind, p)
+        return WaveSpec(kind, _report_waves(sec))
+    p = _regular_waves(sec) if kind == "regular" else _jonswap_waves(sec)
+    return WaveSpec(kind, {**p, **_hull(sec)})
 
 
 def _per_signal(sec: Mapping, key: str, n: int):
