@@ -21,7 +21,7 @@ closed-loop case of :func:`crane_lti.cases.compensation.control_results`:
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
 
@@ -405,7 +405,7 @@ def headline_cases(params: CraneParams, *, duration: float, seed: int, jonswap_s
     return cases
 
 
-def _headline(sc, seed: int, js_seed: int) -> dict[str, Case]:
+def _headline(sc: Callable[..., Scenario], seed: int, js_seed: int) -> dict[str, Case]:
     """The report's waves (exact, linear), JONSWAP, and what each exact part gains."""
     s_exact = sc(waves="report", parameters=report_design(exact=True))
     s_js = sc(waves="jonswap", parameters=jonswap_design())
@@ -430,7 +430,8 @@ def _headline(sc, seed: int, js_seed: int) -> dict[str, Case]:
     }
 
 
-def _robustness(sc, params: CraneParams, nominal: Mapping[str, Case]) -> dict[str, Case]:
+def _robustness(sc: Callable[..., Scenario], params: CraneParams,
+                nominal: Mapping[str, Case]) -> dict[str, Case]:
     """The same controllers on perturbed plants and seas, and redesigns."""
     exact, js = nominal["seed_compensation"], nominal["jonswap_compensation"]
     seed, js_seed = exact.seed, js.seed
@@ -461,7 +462,7 @@ def _robustness(sc, params: CraneParams, nominal: Mapping[str, Case]) -> dict[st
     return cases
 
 
-def _saturation(sc, seed: int, limits: Sequence[float]) -> dict[str, Case]:
+def _saturation(sc: Callable[..., Scenario], seed: int, limits: Sequence[float]) -> dict[str, Case]:
     """MPC and the clipped linear design of the same weights at each torque limit."""
     cases = {}
     for lim in limits:
