@@ -19,6 +19,7 @@ from crane_lti.cases.compensation_cases import (
     TOLERANCE,
     headline_design,
     headline_scenario,
+    jonswap_design,
     max_abs_z,
     report_design,
 )
@@ -30,7 +31,7 @@ from crane_lti.report.control import (
     judge,
     statements,
 )
-from crane_lti.validation import spawn_seeds
+from crane_lti.validation import parse_scenario, spawn_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 LEVEL = HeadlineLevel("test", 60.0, 2, (2e8, 5e7), seed=7)
@@ -208,6 +209,27 @@ def test_the_headline_weights_survive_a_one_sample_delay():
     assert TOLERANCE == 0.5
     assert max_abs_z(headline_design(robust), robust, 1, 0.0) < 1.0
     assert max_abs_z(headline_design(fragile), fragile, 1, 0.0) > 1.0
+
+
+def test_the_typed_cases_are_their_scenario_file():
+    """headline_scenario builds what the scenario parser makes of the same table."""
+    p = CraneParams()
+    true = p.replace(mL=0.8 * p.mL)
+    typed = headline_scenario(true, waves="jonswap", duration=60.0, parameters=jonswap_design(),
+                              design_params=p, Tp=8.0, lag=0.1, delay=1, limit_M=5e7)
+    parsed = parse_scenario({
+        "name": "headline", "duration": 60.0, "window": [30.0, 60.0],
+        "plant": {"model": "dependent", "params": true.as_dict()},
+        "operating_point": {"th2": 0.3, "s": 22.0},
+        "controller": {"recipe": "compensator", "Ts": 0.1, "delay": 1,
+                       "parameters": {**jonswap_design(), "design_params": p.as_dict()}},
+        "waves": {"kind": "jonswap", "Hs": 2.0, "Tp": 8.0, "gamma": 3.3},
+        "actuators": {"limits": [5e7, 3e7], "time_constants": [0.1, 0.1]},
+    })
+    assert json.dumps(typed.to_dict()) == json.dumps(parsed.to_dict())
+    report = headline_scenario(p, waves="report", duration=60.0, parameters=report_design())
+    assert report.waves == parse_scenario({"waves": {"kind": "report"},
+                                           "controller": {"recipe": "compensator"}}).waves
 
 
 def test_recipe_equals_the_example_design():

@@ -13,6 +13,7 @@ from crane_lti.errors import ScenarioError
 from crane_lti.models.waves import WaveForces, jonswap_sea, report_wave_forces
 from crane_lti.params import CraneParams
 from crane_lti.validation.scenario_file import Scenario, load_scenario, parse_scenario
+from crane_lti.validation.specs import WaveSpec
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml"))
 MINIMAL = {"controller": {"recipe": "compensator"}}
@@ -59,6 +60,14 @@ def test_defaults_are_the_compensation_scenario():
     assert sc.runs == 1 and sc.executor.kind == "process" and sc.controller.delay == 0
     with pytest.raises(ValueError, match="seed"):
         sc.waves.build(sc.params)
+
+
+def test_the_typed_wave_specs_are_the_file_defaults():
+    assert parse_scenario(MINIMAL).waves == WaveSpec.jonswap()
+    assert parse_scenario({**MINIMAL, "waves": {"kind": "report"}}).waves == WaveSpec.report()
+    tp8 = parse_scenario({**MINIMAL, "waves": {"kind": "jonswap", "Tp": 8.0}}).waves
+    assert tp8 == WaveSpec.jonswap(Tp=8.0)
+    assert list(tp8.parameters) == list(WaveSpec.jonswap().parameters)
 
 
 def test_report_and_overrides():
