@@ -1,4 +1,5 @@
-"""The compensation headline (crane_lti.cases.compensation, crane_lti.report.markdown_control).
+"""The compensation headline (crane_lti.cases.compensation, crane_lti.cases.compensation_cases,
+crane_lti.report.markdown_control).
 
 Short runs (60 s, 2 sea realizations, 2 torque limits): the structure and the identities
 of ``results["control"]``; the full headline runs in ``crane-lti reproduce``.
@@ -13,21 +14,19 @@ import numpy as np
 import pytest
 
 from crane_lti import CraneParams
-from crane_lti.cases.compensation import (
-    LEVELS,
+from crane_lti.cases.compensation import LEVELS, HeadlineLevel, control_results, trim_check
+from crane_lti.cases.compensation_cases import (
     TOLERANCE,
-    HeadlineLevel,
-    _design,
-    _max_abs_z,
-    _scenario,
-    control_results,
+    headline_design,
+    headline_scenario,
+    jonswap_design,
+    max_abs_z,
     report_design,
-    trim_check,
 )
 from crane_lti.cli import main
 from crane_lti.report.control_statements import TARGETS, _get, judge, statements
 from crane_lti.report.markdown_control import control_markdown
-from crane_lti.validation import spawn_seeds
+from crane_lti.validation import parse_scenario, spawn_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 LEVEL = HeadlineLevel("test", 60.0, 2, (2e8, 5e7), seed=7)
@@ -199,12 +198,33 @@ def test_trim_infeasible_is_reported_not_raised():
 def test_the_headline_weights_survive_a_one_sample_delay():
     """Why TOLERANCE = 0.5 m: with 0.01 m the same controller loses stability."""
     p = CraneParams()
-    robust = _scenario(p, waves="report", duration=60.0, parameters=report_design())
-    fragile = _scenario(p, waves="report", duration=60.0,
-                        parameters=report_design(tolerance=0.01))
+    robust = headline_scenario(p, waves="report", duration=60.0, parameters=report_design())
+    fragile = headline_scenario(p, waves="report", duration=60.0,
+                                parameters=report_design(tolerance=0.01))
     assert TOLERANCE == 0.5
-    assert _max_abs_z(_design(robust), robust, 1, 0.0) < 1.0
-    assert _max_abs_z(_design(fragile), fragile, 1, 0.0) > 1.0
+    assert max_abs_z(headline_design(robust), robust, 1, 0.0) < 1.0
+    assert max_abs_z(headline_design(fragile), fragile, 1, 0.0) > 1.0
+
+
+def test_the_typed_cases_are_their_scenario_file():
+    """headline_scenario builds what the scenario parser makes of the same table."""
+    p = CraneParams()
+    true = p.replace(mL=0.8 * p.mL)
+    typed = headline_scenario(true, waves="jonswap", duration=60.0, parameters=jonswap_design(),
+                              design_params=p, Tp=8.0, lag=0.1, delay=1, limit_M=5e7)
+    parsed = parse_scenario({
+        "name": "headline", "duration": 60.0, "window": [30.0, 60.0],
+        "plant": {"model": "dependent", "params": true.as_dict()},
+        "operating_point": {"th2": 0.3, "s": 22.0},
+        "controller": {"recipe": "compensator", "Ts": 0.1, "delay": 1,
+                       "parameters": {**jonswap_design(), "design_params": p.as_dict()}},
+        "waves": {"kind": "jonswap", "Hs": 2.0, "Tp": 8.0, "gamma": 3.3},
+        "actuators": {"limits": [5e7, 3e7], "time_constants": [0.1, 0.1]},
+    })
+    assert json.dumps(typed.to_dict()) == json.dumps(parsed.to_dict())
+    report = headline_scenario(p, waves="report", duration=60.0, parameters=report_design())
+    assert report.waves == parse_scenario({"waves": {"kind": "report"},
+                                           "controller": {"recipe": "compensator"}}).waves
 
 
 def test_recipe_equals_the_example_design():
@@ -215,9 +235,9 @@ def test_recipe_equals_the_example_design():
     finally:
         sys.path.pop(0)
     comp, _ = design_lqg.design()
-    sc = _scenario(CraneParams(), waves="report", duration=60.0,
-                   parameters=report_design(exact=False, tolerance=0.01))
-    ours = _design(sc).controller
+    sc = headline_scenario(CraneParams(), waves="report", duration=60.0,
+                           parameters=report_design(exact=False, tolerance=0.01))
+    ours = headline_design(sc).controller
     ref = comp.controller
     for k in ("A", "By", "Bu", "C", "Dy", "Du"):
         a, b = getattr(ours, k), getattr(ref, k)
