@@ -26,7 +26,13 @@ module              job
 ``sensors``         :class:`Sensors` (noise, bias, quantization, delay), loop hardware
 ``actuators``       :class:`Actuators` (saturation, rate limits, lag), loop hardware
 ``sampled``         the sampled-data loop of discrete controllers (zero-order hold,
-                    sensors, actuators, delay; docs/sampled_loop.md)
+                    sensors, actuators, delay; docs/sampled_loop.md), a package
+                    split by job: ``run`` (:func:`simulate_sampled`, the
+                    orchestration), ``hardware`` (controller, sensors, actuators
+                    checked once), ``timing`` (sample grid), ``plant`` (initial
+                    state, choice of stepper), ``steppers`` (compiled and scipy
+                    per-period steppers), ``waves`` (the run's wave-force grid),
+                    ``loop`` (the per-sample loop), ``records`` (records, result)
 ``result``          :class:`SimulationResult`, :class:`SolverStats`,
                     :class:`SignalGroup` (results/IO)
 ==================  =================================================================
