@@ -248,7 +248,11 @@ def _function_lengths():
 
 
 #: Functions allowed over MAX_FUNCTION_LINES, with the reason.
-LONG_FUNCTIONS: dict[str, str] = {}
+LONG_FUNCTIONS: dict[str, str] = {
+    "crane_lti.simulation.loop.run": (
+        "the numba integrator loop template: one compiled function (step control, dense "
+        "output, envelope guard in one loop without Python); numba compiles it as one unit"),
+}
 
 
 def test_no_function_body_is_longer_than_a_screen():

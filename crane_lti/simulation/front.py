@@ -279,32 +279,9 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
     project = stab in ("projection", "both")
     a, b = (opts.alpha, opts.beta) if stab in ("baumgarte", "both") else (0.0, 0.0)
     closed = inp.feedback or loop is not None
-    method = opts.method
-    auto = method == "auto"
-    if auto:
-        method = "RK45" if closed else "dop853"
-    if project and method not in COMPILED_METHODS:
-        raise ValueError(
-            f"stabilization={stab!r} needs method='dopri5' or 'dop853' (projection after "
-            f"each step); got method={method!r}"
-        )
     extra = dict(stabilization=stab, alpha=opts.alpha, beta=opts.beta)
     P = model.kernel_params
-    grid = None
-    if method in COMPILED_METHODS:
-        _warmup(P, project)
-        grid = InputGrid(inp, opts.t0, opts.t1, opts.input_dt)
-        if grid.error > INPUT_TOL:
-            msg = (f"the inputs are not resolved by linear interpolation on a {grid.dt:.3g} s "
-                   f"grid: relative error {grid.error:.2e} > {INPUT_TOL:g} at the midpoints "
-                   "(a step or kink off the grid?)")
-            if not auto or project:
-                raise ValueError(msg + "; pass a smaller SimOptions(input_dt=...) or a scipy "
-                                 "method, e.g. SimOptions(method='RK45') with max_step below "
-                                 "the input's time scale")
-            method = "RK45"
-            extra["input_check"] = msg + "; ran scipy RK45 with exact inputs"
-            grid = None
+    method, grid = _dependent_method(P, inp, opts, stab, project, closed, extra)
     if grid is not None:
         opts = _with_method(opts, method)
         run = run_compiled(dependent_rhs, dependent_project if project else None,
@@ -315,37 +292,7 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
                      projection_iterations=run.n_post)
         Y, Xh = run.y, None
     else:
-        n_e = 0 if loop is None else loop.n_extra
-
-        def plant(t, x, xh):
-            model_red = None
-            if closed:
-                model_red = np.empty(8)
-                to_reduced_kernel(np.ascontiguousarray(x), model_red)
-            if loop is not None and loop.lqg is not None:
-                u = loop.command(model_red, xh) + loop.d(t)
-            elif inp.feedback:
-                u = inp.value(t, model_red)
-            else:
-                u = inp.value(t)
-            return u, model_red
-
-        def fun(t, z):
-            z = np.ascontiguousarray(z)
-            x, xh = z[:18], z[18:]
-            u, xr = plant(t, x, xh)
-            dz = np.empty(18 + n_e)
-            if not state_rhs(x, u, P, a, b, dz[:18]):
-                raise RHSFailure(f"singular or non-finite right-hand side at t={t}")
-            if n_e:
-                dz[18:] = loop.estimator_rate(xr, xh)
-            return dz
-
-        z0 = np.concatenate([x0d, np.zeros(n_e)])
-        run = run_scipy(fun, z0, method, opts, _reduce_dependent)
-        Y, Xh = run.y[:, :18], (run.y[:, 18:] if n_e else None)
-        U = np.array([plant(t, y, xh)[0] for t, y, xh in
-                      zip(run.t, Y, run.y[:, 18:], strict=True)]).reshape(-1, 4)
+        run, Y, Xh, U = _dependent_scipy(P, a, b, x0d, inp, loop, closed, method, opts)
     Y = np.ascontiguousarray(Y)
     Q = np.ascontiguousarray(Y[:, :9])
     QD = np.ascontiguousarray(Y[:, 9:])
@@ -357,6 +304,80 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
                               stats=_stats(run, method, opts, **extra), params=model.params,
                               lam=LAM, h=Hc, hdot=HD, signals=signals)
     return _finish(run, result, opts)
+
+
+def _dependent_method(P, inp: Inputs, opts: SimOptions, stab: str, project: bool,
+                      closed: bool, extra: dict) -> tuple[str, InputGrid | None]:
+    """The method that runs and the input grid of the compiled path (None: scipy).
+
+    ``"auto"`` is ``"dop853"`` for an open loop, ``"RK45"`` for a closed one, and falls
+    back to ``"RK45"`` (noted in ``extra``) when the inputs do not resolve on the grid.
+    """
+    method = opts.method
+    auto = method == "auto"
+    if auto:
+        method = "RK45" if closed else "dop853"
+    if project and method not in COMPILED_METHODS:
+        raise ValueError(
+            f"stabilization={stab!r} needs method='dopri5' or 'dop853' (projection after "
+            f"each step); got method={method!r}"
+        )
+    if method not in COMPILED_METHODS:
+        return method, None
+    _warmup(P, project)
+    grid = InputGrid(inp, opts.t0, opts.t1, opts.input_dt)
+    if not grid.error > INPUT_TOL:
+        return method, grid
+    msg = (f"the inputs are not resolved by linear interpolation on a {grid.dt:.3g} s "
+           f"grid: relative error {grid.error:.2e} > {INPUT_TOL:g} at the midpoints "
+           "(a step or kink off the grid?)")
+    if not auto or project:
+        raise ValueError(msg + "; pass a smaller SimOptions(input_dt=...) or a scipy "
+                         "method, e.g. SimOptions(method='RK45') with max_step below "
+                         "the input's time scale")
+    extra["input_check"] = msg + "; ran scipy RK45 with exact inputs"
+    return "RK45", None
+
+
+def _dependent_scipy(P, a: float, b: float, x0d: np.ndarray, inp: Inputs, loop,
+                     closed: bool, method: str, opts: SimOptions):
+    """The dependent model (and an LQG's estimator) through a scipy solver.
+
+    Returns the :class:`Run`, the plant states, the estimator states (or None) and the
+    inputs at the output times.
+    """
+    n_e = 0 if loop is None else loop.n_extra
+
+    def plant(t, x, xh):
+        model_red = None
+        if closed:
+            model_red = np.empty(8)
+            to_reduced_kernel(np.ascontiguousarray(x), model_red)
+        if loop is not None and loop.lqg is not None:
+            u = loop.command(model_red, xh) + loop.d(t)
+        elif inp.feedback:
+            u = inp.value(t, model_red)
+        else:
+            u = inp.value(t)
+        return u, model_red
+
+    def fun(t, z):
+        z = np.ascontiguousarray(z)
+        x, xh = z[:18], z[18:]
+        u, xr = plant(t, x, xh)
+        dz = np.empty(18 + n_e)
+        if not state_rhs(x, u, P, a, b, dz[:18]):
+            raise RHSFailure(f"singular or non-finite right-hand side at t={t}")
+        if n_e:
+            dz[18:] = loop.estimator_rate(xr, xh)
+        return dz
+
+    z0 = np.concatenate([x0d, np.zeros(n_e)])
+    run = run_scipy(fun, z0, method, opts, _reduce_dependent)
+    Y, Xh = run.y[:, :18], (run.y[:, 18:] if n_e else None)
+    U = np.array([plant(t, y, xh)[0] for t, y, xh in
+                  zip(run.t, Y, run.y[:, 18:], strict=True)]).reshape(-1, 4)
+    return run, Y, Xh, U
 
 
 def _reduce_dependent(z: np.ndarray) -> np.ndarray:

@@ -184,6 +184,40 @@ def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions,
                nsteps, nrej, None, None, npost, wall, v)
 
 
+def _initial_outputs(te, t0: float, y0, ts: list, ys: list) -> int:
+    """Append the outputs at ``t0`` (all of them: the initial state); their count."""
+    if te is None:
+        ts.append(np.array([t0]))
+        ys.append(np.array(y0, dtype=float)[None])
+        return 0
+    i_eval = int(np.searchsorted(te, t0, side="right"))
+    ts.append(te[:i_eval])
+    ys.append(np.tile(np.asarray(y0, dtype=float), (i_eval, 1)))
+    return i_eval
+
+
+def _guard_step(opts: SimOptions, reduce, solver, ts: list, ys: list, n_before: int,
+                tic: float):
+    """The envelope and the clock after a step (outputs since ``n_before`` and its end).
+
+    Returns None, or ``(status, message, violation, t_stop)``; an output outside the
+    envelope cuts the stored outputs there.
+    """
+    T_new = np.concatenate(ts[n_before:] + [np.array([solver.t])])
+    Y_new = np.concatenate(ys[n_before:] + [solver.y[None]], axis=0)
+    g = _envelope(opts, reduce, T_new, Y_new) or _clock(opts, solver.t, tic)
+    if g is None:
+        return None
+    status, message, violation, k_bad = g
+    t_stop = float(solver.t)
+    if 0 <= k_bad < T_new.size - 1:  # an output was outside: stop there
+        t_stop = float(T_new[k_bad])
+        del ts[n_before:], ys[n_before:]
+        ts.append(T_new[:k_bad + 1])
+        ys.append(Y_new[:k_bad + 1])
+    return status, message, violation, t_stop
+
+
 def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
               reduce=None) -> Run:
     """Step a scipy solver, storing only the output times, counting the steps.
@@ -226,14 +260,7 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
         return Run(np.array([opts.t0]), np.asarray(y0, dtype=float)[None], g0[0], g0[1],
                    opts.t0, int(solver.nfev), 0, 0, None, None, 0,
                    time.perf_counter() - tic, g0[2])
-    if te is None:
-        ts.append(np.array([opts.t0]))
-        ys.append(np.array(y0, dtype=float)[None])
-        i_eval = 0
-    else:
-        i_eval = int(np.searchsorted(te, opts.t0, side="right"))
-        ts.append(te[:i_eval])
-        ys.append(np.tile(np.asarray(y0, dtype=float), (i_eval, 1)))
+    i_eval = _initial_outputs(te, opts.t0, y0, ts, ys)
     while solver.status == "running":
         if nsteps + nrej >= opts.max_steps:
             status, message = Status.MAX_STEPS, Status.MAX_STEPS.message
@@ -266,17 +293,9 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
                 ys.append(np.atleast_2d(solver.dense_output()(te[i_eval:j]).T))
                 i_eval = j
         if opts.guarded:
-            T_new = np.concatenate(ts[n_before:] + [np.array([solver.t])])
-            Y_new = np.concatenate(ys[n_before:] + [solver.y[None]], axis=0)
-            g = _envelope(opts, reduce, T_new, Y_new) or _clock(opts, solver.t, tic)
+            g = _guard_step(opts, reduce, solver, ts, ys, n_before, tic)
             if g is not None:
-                status, message, violation, k_bad = g
-                t_stop = float(solver.t)
-                if 0 <= k_bad < T_new.size - 1:  # an output was outside: stop there
-                    t_stop = float(T_new[k_bad])
-                    del ts[n_before:], ys[n_before:]
-                    ts.append(T_new[:k_bad + 1])
-                    ys.append(Y_new[:k_bad + 1])
+                status, message, violation, t_stop = g
                 break
     wall = time.perf_counter() - tic
     T = np.concatenate(ts)
