@@ -8,7 +8,7 @@ Runs of the same 300 s scenario (dependent model, Baumgarte alpha = 10, beta = 1
 * the two levers, measured separately and together: the cheaper right-hand side
   (the 5 x 5 Schur complement of the block-diagonal mass matrix,
   :func:`crane_lti.models.dependent.state_rhs`) and fewer evaluations (DOP853);
-* ours: ``crane_lti.simulation.simulate(..., method="dop853")`` at the loosest
+* ours: ``crane_lti.simulation.simulate(..., options=SimOptions(method="dop853"))`` at the loosest
   tolerance of :data:`OURS_TOLS` whose error is at most 1e-6 (both levers);
 * plain: the same equations written out below, directly, as a
   ``scipy.integrate.solve_ivp`` right-hand side (RK45) with ``np.linalg.solve`` on the
