@@ -213,3 +213,48 @@ def test_bad_recipe_parameters_name_the_key(recipe, parameters, extra, key, acce
         design_controller(scenario(recipe, parameters, **extra))
     assert info.value.key == key
     assert accepted in str(info.value)
+
+
+def test_mpc_recipe_is_compensator_mpc_of_the_recipe_compensator():
+    """The recipe is a thin wrapper: the same MPC from controllers.mpc.compensator_mpc."""
+    from crane_lti.controllers.mpc import compensator_mpc, compensator_weights
+    from crane_lti.validation.recipes import compensator_for
+    from crane_lti.validation.runner import design_context
+
+    sc = scenario("mpc", {"horizon": 8, "tolerance": 0.02}, waves={"kind": "report"},
+                  actuators={"limits": [1e8, 3e7], "rate_limits": [5e8, 1e8]})
+    mpc, lin = design_controller(sc)
+    ctx = design_context(sc)
+    comp = compensator_for(ctx, {"tolerance": 0.02})
+    direct = compensator_mpc(comp, lin, {"M": 1e8, "F": 3e7}, Ts=0.1, tolerance=0.02,
+                             horizon=8, rate_limits={"M": 5e8, "F": 1e8})
+    assert_same_commands(_drive(direct), _drive(mpc), what="recipe vs compensator_mpc")
+    Q, R = compensator_weights(comp, lin, {"M": 1e8, "F": 3e7}, 0.02)
+    nr = comp.plant.n
+    assert np.all(Q[nr:, :] == 0.0) and np.all(Q[:, nr:] == 0.0)
+    np.testing.assert_allclose(np.diag(Q)[:nr] >= 1e-6, True)
+    assert R.shape == (2, 2) and np.all(np.diag(R) > 0)
+
+
+def test_jonswap_force_filter_fits_the_force_spectrum_and_checks_its_arguments():
+    from crane_lti import CraneParams, jonswap_spectrum
+    from crane_lti.controllers.disturbance import jonswap_force_filter
+
+    p = CraneParams()
+    exo = jonswap_force_filter(p, 2.0, 10.0, order=4)
+    assert exo.signals == ("Fw1", "Fw2") and exo.S.shape == (8, 8)  # order 4 per force
+    # |G(j w_p)|^2 = pi S_F(w_p): the fitted filter carries the force spectrum at the peak
+    num, den = (np.asarray(exo.recipe[0][k]) for k in ("num", "den"))
+    wp = 2.0 * np.pi / 10.0
+    target = (p.kw**2 + (p.dw * wp) ** 2) * jonswap_spectrum(np.array([wp]), 2.0, 10.0, 3.3)
+    fitted = np.abs(np.polyval(num, 1j * wp) / np.polyval(den, 1j * wp)) ** 2 / np.pi
+    np.testing.assert_allclose(fitted, target[0], rtol=0.25)
+    # the force grows with the buoyancy damper: dw = 0 gives a smaller spectrum
+    low = jonswap_force_filter(p.replace(dw=0.0), 2.0, 10.0, order=4)
+    num0, den0 = (np.asarray(low.recipe[0][k]) for k in ("num", "den"))
+    g0 = np.abs(np.polyval(num0, 1j * wp) / np.polyval(den0, 1j * wp)) ** 2 / np.pi
+    assert g0 < fitted
+    with pytest.raises(ValueError, match="order must be one of 2, 4"):
+        jonswap_force_filter(p, 2.0, 10.0, order=3)
+    with pytest.raises(ValueError, match="Hs"):
+        jonswap_force_filter(p, -1.0, 10.0)

@@ -20,6 +20,7 @@ Building blocks, combined with :func:`combine`:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -32,6 +33,8 @@ from scipy.integrate import trapezoid
 from crane_lti.checks import as_array, as_float, as_int, check_names
 from crane_lti.errors import ConvergenceError
 from crane_lti.models.geometry import INPUTS
+from crane_lti.models.waves import jonswap_spectrum
+from crane_lti.params import CraneParams
 
 __all__ = [
     "Exosystem",
@@ -40,6 +43,7 @@ __all__ = [
     "combine",
     "fit_spectrum",
     "harmonics",
+    "jonswap_force_filter",
     "regulator_equations",
     "shaping_filter",
 ]
@@ -500,3 +504,41 @@ def regulator_equations(A, B, E, S, C, D=None, F=None, *, rtol: float = 1e-9):
     if not res < rtol:
         raise ConvergenceError(f"regulator equations: relative residual {res:.3e} > {rtol:g}")
     return Pi, Gamma, float(res)
+
+
+def jonswap_force_filter(params: CraneParams, Hs: float, Tp: float, gamma: float = 3.3,
+                         order: int = 2, names: Sequence[str] = ("Fw1", "Fw2")) -> Exosystem:
+    """The shaping filter of the hull wave forces of a JONSWAP sea.
+
+    The force spectrum ``(kw^2 + dw^2 w^2) S(w)`` (the buoyancy spring and damper acting
+    on the JONSWAP elevation spectrum ``S``) on 400 frequencies in ``[0.2, 5] w_p``,
+    fitted by :func:`fit_spectrum` and realized by :func:`shaping_filter`.
+
+    Parameters
+    ----------
+    params : CraneParams
+        The crane's parameters (``kw``, ``dw``).
+    Hs : float
+        Significant wave height [m], > 0.
+    Tp : float
+        Peak period [s], > 0.
+    gamma : float, optional
+        Peak enhancement factor (default 3.3).
+    order : {2, 4}, optional
+        Order of the fitted filter (default 2).
+    names : sequence of str, optional
+        The disturbance inputs the filter drives (default ``("Fw1", "Fw2")``).
+
+    Returns
+    -------
+    Exosystem
+    """
+    Hs = as_float(Hs, "Hs", low=0.0, low_open=True)
+    Tp = as_float(Tp, "Tp", low=0.0, low_open=True)
+    if order not in (2, 4):
+        raise ValueError(f"order must be one of 2, 4; got {order!r}")
+    wp = 2.0 * math.pi / Tp
+    omega = np.linspace(0.2 * wp, 5.0 * wp, 400)
+    force = (params.kw**2 + (params.dw * omega) ** 2) * jonswap_spectrum(omega, Hs, Tp, gamma)
+    return shaping_filter(fit_spectrum(omega, force, order), tuple(names))
+

@@ -50,17 +50,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from crane_lti.analysis.linearization import LinearModel
 from crane_lti.checks import as_bool, as_float, as_int
 from crane_lti.controllers.compensator import NOISE, compensation_weights, design_compensator
-from crane_lti.controllers.disturbance import bias, combine, fit_spectrum, harmonics, shaping_filter
+from crane_lti.controllers.disturbance import bias, combine, harmonics, jonswap_force_filter
 from crane_lti.controllers.exact import exact_output_controller
 from crane_lti.controllers.files import load_controller
-from crane_lti.controllers.mpc import MPC, MPCSettings
+from crane_lti.controllers.mpc import compensator_mpc
 from crane_lti.errors import ScenarioError
-from crane_lti.models.waves import jonswap_spectrum
 from crane_lti.params import CraneParams
 from crane_lti.validation.specs import WaveSpec
 
@@ -274,11 +271,7 @@ def _jonswap_filter(ctx: DesignContext, params: Mapping):
         raise ScenarioError(_key("jonswap_order"), str(exc)) from None
     if order not in (2, 4):
         raise ScenarioError(_key("jonswap_order"), f"must be one of 2, 4; got {order}")
-    p = ctx.lin.model.params
-    wp_ = 2.0 * math.pi / Tp
-    omega = np.linspace(0.2 * wp_, 5.0 * wp_, 400)
-    force = (p.kw**2 + (p.dw * omega) ** 2) * jonswap_spectrum(omega, Hs, Tp, gamma)
-    return shaping_filter(fit_spectrum(omega, force, order), ("Fw1", "Fw2"))
+    return jonswap_force_filter(ctx.lin.model.params, Hs, Tp, gamma, order)
 
 
 def wave_model(ctx: DesignContext, params: Mapping):
@@ -391,35 +384,14 @@ def _mpc_options(ctx: DesignContext, params: Mapping) -> tuple[int, str]:
     return N, _choice(params, "on_failure", ON_FAILURE, "fallback")
 
 
-def _mpc_weights(ctx: DesignContext, comp, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
-    """``Q`` on the compensator model's states (the regulated outputs against
-    ``tolerance``, zero on the wave states) and ``R`` of the compensation preset."""
-    model, nr = comp.model, comp.plant.n
-    Cz = model.C(comp.regulated)[:, :nr]
-    Q = np.zeros((model.n, model.n))
-    Q[:nr, :nr] = Cz.T @ Cz / tolerance**2 + 1e-6 * np.eye(nr)
-    _, Rw = compensation_weights(ctx.lin, limits={c: ctx.limits[c] for c in ctx.commands},
-                                 tolerance=tolerance, regulated=comp.regulated)
-    return Q, np.diag([Rw[c] for c in comp.inputs])
-
-
 def _recipe_mpc(ctx: DesignContext, params: Mapping):
     _check_keys(params, _WAVE_KEYS + ("tolerance", "regulated", "noise", "design_params",
                                       "horizon", "on_failure"), "mpc")
     N, on_failure = _mpc_options(ctx, params)
     comp = _compensator(ctx, params)
-    model = comp.model
-    cols = model.input_columns(comp.inputs)
-    nr = comp.plant.n
-    Q, R = _mpc_weights(ctx, comp, _num(params, "tolerance", 0.01, low=0.0, low_open=True))
-    lim = np.array([ctx.limits[c] for c in comp.inputs])
-    rate = np.array([ctx.rate_limits.get(c, np.inf) for c in comp.inputs])
-    settings = MPCSettings(horizon=N, n_regulated=nr, u_min=-lim, u_max=lim,
-                           rate_max=None if np.all(np.isinf(rate)) else rate,
-                           on_failure=on_failure)
-    mpc = MPC(model.A, model.B[:, cols], Q, R, Ts=ctx.Ts, measured=comp.measured,
-              commands=comp.inputs, C=model.C(comp.measured), L=comp.kalman.L_filter,
-              u_op=comp.u_op, y_op=comp.y_op, state_names=model.states, settings=settings)
+    mpc = compensator_mpc(comp, ctx.lin, {c: ctx.limits[c] for c in ctx.commands}, Ts=ctx.Ts,
+                          tolerance=_num(params, "tolerance", 0.01, low=0.0, low_open=True),
+                          horizon=N, rate_limits=ctx.rate_limits, on_failure=on_failure)
     mpc.recipe = {"name": "mpc", "horizon": N, "on_failure": on_failure,
                   "compensator": comp.controller.recipe}
     return mpc

@@ -63,14 +63,16 @@ not enforced then), and :attr:`MPC.failures` counts such samples.
 Modules: :mod:`.settings` (:class:`MPCSettings`), :mod:`.problem` (the QP's matrices),
 :mod:`.solver` (OSQP, polish, status), :mod:`.estimator` (:class:`FilterEstimator`),
 :mod:`.controller` (:class:`MPC`, :class:`MPCSolution`,
-:class:`ClippedLinearController`).
+:class:`ClippedLinearController`), :mod:`.compensated` (:func:`compensator_mpc`: an MPC
+on a compensator's model, estimator and operating point).
 """
 
 from __future__ import annotations
 
-from crane_lti.controllers.mpc import controller, estimator, settings
+from crane_lti.controllers.mpc import compensated, controller, estimator, settings
+from crane_lti.controllers.mpc.compensated import *  # noqa: F403
 from crane_lti.controllers.mpc.controller import *  # noqa: F403
 from crane_lti.controllers.mpc.estimator import *  # noqa: F403
 from crane_lti.controllers.mpc.settings import *  # noqa: F403
 
-__all__ = [*controller.__all__, *settings.__all__, *estimator.__all__]
+__all__ = [*controller.__all__, *settings.__all__, *estimator.__all__, *compensated.__all__]
