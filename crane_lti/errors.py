@@ -11,6 +11,7 @@ __all__ = [
     "NotAnEquilibriumError",
     "OperatingPointError",
     "OperatingPointWarning",
+    "OutputLockedError",
     "ScenarioError",
     "SimulationError",
 ]
@@ -146,3 +147,10 @@ class OperatingPointWarning(UserWarning):
 
 class IncompleteSearchWarning(UserWarning):
     """A multistart search may have missed solutions (more starts kept finding new ones)."""
+
+
+class OutputLockedError(RuntimeError):
+    """An output folder is in use by another run (its lock file names the owner).
+
+    See :class:`crane_lti.outputs.OutputLock`.
+    """

@@ -163,8 +163,7 @@ def test_save_figure_writes_atomically_and_closes(tmp_path):
 
     class Broken(type(fig)):
         def savefig(self, fname, **kwargs):
-            with open(fname, "wb") as f:
-                f.write(b"half")
+            fname.write(b"half")  # a file object: the writer's temporary file
             raise OSError("disk full")
 
     broken = plt.figure(FigureClass=Broken)

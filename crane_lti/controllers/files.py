@@ -38,6 +38,7 @@ from crane_lti.controllers.exact import (
 )
 from crane_lti.controllers.mpc import MPC
 from crane_lti.controllers.protocol import LinearController
+from crane_lti.outputs import atomic_write_json
 
 __all__ = [
     "FORMAT",
@@ -175,7 +176,7 @@ def save_controller(ctrl, path, *, plant: LinearModel | None = None) -> Path:
     """
     doc = controller_to_dict(ctrl, plant=plant)
     path = Path(path)
-    path.write_text(json.dumps(doc, indent=1, allow_nan=False))
+    atomic_write_json(path, doc)
     return path
 
 

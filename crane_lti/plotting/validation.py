@@ -14,6 +14,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
+from crane_lti.outputs import atomic_write
+
 __all__ = ["plot_commands", "plot_load_point", "plot_waves", "validation_figures"]
 
 _UNITS = {"M": "N m", "F": "N"}
@@ -153,7 +155,9 @@ def validation_figures(series: Mapping, out_dir, *, window=None, name: str = "")
         ("waves.png", plot_waves(series, title=f"{name}: waves")),
     ):
         path = out / fname
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        try:
+            atomic_write(path, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=110))
+        finally:
+            plt.close(fig)
         paths.append(path)
     return paths

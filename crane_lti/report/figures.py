@@ -8,13 +8,13 @@ figures with a writer ``save(fig, out, name) -> relative path`` (default
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
+from crane_lti.outputs import atomic_write
 from crane_lti.plotting import linear as plots
 from crane_lti.plotting.compensation import plot_commands, plot_load_point
 from crane_lti.plotting.inverse import plot_wave_forces
@@ -30,7 +30,8 @@ def save_figure(fig: Figure, out: Path, name: str) -> str:
     """Write ``fig`` to ``out/figures/<name>.png`` atomically and close it.
 
     The PNG is written to a temporary file in the same folder, then moved over the
-    target (``os.replace``), so a reader never sees a half-written figure.
+    target (:func:`crane_lti.outputs.atomic_write`), so a reader never sees a
+    half-written figure.
 
     Parameters
     ----------
@@ -48,13 +49,11 @@ def save_figure(fig: Figure, out: Path, name: str) -> str:
     """
     path = Path(out) / "figures" / f"{name}.png"
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-        os.replace(tmp, path)
+        atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=110,
+                                                  bbox_inches="tight"))
     finally:
         plt.close(fig)
-        tmp.unlink(missing_ok=True)
     return f"figures/{name}.png"
 
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from crane_lti.cases.compensation import CONTROL_UNITS, control_results
+from crane_lti.outputs import atomic_write_text
 from crane_lti.params import CraneParams
 from crane_lti.plotting.animation import frame_times
 from crane_lti.report.context import ReportContext
@@ -160,6 +161,6 @@ def reproduce(
     results["claims"] = [c.as_dict() for c in ctx.claims]
     results["units"] = units
     results["wall_time_s"] = time.perf_counter() - t0
-    (out / "results.json").write_text(json.dumps(_json_clean(results), indent=1))
-    (out / "report.md").write_text("\n".join(md) + "\n")
+    atomic_write_text(out / "results.json", json.dumps(_json_clean(results), indent=1))
+    atomic_write_text(out / "report.md", "\n".join(md) + "\n")
     return results

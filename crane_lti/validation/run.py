@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
-import json
 import math
 import time
 from dataclasses import replace
@@ -25,6 +24,7 @@ import numpy as np
 
 from crane_lti.checks import as_int
 from crane_lti.controllers.files import controller_to_dict
+from crane_lti.outputs import atomic_write_json
 from crane_lti.plotting.validation import validation_figures
 from crane_lti.validation.montecarlo import open_executor, run_monte_carlo, spawn_seeds
 from crane_lti.validation.runner import (
@@ -147,5 +147,5 @@ def validate(
         results["figures"] = [p.name for p in validation_figures(series, out, window=sc.window,
                                                                  name=sc.name)]
     results = _plain(results)
-    (out / "results.json").write_text(json.dumps(results, indent=1, allow_nan=False))
+    atomic_write_json(out / "results.json", results)
     return results
