@@ -37,7 +37,12 @@ def _finish(fig: Figure, axes, title: str | None) -> Figure:
 
 
 def plot_load_point(series: Mapping, window=None, *, title: str | None = None) -> Figure:
-    """``xP - xP_ref`` and ``yP - yP_ref`` [m], open loop (M, F at trim) versus closed loop.
+    """The load point's residual ``P - P_ref``: closed loop in mm, open loop in m.
+
+    Four panels sharing the time axis: for ``xP`` and ``yP``, the open loop (M, F held
+    at trim) in metres on its own axis, then the closed loop in millimetres on an axis
+    scaled to the closed loop's residual alone (a millimetre residual stays visible
+    beside a metre-scale open loop).
 
     Parameters
     ----------
@@ -54,14 +59,18 @@ def plot_load_point(series: Mapping, window=None, *, title: str | None = None) -
     """
     t = np.asarray(series["t"])
     ref = np.asarray(series["P_ref"])
-    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9, 5.5), layout="constrained")
-    for ax, name, i in zip(axes, ("xP", "yP"), (0, 1), strict=True):
-        ax.plot(t, np.asarray(series[f"{name}_open"]) - ref[i], lw=0.8, color="0.6",
-                label="open loop (M, F at trim)")
-        ax.plot(t, np.asarray(series[name]) - ref[i], lw=0.8, color="C0", label="closed loop")
-        if window is not None:
-            ax.axvspan(*window, color="C2", alpha=0.08, label="metric window")
-        ax.set_ylabel(f"{name} - {name}_ref [m]")
+    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(9, 8.5), layout="constrained")
+    for k, (name, i) in enumerate((("xP", 0), ("yP", 1))):
+        ax_open, ax_closed = axes[2 * k], axes[2 * k + 1]
+        ax_open.plot(t, np.asarray(series[f"{name}_open"]) - ref[i], lw=0.8, color="0.5",
+                     label="open loop (M, F at trim)")
+        ax_open.set_ylabel(f"{name} - {name}_ref\nopen loop [m]")
+        closed_mm = 1e3 * (np.asarray(series[name]) - ref[i])
+        ax_closed.plot(t, closed_mm, lw=0.8, color="C0", label="closed loop")
+        ax_closed.set_ylabel(f"{name} - {name}_ref\nclosed loop [mm]")
+        for ax in (ax_open, ax_closed):
+            if window is not None:
+                ax.axvspan(*window, color="C2", alpha=0.08, label="metric window")
     return _finish(fig, axes, title)
 
 
