@@ -1,0 +1,277 @@
+"""The summary a control engineer hands on: ``summary.md`` beside results.json.
+
+One writer for every study that produces a results dictionary (``crane-lti validate``
+now; the operability and maneuver studies later): each section is a small function
+from the JSON-able results to Markdown lines, and a section whose data a study does not
+have is left out. :func:`validation_summary` assembles the sections of a validation run;
+:func:`write_summary` writes the file atomically.
+
+Sections of a validation run: the scenario in one table; the controller (kind, states,
+Ts, delay); the aggregate metrics with units, then the per-run table; saturation and
+stroke against the limits; the loop's margins
+(loop-at-a-time gain, phase and delay margins, MIMO disk margin); the closed-loop poles
+with damping and physical labels; saturation and stroke; warnings (thin margins, low
+damping, unstable open loop, wave-model validity, failed runs); the figures inline.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from crane_lti.outputs import atomic_write_text
+
+__all__ = [
+    "fmt_value",
+    "md_table",
+    "validation_summary",
+    "write_summary",
+]
+
+#: Aggregate columns of a validation run in the order shown, with their meaning.
+METRIC_ROWS: tuple[tuple[str, str], ...] = (
+    ("rms_ref", "RMS |P - P_ref| (closed loop)"),
+    ("peak_ref", "peak |P - P_ref| (closed loop)"),
+    ("rms_open", "RMS |P - P_ref| (open loop, M and F at trim)"),
+    ("attenuation_db", "attenuation (open / closed RMS)"),
+    ("growth_ratio", "growth ratio (closed loop)"),
+    ("max_h", "max constraint drift |h|"),
+)
+#: Aggregate columns of the actuators: saturation and stroke.
+HARDWARE_ROWS: tuple[tuple[str, str], ...] = (
+    ("peak_M", "peak |M| applied"),
+    ("peak_F", "peak |F| applied"),
+    ("saturated_fraction", "share of samples with a command saturated"),
+    ("rate_limited_fraction", "share of samples rate limited"),
+    ("stroke_fraction", "share of samples at the rod's stroke limit"),
+)
+
+
+def fmt_value(value, unit: str = "", digits: int = 4) -> str:
+    """A number to ``digits`` significant digits with its unit (``-`` if missing).
+
+    Parameters
+    ----------
+    value : float, int, bool or None
+        The value; None, NaN and infinities are written as such.
+    unit : str, optional
+        Its unit (``"1"`` and ``""`` are not shown).
+    digits : int, optional
+        Significant digits (default 4).
+
+    Returns
+    -------
+    str
+    """
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        text = str(value)
+    else:
+        x = float(value)
+        text = ("NaN" if math.isnan(x) else ("inf" if x > 0 else "-inf")) \
+            if not math.isfinite(x) else f"{x:.{digits}g}"
+    return f"{text} {unit}" if unit and unit != "1" else text
+
+
+def md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    """A Markdown table (``|`` in cells escaped).
+
+    Parameters
+    ----------
+    header : sequence of str
+        Column titles.
+    rows : sequence of sequence of str
+        The cells, one sequence per row, as long as ``header``.
+
+    Returns
+    -------
+    list of str
+    """
+    def cell(text) -> str:
+        return str(text).replace("|", "\\|")
+
+    for row in rows:
+        if len(row) != len(header):
+            raise ValueError(f"md_table: a row has {len(row)} cells, the header {len(header)}")
+    lines = ["| " + " | ".join(cell(h) for h in header) + " |",
+             "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(c) for c in row) + " |" for row in rows]
+    return lines
+
+
+def _scenario_rows(sc: Mapping) -> list[list[str]]:
+    op, ctrl, waves = sc.get("operating_point", {}), sc.get("controller", {}), sc.get("waves", {})
+    wave_units = {"Hs": "m", "Tp": "s", "gamma": "1", "amplitude": "N", "frequency": "rad/s",
+                  "omega": "rad/s"}
+    wave_text = ", ".join([str(waves.get("kind", "-"))] + [
+        f"{k} = {fmt_value(waves[k], unit)}" for k, unit in wave_units.items()
+        if isinstance(waves.get(k), int | float)])
+    act = sc.get("actuators", {})
+    limits = ", ".join(f"|{n}| <= {fmt_value(v, 'N m' if n == 'M' else 'N')}"
+                       for n, v in zip(act.get("names", []), act.get("limits", []),
+                                       strict=False))
+    sensors = sc.get("sensors", {})
+    noise = ", ".join(f"{n} {fmt_value(s, '', 2)}" for n, s in zip(
+        sensors.get("names", []), sensors.get("sigma", []), strict=False))
+    return [
+        ["name", str(sc.get("name", "-"))],
+        ["plant", str(sc.get("plant", {}).get("model", "-"))],
+        ["operating point", f"th2 = {fmt_value(op.get('th2'), 'rad')}, "
+                            f"s = {fmt_value(op.get('s'), 'm')}"],
+        ["controller", f"{ctrl.get('recipe') or ctrl.get('file') or '-'}, "
+                       f"Ts = {fmt_value(ctrl.get('Ts'), 's')}, "
+                       f"delay = {ctrl.get('delay', 0)} sample(s)"],
+        ["waves", wave_text or "-"],
+        ["sensors (noise sigma, SI)", noise or "-"],
+        ["actuators", limits or "-"],
+        ["duration, metric window", f"{fmt_value(sc.get('duration'), 's')}, "
+                                    f"{sc.get('window', '-')} s"],
+        ["runs, seed", f"{sc.get('runs', '-')}, {sc.get('seed', '-')}"],
+    ]
+
+
+def scenario_section(results: Mapping) -> list[str]:
+    """The scenario in one table."""
+    sc = results.get("scenario")
+    if not sc:
+        return []
+    return ["## Scenario", "", *md_table(["", "value"], _scenario_rows(sc)), ""]
+
+
+def controller_section(results: Mapping) -> list[str]:
+    """The controller: kind, states, sample period, delay, measured and commanded signals."""
+    c = results.get("controller")
+    if not c:
+        return []
+    delay = results.get("scenario", {}).get("controller", {}).get("delay", 0)
+    rows = [["kind", str(c.get("kind", "-"))],
+            ["states", str(c.get("states", "-"))],
+            ["Ts, delay", f"{fmt_value(c.get('Ts'), 's')}, {delay} sample(s)"],
+            ["measured", ", ".join(c.get("measured", []))],
+            ["commands", ", ".join(c.get("commands", []))]]
+    return ["## Controller", "", *md_table(["", "value"], rows), ""]
+
+
+def metrics_section(results: Mapping) -> list[str]:
+    """The aggregate metrics with units over the runs, then the per-run table."""
+    agg, units = results.get("aggregate"), results.get("units", {})
+    if not agg:
+        return []
+    n = results.get("n_runs", len(results.get("runs", [])))
+    rows = [[meaning, fmt_value(agg[k]["mean"], units.get(k, "")),
+             fmt_value(agg[k]["min"], units.get(k, "")),
+             fmt_value(agg[k]["max"], units.get(k, ""))]
+            for k, meaning in METRIC_ROWS if k in agg]
+    out = ["## Metrics", "", f"Over {n} run(s), in the metric window.", "",
+           *md_table(["metric", "mean", "min", "max"], rows), ""]
+    runs = results.get("runs", [])
+    cols = [k for k in ("rms_ref", "attenuation_db", "peak_M", "peak_F", "stable")
+            if runs and k in runs[0]]
+    if runs and cols:
+        header = ["run", "seed", *[f"{k} [{units.get(k, '-')}]" for k in cols]]
+        body = [[str(r.get("run", i)), str(r.get("seed", "-")),
+                 *[fmt_value(r.get(k)) for k in cols]] for i, r in enumerate(runs)]
+        out += ["Per run:", "", *md_table(header, body), ""]
+    return out
+
+
+def hardware_section(results: Mapping) -> list[str]:
+    """Saturation and stroke: peak commands against the limits, saturated shares."""
+    agg, units = results.get("aggregate"), results.get("units", {})
+    if not agg:
+        return []
+    act = results.get("scenario", {}).get("actuators", {})
+    limits = dict(zip(act.get("names", []), act.get("limits", []), strict=False))
+    rows = []
+    for k, meaning in HARDWARE_ROWS:
+        if k not in agg:
+            continue
+        lim = limits.get(k.removeprefix("peak_")) if k.startswith("peak_") else None
+        share = f"{100 * agg[k]['max'] / lim:.0f} % of the limit" if lim else "-"
+        rows.append([meaning, fmt_value(agg[k]["mean"], units.get(k, "")),
+                     fmt_value(agg[k]["max"], units.get(k, "")), share])
+    if not rows:
+        return []
+    return ["## Saturation and stroke", "",
+            *md_table(["", "mean", "max", "max against the limit"], rows), ""]
+
+
+def loop_section(results: Mapping) -> list[str]:
+    """The design loop's margins and its least-damped closed-loop poles."""
+    loop = results.get("loop")
+    if not loop:
+        return []
+    out = ["## Loop (linear, at the operating point)", ""]
+    m = loop.get("margins")
+    if m:
+        rows = [[ch, fmt_value(gm), fmt_value(pm, "deg"), fmt_value(dm, "s"),
+                 fmt_value(dms), fmt_value(ldm)]
+                for ch, gm, pm, dm, dms, ldm in zip(
+                    m["channels"], m["gain_margin"], m["phase_margin"], m["delay_margin"],
+                    m.get("delay_margin_samples") or [None] * len(m["channels"]),
+                    m["loop_disk_margin"], strict=True)]
+        out += ["Loop at a time (at the actuator inputs):", "",
+                *md_table(["channel", "gain margin", "phase margin", "delay margin",
+                           "delay margin [samples]", "disk margin alpha"], rows), "",
+                f"MIMO disk margin: alpha = {fmt_value(m['disk_margin'])} "
+                f"(+-{fmt_value(m['disk_gain_margin_db'], 'dB', 3)}, "
+                f"+-{fmt_value(m['disk_phase_margin'], 'deg', 3)}) at "
+                f"{fmt_value(m['disk_frequency'], 'rad/s', 3)}.", ""]
+    poles = loop.get("poles")
+    if poles:
+        rows = [[fmt_value(p["real"]) + (f" {'+' if p['imag'] >= 0 else '-'} "
+                                         f"{fmt_value(abs(p['imag']))}j"),
+                 fmt_value(p.get("magnitude")), fmt_value(p.get("damping")),
+                 fmt_value(p.get("frequency"), "rad/s"), str(p.get("label", "-"))]
+                for p in poles]
+        out += ["Least-damped closed-loop poles:", "",
+                *md_table(["pole", "|z|", "damping", "frequency", "mostly"], rows), ""]
+    return out
+
+
+def warnings_section(results: Mapping) -> list[str]:
+    """Everything flagged: thin margins, low damping, unstable open loop, the wave model,
+    failed runs (each a sentence; none: says so)."""
+    items = [str(w) for w in results.get("warnings", [])]
+    items += [f"{f['what']}: {f['message']}" for f in results.get("flags", [])]
+    items += [f"run {f['run']} (seed {f['seed']}) failed: {f['error']}"
+              for f in results.get("failures", [])]
+    return ["## Warnings", "", *([f"- {w}" for w in items] or ["None."]), ""]
+
+
+def figures_section(results: Mapping) -> list[str]:
+    """The figures, inline (paths relative to the summary)."""
+    figs = results.get("figures", [])
+    if not figs:
+        return []
+    return ["## Figures", "", *[f"![{Path(f).stem}]({f})" for f in figs], ""]
+
+
+def validation_summary(results: Mapping) -> str:
+    """The Markdown summary of a validation run's results dictionary.
+
+    Parameters
+    ----------
+    results : mapping
+        What :func:`crane_lti.validation.run.validate` writes to results.json (a section
+        whose data is missing is left out).
+
+    Returns
+    -------
+    str
+    """
+    name = results.get("scenario", {}).get("name", "validation")
+    lines = [f"# Validation summary: {name}", ""]
+    for section in (scenario_section, controller_section, metrics_section, hardware_section,
+                    loop_section, warnings_section, figures_section):
+        lines += section(results)
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def write_summary(results: Mapping, out: str | Path, name: str = "summary.md") -> Path:
+    """Write :func:`validation_summary` of ``results`` to ``out/name`` atomically."""
+    return atomic_write_text(Path(out) / name, validation_summary(results))
