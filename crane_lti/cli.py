@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from crane_lti.analysis.equilibria import find_equilibria
-from crane_lti.errors import ConvergenceError
+from crane_lti.errors import ConvergenceError, OutputLockedError
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 from crane_lti.report.run import reproduce
@@ -31,7 +31,7 @@ __all__ = ["main"]
 #: Errors reported as one line (anything else is a bug and keeps its traceback).
 _USER_ERRORS = (
     ValueError, TypeError, ArithmeticError, ConvergenceError, OSError, MemoryError,
-    np.linalg.LinAlgError,
+    np.linalg.LinAlgError, OutputLockedError,
 )
 
 

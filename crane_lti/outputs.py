@@ -4,7 +4,8 @@ Every file the package writes goes through :func:`atomic_write` (or its text and
 forms): the bytes go to a temporary file in the target's folder, are flushed to disk,
 and the temporary file is renamed over the target (``os.replace``, atomic on POSIX and
 Windows). A write that fails halfway (a full disk, a file-size limit, a kill) leaves the
-previous file as it was, and no temporary file behind.
+previous file as it was, and no temporary file behind. A writer that only takes a file
+name (ffmpeg) writes to the temporary path of :func:`atomic_path` instead.
 
 :class:`OutputLock` claims an output folder for one run: a lock file ``.crane_lti.lock``
 holding the owner's pid and host; a second run into the same folder is refused with one
@@ -14,17 +15,25 @@ stale and taken over.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import socket
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
 from crane_lti.errors import OutputLockedError
 
-__all__ = ["LOCK_NAME", "OutputLock", "atomic_write", "atomic_write_json", "atomic_write_text"]
+__all__ = [
+    "LOCK_NAME",
+    "OutputLock",
+    "atomic_path",
+    "atomic_write",
+    "atomic_write_json",
+    "atomic_write_text",
+]
 
 #: Name of the lock file in an output folder.
 LOCK_NAME = ".crane_lti.lock"
@@ -61,6 +70,43 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any], *,
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, *, mode: int = 0o644) -> Iterator[Path]:
+    """A temporary path beside ``path`` for a writer that only takes a file name.
+
+    For writers that open the file themselves (ffmpeg, for instance): the body writes to
+    the path yielded (in the target's folder, with the target's suffix, so that a
+    writer choosing the format by suffix still does); on success it is renamed over
+    ``path``; if the body raises, it is deleted and ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path : str or Path
+        The target file (its folder must exist).
+    mode : int, optional
+        Permission bits of the new file (default ``0o644``).
+
+    Yields
+    ------
+    Path
+        The temporary path to write to (it exists, empty).
+    """
+    path = Path(path)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}",
+                                dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> Path:

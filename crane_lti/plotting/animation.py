@@ -3,7 +3,9 @@
 Every point drawn comes from the one kinematic description
 (:meth:`SimulationResult.point_positions`, i.e. :class:`crane_lti.models.geometry.Kinematics`);
 this module draws, it computes no physics. GIF via Pillow, MP4 via ffmpeg where it is
-installed.
+installed; either is written atomically (a temporary file in the target's folder, then
+renamed: :mod:`crane_lti.outputs`), so a failed or interrupted animation leaves a
+previous file of that name as it was.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 from crane_lti.checks import as_float, as_int
 from crane_lti.models.geometry import POINTS
 from crane_lti.models.waves import Sea, WaveForces
+from crane_lti.outputs import atomic_path, atomic_write
 
 __all__ = ["animate", "frame_times", "sea_elevation"]
 
@@ -182,7 +185,8 @@ def animate(
     try:
         if path.suffix == ".mp4":
             anim = FuncAnimation(fig, draw, frames=times.size, blit=False)
-            anim.save(path, writer=FFMpegWriter(fps=fps), dpi=dpi)
+            with atomic_path(path) as tmp:  # ffmpeg writes to a path: a temporary one
+                anim.save(tmp, writer=FFMpegWriter(fps=fps), dpi=dpi)
         else:
             _save_gif(fig, draw, times.size, fps, path)
     finally:
@@ -206,5 +210,6 @@ def _save_gif(fig, draw: Callable[[int], object], n: int, fps: int, path: Path) 
         if palette is None:
             palette = rgb.quantize(colors=64, method=Image.Quantize.MEDIANCUT)
         images.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
-    images[0].save(path, save_all=True, append_images=images[1:],
-                   duration=round(1000 / fps), loop=0, optimize=False)
+    atomic_write(path, lambda fh: images[0].save(
+        fh, format="GIF", save_all=True, append_images=images[1:],
+        duration=round(1000 / fps), loop=0, optimize=False))

@@ -16,8 +16,9 @@ class ReportContext:
     ----------
     params : CraneParams
         Parameters of the run.
-    p2 : dict
-        ``results["problem2"]`` (whether the operating point moved).
+    p2 : dict or None
+        ``results["problem2"]`` (whether the operating point moved); None while Problem 2
+        is not computed (a report of the sections before it: nothing moved).
 
     Attributes
     ----------
@@ -33,12 +34,12 @@ class ReportContext:
         The overridden parameters in words (empty if none).
     """
 
-    def __init__(self, params: CraneParams, p2: dict) -> None:
+    def __init__(self, params: CraneParams, p2: dict | None) -> None:
         defaults = CraneParams().as_dict()
         self.overrides = {k: v for k, v in params.as_dict().items() if defaults.get(k) != v}
         self.defaults = defaults
         self.claims: list[Claim] = []
-        self.moved = bool(p2["operating_point"]["moved"])
+        self.moved = p2 is not None and bool(p2["operating_point"]["moved"])
         self.params_unlike = (
             "other parameters, " + ", ".join(f"{k} = {v:g}" for k, v in self.overrides.items())
             if self.overrides else ""

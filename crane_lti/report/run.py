@@ -4,6 +4,12 @@ computed, drawn and written to ``results.json`` and ``report.md``.
 The sections are computed by :mod:`crane_lti.report.results` and
 :mod:`crane_lti.cases.compensation`, drawn by :mod:`crane_lti.report.figures` and
 worded by the ``markdown_*`` modules; this module puts them together and writes them.
+
+A run holds the output folder's :class:`~crane_lti.outputs.OutputLock` throughout, and
+rewrites results.json and report.md (atomically) after each of its :data:`SECTIONS`:
+until the last is done they say ``"complete": false`` and which sections are
+``"missing"``, so a late failure (or a kill) keeps what was computed and says what is
+not there; a section that raises is named in ``"failed"`` before the error propagates.
 """
 
 from __future__ import annotations
@@ -15,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from crane_lti.cases.compensation import CONTROL_UNITS, control_results
-from crane_lti.outputs import atomic_write_text
+from crane_lti.cases.compensation import CONTROL_UNITS, LEVELS, control_results
+from crane_lti.outputs import OutputLock, atomic_write_text
 from crane_lti.params import CraneParams
 from crane_lti.plotting.animation import frame_times
 from crane_lti.report.context import ReportContext
@@ -29,10 +35,14 @@ from crane_lti.report.markdown_summary import differences_markdown, header_markd
 from crane_lti.report.results import problem1_results, problem2_results
 from crane_lti.report.units import UNITS
 
-__all__ = ["control_section", "reproduce"]
+__all__ = ["SECTIONS", "control_section", "reproduce"]
 
 #: The animated seed scenario: file name, frames per second, simulated s per s.
 ANIMATION = ("seed_scenario.gif", 10, 10.0)
+
+#: The sections of a run, in the order computed (``animation`` with ``animate=True``,
+#: ``control`` unless ``control="off"``); ``missing`` in results.json names them.
+SECTIONS = ("problem1", "problem2", "animation", "control")
 
 
 def _json_clean(value):
@@ -95,6 +105,115 @@ def control_section(params: CraneParams, level: str, out: Path,
     return control, control_markdown(control, figs), {**UNITS, **CONTROL_UNITS}
 
 
+def _error_text(err: BaseException) -> str:
+    """``"Type: message"`` on one line (just ``"Type"`` without a message)."""
+    msg = " ".join(str(err).split())
+    return f"{type(err).__name__}: {msg}" if msg else type(err).__name__
+
+
+class _Run:
+    """One reproduce run: the sections done so far, and their results.json and report.md.
+
+    Parameters
+    ----------
+    out : Path
+        Output folder.
+    params : CraneParams
+        Parameters of the run.
+    sections : list of str
+        The sections of this run, in order (from :data:`SECTIONS`).
+    """
+
+    def __init__(self, out: Path, params: CraneParams, sections: list[str]) -> None:
+        self.out = out
+        self.params = params
+        self.sections = sections
+        self.done: list[str] = []
+        self.t0 = time.perf_counter()
+        self.results: dict[str, Any] = {"params": params.as_dict()}
+        self.obj1: dict = {}
+        self.obj2: dict = {}
+        self.figs: dict[str, str] = {}
+        self.md_animation: list[str] = []
+        self.md_control: list[str] = []
+        self.units: dict[str, str] = UNITS
+
+    def missing(self) -> list[str]:
+        """The sections not done (yet)."""
+        return [s for s in self.sections if s not in self.done]
+
+    def _markdown(self, ctx: ReportContext, failed: dict | None) -> list[str]:
+        res = self.results
+        md = header_markdown(ctx)
+        missing = self.missing()
+        if missing:
+            why = (f"section {failed['section']} failed ({failed['error']}); " if failed
+                   else "")
+            md += [f"**Incomplete run:** {why}missing: {', '.join(missing)} "
+                   '(results.json says `"complete": false`).', ""]
+        md += self.md_animation
+        if "problem1" in res:
+            md += [*problem1_markdown(res["problem1"], self.obj1, self.figs, ctx), ""]
+        if "problem2" in res:
+            md += [*problem2_markdown(res["problem2"], self.obj2, self.figs, ctx), "",
+                   *differences_markdown(res["problem1"], res["problem2"], ctx), ""]
+        if "control" in res:
+            md += ["", *self.md_control, ""]
+        return md
+
+    def write(self, failed: dict | None = None) -> dict:
+        """Write results.json and report.md of the sections done; return the results."""
+        ctx = ReportContext(self.params, self.results.get("problem2"))
+        md = self._markdown(ctx, failed)
+        results = dict(self.results)
+        results["overrides"] = ctx.overrides
+        results["claims"] = [c.as_dict() for c in ctx.claims]
+        results["units"] = self.units
+        results["wall_time_s"] = time.perf_counter() - self.t0
+        results["complete"] = not self.missing()
+        results["missing"] = self.missing()
+        if failed is not None:
+            results["failed"] = failed
+        atomic_write_text(self.out / "results.json", json.dumps(_json_clean(results), indent=1))
+        atomic_write_text(self.out / "report.md", "\n".join(md) + "\n")
+        return results
+
+    def fail(self, section: str, err: BaseException) -> None:
+        """Write what is done, with ``failed``; a failure to write is noted on ``err``."""
+        # a section that raised (even in its write) is missing, with its lines
+        self.results.pop(section, None)
+        if section in self.done:
+            self.done.remove(section)
+        if section == "animation":
+            self.md_animation = []
+        elif section == "control":
+            self.md_control, self.units = [], UNITS
+        try:
+            self.write({"section": section, "error": _error_text(err)})
+        except Exception as werr:  # noqa: BLE001 - reported on the original error
+            err.add_note(f"(results.json and report.md of the finished sections could not "
+                         f"be written: {_error_text(werr)})")
+
+
+def _section(run: _Run, name: str, *, figures: bool, t_final: float, control: str) -> None:
+    """Compute section ``name`` into ``run``."""
+    out, params = run.out, run.params
+    if name == "problem1":
+        run.results["problem1"], run.obj1 = problem1_results(params, t_final=t_final)
+        if figures:
+            run.figs.update(problem1_figures(run.obj1, out))
+    elif name == "problem2":
+        run.results["problem2"], run.obj2 = problem2_results(params)
+        if figures:
+            run.figs.update(problem2_figures(run.obj2, out))
+    elif name == "animation":
+        if run.obj1["seed"] is not None:
+            run.results["animation"], run.md_animation = _animation(run.obj1["seed"], out)
+    else:
+        run.results["control"], run.md_control, run.units = control_section(
+            params, control, out, figures)
+
+
 def reproduce(
     out_dir: str | Path,
     params: CraneParams | None = None,
@@ -108,12 +227,17 @@ def reproduce(
 
     Writes ``results.json`` (with a ``units`` map and the ``claims``: every comparison
     with the printed report, its tolerance, verdict and sentence) and ``report.md``
-    (with ``figures/*.png``).
+    (with ``figures/*.png``). Both are rewritten (atomically) after each of the
+    :data:`SECTIONS` of the run, with ``"complete": false`` and the ``"missing"``
+    sections until the last one; a section that raises is named in ``"failed"``
+    (``{"section": name, "error": "Type: message"}``), report.md says what is missing,
+    and the error propagates.
 
     Parameters
     ----------
     out_dir : str or Path
-        Output folder (created if needed).
+        Output folder (created if needed). It is locked for the run
+        (:class:`~crane_lti.outputs.OutputLock`).
     params : CraneParams, optional
         Parameters (default: the defaults of docs/parameters.md); overrides are named
         in the first lines of report.md.
@@ -131,36 +255,33 @@ def reproduce(
     Returns
     -------
     dict
-        The content of results.json.
+        The content of results.json (``"complete": true``, ``"missing": []``).
 
     Raises
     ------
+    OutputLockedError
+        If another run holds ``out_dir`` (one line naming it); nothing is computed.
     OperatingPointError
         If the Problem 2 model has no stable equilibrium (one-line message).
+    ValueError
+        If ``control`` is none of ``"off"``, ``"quick"``, ``"full"``.
     """
+    if isinstance(control, str) and control != "off" and control not in LEVELS:
+        raise ValueError(f"control must be 'off' or one of {', '.join(map(repr, LEVELS))}, "
+                         f"got {control!r}")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     params = CraneParams() if params is None else params
-    t0 = time.perf_counter()
-    p1, obj1 = problem1_results(params, t_final=t_final)
-    p2, obj2 = problem2_results(params)
-    results: dict[str, Any] = {"params": params.as_dict(), "problem1": p1, "problem2": p2}
-    figs = {**problem1_figures(obj1, out), **problem2_figures(obj2, out)} if figures else {}
-    ctx = ReportContext(params, p2)
-    md = header_markdown(ctx)
-    if animate and obj1["seed"] is not None:
-        results["animation"], lines = _animation(obj1["seed"], out)
-        md += lines
-    md += [*problem1_markdown(p1, obj1, figs, ctx), "", *problem2_markdown(p2, obj2, figs, ctx),
-           "", *differences_markdown(p1, p2, ctx), ""]
-    units = UNITS
-    if control != "off":
-        results["control"], md_control, units = control_section(params, control, out, figures)
-        md += ["", *md_control, ""]
-    results["overrides"] = ctx.overrides
-    results["claims"] = [c.as_dict() for c in ctx.claims]
-    results["units"] = units
-    results["wall_time_s"] = time.perf_counter() - t0
-    atomic_write_text(out / "results.json", json.dumps(_json_clean(results), indent=1))
-    atomic_write_text(out / "report.md", "\n".join(md) + "\n")
+    sections = [s for s in SECTIONS if (s != "animation" or animate)
+                and (s != "control" or control != "off")]
+    with OutputLock(out, "crane-lti reproduce"):
+        run = _Run(out, params, sections)
+        results: dict = {}
+        for name in sections:
+            try:
+                _section(run, name, figures=figures, t_final=t_final, control=control)
+                run.done.append(name)
+                results = run.write()
+            except (Exception, KeyboardInterrupt) as err:
+                run.fail(name, err)
+                raise
     return results

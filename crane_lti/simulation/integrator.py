@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import os
 import sys
 import types
 from enum import IntEnum
@@ -56,6 +55,7 @@ from scipy.integrate import RK45
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from crane_lti.cache import loops_dir
+from crane_lti.outputs import atomic_write_text
 from crane_lti.simulation.rk import no_guard, no_post
 
 __all__ = [
@@ -200,12 +200,6 @@ def _importable(fn) -> tuple[str, str] | None:
     return mod, name
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def _cached_loop(names: tuple[tuple[str, str], ...]):
     """The loop module of package functions: a generated file, cached by numba."""
     imports = "\n".join(f"from {m} import {n} as {alias}"
@@ -218,7 +212,7 @@ def _cached_loop(names: tuple[tuple[str, str], ...]):
         return sys.modules[modname]
     path = loops_dir() / f"{modname}.py"
     if not path.exists() or path.read_text(encoding="utf-8") != text:
-        _write_atomic(path, text)
+        atomic_write_text(path, text)  # other processes may be reading it
     spec = importlib.util.spec_from_file_location(modname, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[modname] = module

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,12 +25,24 @@ import numpy as np
 from crane_lti.checks import check_names
 from crane_lti.models.dependent import CONSTRAINTS, MULTIPLIER_UNITS, MULTIPLIERS
 from crane_lti.models.geometry import COORDS, INPUTS, POINTS, Kinematics
+from crane_lti.outputs import atomic_write
 from crane_lti.plotting import simulation as sp
 from crane_lti.plotting.animation import animate
 
 __all__ = ["SignalGroup", "SimulationResult", "SolverStats"]
 
 _ALIASES = {"nrejected": "n_rejected"}
+
+
+def _write_csv(fh, names: list[str], data: np.ndarray) -> None:
+    """Write a header line and the rows of ``data`` as CSV to the binary file ``fh``."""
+    text = io.TextIOWrapper(fh, encoding="utf-8", newline="")
+    try:
+        w = csv.writer(text)
+        w.writerow(names)
+        w.writerows(data.tolist())
+    finally:
+        text.detach()  # flushes; ``fh`` stays open for atomic_write
 
 
 @dataclass(frozen=True)
@@ -316,6 +329,9 @@ class SimulationResult:
     def save(self, path: str | Path) -> Path:
         """Save to ``.npz`` (arrays and statistics) or ``.csv`` (one column per signal).
 
+        The file is written atomically (:func:`crane_lti.outputs.atomic_write`): a write
+        that fails halfway leaves a previous file of that name as it was.
+
         Parameters
         ----------
         path : str or Path
@@ -340,15 +356,13 @@ class SimulationResult:
                 stats[f"{key}_t"] = group.t
                 for i, n in enumerate(group.names):
                     stats[n] = group.values[:, i]
-            np.savez(path, **cols, **stats, model=np.asarray(self.model),
-                     coords=np.asarray(self.coords))
+            arrays = {**cols, **stats, "model": np.asarray(self.model),
+                      "coords": np.asarray(self.coords)}
+            atomic_write(path, lambda fh: np.savez(fh, **arrays))
         elif path.suffix == ".csv":
             names = list(cols)
             data = np.column_stack([cols[n] for n in names])
-            with path.open("w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow(names)
-                w.writerows(data.tolist())
+            atomic_write(path, lambda fh: _write_csv(fh, names, data))
         else:
             raise ValueError(f"path must end in .npz or .csv, got {path.name!r}")
         return path

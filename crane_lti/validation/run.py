@@ -9,6 +9,9 @@ into the output folder,
 * ``results.json``: the scenario echo, units, the controller (kind, recipe, states),
   the operating point, the seeds, the per-run table and the aggregate;
 * ``load_point.png``, ``inputs.png``, ``waves.png``: the first run's time series.
+
+Each file is written atomically (:mod:`crane_lti.outputs`), and the folder is locked for
+the run (:class:`~crane_lti.outputs.OutputLock`): a second run into it is refused.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ import numpy as np
 
 from crane_lti.checks import as_int
 from crane_lti.controllers.files import controller_to_dict
-from crane_lti.outputs import atomic_write_json
+from crane_lti.outputs import OutputLock, atomic_write_json
 from crane_lti.plotting.validation import validation_figures
 from crane_lti.validation.montecarlo import open_executor, run_monte_carlo, spawn_seeds
 from crane_lti.validation.runner import (
@@ -82,7 +85,8 @@ def validate(
     scenario : Scenario, str or pathlib.Path
         A checked scenario or a TOML file.
     out : str or pathlib.Path
-        Output folder (must exist and be writable; the CLI checks it first).
+        Output folder (created if needed; the CLI checks it first). It is locked for the
+        run (:class:`~crane_lti.outputs.OutputLock`): a second run into it is refused.
     runs : int, optional
         Number of runs (default the scenario's).
     workers : int, optional
@@ -98,6 +102,11 @@ def validate(
     -------
     dict
         What results.json holds.
+
+    Raises
+    ------
+    OutputLockedError
+        If another run holds ``out`` (one line naming it); nothing is computed.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     if runs is not None:
@@ -105,7 +114,12 @@ def validate(
     if duration is not None:
         sc = with_duration(sc, duration)
     n_workers = sc.executor.workers if workers is None else as_int(workers, "workers", low=1)
-    out = Path(out)
+    with OutputLock(out, "crane-lti validate"):
+        return _validate(sc, Path(out), n_workers, figures, progress)
+
+
+def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: bool) -> dict:
+    """The body of :func:`validate`, in the locked folder ``out``."""
     t_start = time.perf_counter()
     ctrl, lin = design_controller(sc)
     doc = controller_to_dict(ctrl, plant=lin)
