@@ -10,13 +10,18 @@ documentation cannot drift. After changing ``CASES`` run
 from __future__ import annotations
 
 import functools
+import json
 import os
 import re
+import socket
+import subprocess
 import sys
+import tempfile
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -31,6 +36,7 @@ from crane_lti.errors import (
     OperatingPointError,
     OperatingPointWarning,
 )
+from crane_lti.outputs import LOCK_NAME, OutputLock
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "bad_input.md"
 BEGIN, END = "<!-- cases: begin -->", "<!-- cases: end -->"
@@ -134,6 +140,83 @@ def _cli_out_below_file(tmp: Path):
     f = tmp / "results.txt"
     f.write_text("")
     main(["reproduce", "--out", str(f / "sub")])
+
+
+# ---- issue 16: outputs (the functions of the cases at the end of CASES)
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "report_waves.toml"
+
+
+def _out_locked(command: str):
+    def run():
+        with tempfile.TemporaryDirectory() as tmp, OutputLock(tmp, f"crane-lti {command}"):
+            if command == "validate":
+                main(["validate", str(SCENARIO), "--out", tmp, "--no-progress"])
+            else:
+                main(["reproduce", "--out", tmp, "--no-figures", "--control", "off"])
+    return run
+
+
+def _out_stale_lock():
+    from crane_lti.validation import run as validation_run
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True, timeout=60)
+    with tempfile.TemporaryDirectory() as tmp:
+        lock = Path(tmp) / LOCK_NAME
+        lock.write_text(json.dumps({"pid": int(dead.stdout), "host": socket.gethostname()}))
+        owner = {}
+        with mock.patch.object(validation_run, "_validate",
+                               lambda *a: owner.update(json.loads(lock.read_text())) or {}):
+            validation_run.validate(SCENARIO, tmp)
+        assert owner["pid"] == os.getpid() and not lock.exists()
+
+
+def _out_partial_reproduce():
+    from crane_lti.report import run as report_run
+
+    def stop(*args, **kwargs):
+        raise ValueError("problem1 stopped by the case")
+
+    with tempfile.TemporaryDirectory() as tmp, \
+            mock.patch.object(report_run, "problem1_results", stop):
+        try:
+            main(["reproduce", "--out", tmp, "--no-figures", "--control", "off"])
+        finally:
+            res = json.loads((Path(tmp) / "results.json").read_text())
+            assert not res["complete"] and res["missing"] == ["problem1", "problem2"]
+            assert res["failed"]["error"] == "ValueError: problem1 stopped by the case"
+            assert "missing: problem1" in (Path(tmp) / "report.md").read_text()
+
+
+def _out_save_full_disk():
+    import csv
+
+    from crane_lti.cases.scenarios import seed_inputs
+
+    res = cl.simulate(cl.DependentModel(), (0.0, 1.0), cl.seed_initial_state(), seed_inputs(),
+                      t_eval=np.arange(0.0, 1.5, 0.5))
+
+    def full(fh):
+        fh.write("t,")
+        raise OSError(28, "No space left on device")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = res.save(Path(tmp) / "run.csv")
+        old = path.read_bytes()
+        with mock.patch.object(csv, "writer", full), \
+                pytest.raises(OSError, match="No space left"):
+            res.save(path)
+        assert path.read_bytes() == old and os.listdir(tmp) == ["run.csv"]
+
+
+def _out_control_level():
+    from crane_lti.report.run import reproduce
+
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            reproduce(Path(tmp) / "out", control="fast")
+        finally:
+            assert not (Path(tmp) / "out").exists()  # refused before anything
 
 
 @dataclass(frozen=True)
@@ -327,6 +410,24 @@ CASES: tuple[Case, ...] = (
       "cannot create the folder", _cli_out_below_file),
     C("cli_debug", "crane-lti", "--debug --set m1=-3", "error _CliError",
       "CraneParams.m1 must be > 0", _cli("--debug", "equilibria", "--set", "m1=-3")),
+    # ---- issue 16: outputs
+    C("out_locked_validate", "crane-lti validate", "--out DIR in use by another run (was: "
+      "both exit 0, one result set lost)", "error SystemExit",
+      "is in use by crane-lti validate (pid", _out_locked("validate")),
+    C("out_locked_reproduce", "crane-lti reproduce", "--out DIR in use by another run",
+      "error SystemExit", "is in use by crane-lti reproduce (pid", _out_locked("reproduce")),
+    C("out_stale_lock", "validate", "the lock file of a run whose process is gone", "result",
+      "taken over (our pid), released at the end", _out_stale_lock),
+    C("out_partial_reproduce", "crane-lti reproduce", "a section raises: results.json and "
+      "report.md keep the finished ones, say complete false, missing and failed (was: "
+      "neither written)", "error SystemExit", "crane-lti: error: problem1 stopped by the case",
+      _out_partial_reproduce),
+    C("out_save_full_disk", "SimulationResult.save", "the disk fills during the write (was: "
+      "a truncated file)", "result", "the previous file unchanged, no temporary file left",
+      _out_save_full_disk),
+    C("out_control_level", "reproduce", "control='fast' (was: refused after Problems 1 and 2)",
+      "error ValueError", "control must be 'off' or one of 'quick', 'full', got 'fast'",
+      _out_control_level),
 )
 
 EXCEPTIONS = {
