@@ -49,6 +49,12 @@ def test_example_scenarios_run(path, tmp_path, capsys):
     for fig in ("load_point.png", "inputs.png", "waves.png"):
         assert (tmp_path / fig).stat().st_size > 10_000
     assert res["figures"] == ["load_point.png", "inputs.png", "waves.png"]
+    summary = (tmp_path / "summary.md").read_text()
+    assert summary.startswith(f"# Validation summary: {path.stem}")
+    for heading in ("## Scenario", "## Controller", "## Metrics", "## Warnings",
+                    "![load_point](load_point.png)"):
+        assert heading in summary
+    assert f"| attenuation (open / closed RMS) | {run['attenuation_db']:.4g} dB |" in summary
 
 
 def test_several_runs_aggregate(tmp_path):

@@ -8,6 +8,7 @@ into the output folder,
 
 * ``results.json``: the scenario echo, units, the controller (kind, recipe, states),
   the operating point, the seeds, the per-run table and the aggregate;
+* ``summary.md``: the summary to hand on (:mod:`crane_lti.validation.summary`);
 * ``load_point.png``, ``inputs.png``, ``waves.png``: the first run's time series.
 
 Each file is written atomically (:mod:`crane_lti.outputs`), and the folder is locked for
@@ -38,6 +39,7 @@ from crane_lti.validation.runner import (
     with_duration,
 )
 from crane_lti.validation.scenario_file import Scenario, load_scenario
+from crane_lti.validation.summary import write_summary
 
 __all__ = ["UNITS", "validate"]
 
@@ -162,4 +164,5 @@ def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: 
                                                                  name=sc.name)]
     results = _plain(results)
     atomic_write_json(out / "results.json", results)
+    write_summary(results, out)
     return results
