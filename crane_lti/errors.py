@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 __all__ = [
+    "ControllerFileWarning",
     "ConvergenceError",
     "DivergenceError",
     "IncompleteSearchWarning",
@@ -14,6 +15,7 @@ __all__ = [
     "OutputLockedError",
     "ScenarioError",
     "SimulationError",
+    "UnstableControllerWarning",
 ]
 
 
@@ -153,4 +155,19 @@ class OutputLockedError(RuntimeError):
     """An output folder is in use by another run (its lock file names the owner).
 
     See :class:`crane_lti.outputs.OutputLock`.
+    """
+
+
+class ControllerFileWarning(UserWarning):
+    """A controller file loads, but part of it could not be checked or deserves a look.
+
+    E.g. a file saved without ``plant=`` loaded for a plant: its states and operating
+    coordinates cannot be compared (only its signals, ``y_op`` and ``u_op``).
+    """
+
+
+class UnstableControllerWarning(ControllerFileWarning):
+    """A loaded controller is unstable on its own (spectral radius of its state matrix > 1).
+
+    A warning, not a refusal: an unstable controller can stabilize a loop.
     """

@@ -10,9 +10,11 @@ documentation cannot drift. After changing ``CASES`` run
 from __future__ import annotations
 
 import functools
+import json
 import os
 import re
 import sys
+import tempfile
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,11 +27,13 @@ import crane_lti as cl
 import crane_lti.controllers as ct
 from crane_lti.cli import main
 from crane_lti.errors import (
+    ControllerFileWarning,
     ConvergenceError,
     IncompleteSearchWarning,
     NotAnEquilibriumError,
     OperatingPointError,
     OperatingPointWarning,
+    UnstableControllerWarning,
 )
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "bad_input.md"
@@ -134,6 +138,84 @@ def _cli_out_below_file(tmp: Path):
     f = tmp / "results.txt"
     f.write_text("")
     main(["reproduce", "--out", str(f / "sub")])
+
+
+# ---- issue 16: controller files (helpers of the cases at the end of CASES)
+@functools.cache
+def _cf_lin() -> cl.LinearModel:
+    model = cl.CraneModel()
+    return cl.linearize(model, cl.trim(model, fixed={"th2": 0.3, "s": 22.0},
+                                       u=[5e7, 5e7, 0, 0]))
+
+
+def _cf_doc(A=((0.5, 0.1), (0.0, 0.8)), plant=None, described=False) -> dict:
+    """The file of a small 2-state controller (th2 -> M) at the trim of ``plant``
+    (described in the file with ``described``)."""
+    y_op, u_op = [0.3], [3.2e7]
+    if plant is not None:
+        y_op = [float(plant.model.outputs(plant.x0(), ["th2"])[0])]
+        u_op = [float(plant.u0[plant.inputs.index("M")])]
+    c = ct.LinearController(A=np.array(A, dtype=float), By=[[1.0], [0.5]], C=[[-2.0, 1.0]],
+                            Dy=[[-1.5e7]], Ts=0.1, measured=("th2",), commands=("M",),
+                            y_op=y_op, u_op=u_op, recipe={"name": "by hand"})
+    return json.loads(json.dumps(ct.controller_to_dict(c, plant=plant if described
+                                                        else None)))
+
+
+def _cf_file(make, plant=None):
+    """A case: load_controller of ctrl.json as make(path) gives it (a dict, text or bytes;
+    None: make wrote it), for ``plant()`` if given."""
+    def run():
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "ctrl.json"
+            content = make(path)
+            if isinstance(content, dict):
+                content = json.dumps(content)
+            if isinstance(content, str):
+                path.write_text(content)
+            elif isinstance(content, bytes):
+                path.write_bytes(content)
+            return ct.load_controller(path, plant=None if plant is None else plant())
+    return run
+
+
+def _cf_edit(edit):
+    """make(): the small controller's file after ``edit(doc)``."""
+    def make(path):
+        doc = _cf_doc()
+        edit(doc)
+        return doc
+    return make
+
+
+def _cf_text(old: str, new: str):
+    """make(): the small controller's JSON text with ``old`` replaced by ``new``."""
+    return lambda path: json.dumps(_cf_doc()).replace(old, new, 1)
+
+
+def _cf_round_trip():
+    lin = _cf_lin()
+    doc = _cf_doc(plant=lin, described=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        back = _cf_file(lambda p: doc, _cf_lin)()
+    assert back.load_warnings == () and np.array_equal(back.A, [[0.5, 0.1], [0.0, 0.8]])
+    assert ct.controller_to_dict(back, plant=lin) == doc
+
+
+def _cf_huge(path: Path) -> None:
+    with path.open("wb") as fh:
+        fh.truncate(64 * 2**20 + 1)  # sparse: no disk used
+
+
+def _cf_cli():
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "sc.toml").write_text('[controller]\nfile = "ctrl.json"\n')
+        doc = _cf_doc()
+        doc.pop("matrices")
+        (Path(tmp) / "ctrl.json").write_text(json.dumps(doc))
+        main(["validate", str(Path(tmp) / "sc.toml"), "--out", str(Path(tmp) / "out"),
+              "--no-progress", "--no-figures"])
 
 
 @dataclass(frozen=True)
@@ -327,15 +409,74 @@ CASES: tuple[Case, ...] = (
       "cannot create the folder", _cli_out_below_file),
     C("cli_debug", "crane-lti", "--debug --set m1=-3", "error _CliError",
       "CraneParams.m1 must be > 0", _cli("--debug", "equilibria", "--set", "m1=-3")),
+    # ---- issue 16: controller files (every error names the file and the dotted key)
+    C("cf_round_trip", "load_controller", "a file of save_controller", "result",
+      "loads unchanged (rewritten identical), no warning", _cf_round_trip),
+    C("cf_missing_key", "load_controller", "no `matrices` (was: KeyError traceback)",
+      "error ControllerFileError", "ctrl.json: matrices: missing; required keys: format, "
+      "version, kind, Ts", _cf_file(_cf_edit(lambda d: d.pop("matrices")))),
+    C("cf_deep", "load_controller", "JSON nested 100000 deep (was: RecursionError "
+      "traceback)", "error ControllerFileError", "ctrl.json: nested 100000 levels deep, "
+      "more than the 64 levels", _cf_file(lambda p: "[" * 100_000 + "]" * 100_000)),
+    C("cf_string_number", "load_controller", "matrix entries as strings `[\"0.5\", ...]` "
+      "(was: loaded as numbers)", "error ControllerFileError",
+      "matrices.A.data[0]: must be a number, got '0.5' (a string)",
+      _cf_file(_cf_edit(lambda d: d["matrices"]["A"].update(
+          data=[str(v) for v in d["matrices"]["A"]["data"]])))),
+    C("cf_bool_number", "load_controller", "`\"Ts\": true`", "error ControllerFileError",
+      "Ts: must be a number, got true (a boolean)",
+      _cf_file(_cf_edit(lambda d: d.update(Ts=True)))),
+    C("cf_inf", "load_controller", "an entry `1e999` (inf)", "error ControllerFileError",
+      "x0[1]: must be finite, got inf",
+      _cf_file(_cf_text('"x0": [0.0, 0.0]', '"x0": [0.0, 1e999]'))),
+    C("cf_nan", "load_controller", "an entry `NaN` (not JSON)", "error ControllerFileError",
+      "not a JSON controller file (NaN is not a JSON number",
+      _cf_file(_cf_text('"x0": [0.0, 0.0]', '"x0": [NaN, 0.0]'))),
+    C("cf_unknown_key", "load_controller", "an unknown top-level key (was: ignored)",
+      "error ControllerFileError", "gain: unknown key; accepted keys: format, version, kind, "
+      "Ts, measured, commands, state_names, y_op, u_op, x0, matrices, recipe, plant",
+      _cf_file(_cf_edit(lambda d: d.update(gain=3.0)))),
+    C("cf_extra_matrix", "load_controller", "an extra matrix `K` (was: ignored)",
+      "error ControllerFileError", "matrices.K: unknown key; accepted keys: A, By, Bu, C, "
+      "Dy, Du", _cf_file(_cf_edit(lambda d: d["matrices"].update(K=d["matrices"]["A"])))),
+    C("cf_shape", "load_controller", "`By` with 3 rows for 2 states",
+      "error ControllerFileError", "matrices.By: must have shape [2, 1] (states x measured), "
+      "got [3, 1]", _cf_file(_cf_edit(lambda d: d["matrices"].update(
+          By={"shape": [3, 1], "data": [1.0, 0.5, 0.0]})))),
+    C("cf_twice", "load_controller", "`Ts` given twice (was: the second won)",
+      "error ControllerFileError", "the key 'Ts' is given twice in one table",
+      _cf_file(lambda p: json.dumps(_cf_doc())[:-1] + ', "Ts": 0.2}')),
+    C("cf_no_plant", "load_controller", "no `plant` section (was: the states check skipped "
+      "silently)", "error ControllerFileError", "ctrl.json: plant: missing; required keys",
+      _cf_file(_cf_edit(lambda d: d.pop("plant")))),
+    C("cf_plant_null", "load_controller", "`\"plant\": null` (saved without plant=), loaded "
+      "with plant=", "warning ControllerFileWarning", "plant: null (saved without plant=): "
+      "the plant's states and operating coordinates cannot be compared",
+      _cf_file(lambda p: _cf_doc(plant=_cf_lin()), _cf_lin)),
+    C("cf_pickle", "load_controller", "a pickle file (was: 'utf-8' codec can't decode, no "
+      "path)", "error ControllerFileError", "ctrl.json: not a JSON controller file (a Python "
+      "pickle?", _cf_file(lambda p: b"\x80\x04\x95" + bytes(16))),
+    C("cf_binary", "load_controller", "a binary file", "error ControllerFileError",
+      "ctrl.json: not a JSON controller file (not UTF-8 text: byte 0x89 at offset 0",
+      _cf_file(lambda p: b"\x89PNG\r\n\x1a\n" + bytes(8))),
+    C("cf_huge", "load_controller", "64 MiB + 1 byte", "error ControllerFileError",
+      "67108865 bytes, more than the 67108864 bytes (64 MiB)",
+      _cf_file(_cf_huge)),
+    C("cf_unstable", "load_controller", "spectral radius 3.37 (was: loaded without a word)",
+      "warning UnstableControllerWarning", "spectral radius 3.37 > 1",
+      _cf_file(lambda p: _cf_doc(A=((3.37, 0.0), (0.0, 0.2))))),
+    C("cf_cli", "crane-lti validate", "a scenario whose controller.file has no `matrices`",
+      "error SystemExit", "ctrl.json: matrices: missing; required keys", _cf_cli),
 )
 
 EXCEPTIONS = {
     cls.__name__: cls for cls in (
         ValueError, TypeError, SystemExit, ConvergenceError, NotAnEquilibriumError,
-        OperatingPointError,
+        OperatingPointError, ct.ControllerFileError,
     )
 }
-WARNINGS = {cls.__name__: cls for cls in (IncompleteSearchWarning, OperatingPointWarning)}
+WARNINGS = {cls.__name__: cls for cls in (IncompleteSearchWarning, OperatingPointWarning,
+                                          ControllerFileWarning, UnstableControllerWarning)}
 
 
 def _call(case: Case, tmp_path: Path):

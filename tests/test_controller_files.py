@@ -1,6 +1,8 @@
 """Controller files: bit-exact round trip and plant checks."""
 
 import json
+import re
+import warnings
 
 import numpy as np
 import pytest
@@ -11,6 +13,7 @@ from crane_lti.controllers.compensator import design_compensator
 from crane_lti.controllers.disturbance import bias, combine, harmonics
 from crane_lti.controllers.files import ControllerFileError, load_controller, save_controller
 from crane_lti.controllers.protocol import LinearController
+from crane_lti.errors import ControllerFileWarning
 
 MATRICES = ("A", "By", "Bu", "C", "Dy", "Du", "y_op", "u_op", "x0")
 
@@ -70,7 +73,8 @@ def test_plant_mismatch_is_a_clear_error(ctrl, lin, tmp_path):
     path2 = save_controller(ctrl, tmp_path / "c2.json")
     with pytest.raises(ControllerFileError, match="y_op"):
         load_controller(path2, plant=_lin(0.25))
-    assert isinstance(load_controller(path2, plant=lin), LinearController)
+    with pytest.warns(ControllerFileWarning, match="plant: null"):  # states not comparable
+        assert isinstance(load_controller(path2, plant=lin), LinearController)
 
 
 def test_not_a_controller_file(tmp_path):
@@ -199,3 +203,246 @@ def test_an_mpc_file_of_the_old_form_loads_and_is_written_back_unchanged(tmp_pat
     assert out[0][0] == pytest.approx(0.0, abs=1e-12)
     assert_same_commands(np.array(out), np.array(OLD_MPC_COMMANDS), what="old MPC file")
     assert controller_to_dict(mpc) == OLD_MPC_FILE  # the format is unchanged
+
+
+# ---------------------------------------------------------------- issue 16: strict files
+
+def _small(A=((0.5, 0.1), (0.0, 0.8)), recipe=None) -> LinearController:
+    """A 2-state controller from th2 to M (no plant needed)."""
+    return LinearController(A=np.array(A, dtype=float), By=[[1.0], [0.5]], Bu=[[0.0], [0.1]],
+                            C=[[-2.0, 1.0]], Dy=[[-1.5e7]], Du=[[0.0]], Ts=0.1,
+                            measured=("th2",), commands=("M",), y_op=[0.3], u_op=[3.2e7],
+                            recipe={"name": "by hand"} if recipe is None else recipe)
+
+
+def _doc(ctrl=None, **kw) -> dict:
+    from crane_lti.controllers.files import controller_to_dict
+
+    return json.loads(json.dumps(controller_to_dict(_small() if ctrl is None else ctrl, **kw)))
+
+
+def _write(tmp_path, content, name="ctrl.json"):
+    p = tmp_path / name
+    if isinstance(content, bytes):
+        p.write_bytes(content)
+    else:
+        p.write_text(content if isinstance(content, str) else json.dumps(content))
+    return p
+
+
+def _refused(tmp_path, content, match, **kw):
+    """load_controller refuses the file: a ControllerFileError naming it, one line."""
+    p = _write(tmp_path, content)
+    with pytest.raises(ControllerFileError, match=match) as info:
+        load_controller(p, **kw)
+    assert str(info.value).startswith(f"{p}: ") and "\n" not in str(info.value)
+    return info.value
+
+
+@pytest.mark.parametrize("key", ["matrices", "x0", "plant", "recipe", "Ts", "measured"])
+def test_a_missing_key_is_named_with_the_required_ones(tmp_path, key):
+    doc = _doc()
+    del doc[key]
+    err = _refused(tmp_path, doc, rf"ctrl\.json: {key}: missing; required keys: format, ")
+    assert err.key == key and "matrices, recipe, plant" in str(err)
+
+
+def test_the_exact_and_mpc_schemas_name_their_own_keys(ctrl, lin, tmp_path):
+    from crane_lti.controllers.exact import exact_output_controller
+    from crane_lti.controllers.files import controller_to_dict
+    from crane_lti.controllers.mpc import MPC
+
+    exo = combine(bias(("Fw1", "Fw2", "M", "F"), drift=1e5), harmonics(drift=1e5))
+    ex = json.loads(json.dumps(controller_to_dict(
+        exact_output_controller(design_compensator(lin, exo)), plant=lin)))
+    del ex["x_op"]
+    _refused(tmp_path, ex, r"x_op: missing; required keys: .*regulated", plant=lin)
+    mpc = MPC.from_dict(OLD_MPC_FILE["mpc"])
+    doc = json.loads(json.dumps(controller_to_dict(mpc)))
+    del doc["mpc"]["N"]
+    _refused(tmp_path, doc, r"ctrl\.json: mpc\.N: missing")
+    bare = dict(OLD_MPC_FILE["mpc"], K=[[1.0]])  # a bare MPC.to_dict() file
+    _refused(tmp_path, bare, r"ctrl\.json: K: unknown key; accepted keys: type, version, Ts")
+    doc = json.loads(json.dumps(OLD_MPC_FILE))
+    doc["mpc"]["A"][1][2] = "0.1"
+    _refused(tmp_path, doc, r"mpc\.A\[1\]\[2\]: must be a number, got '0\.1' \(a string\)")
+    doc = json.loads(json.dumps(OLD_MPC_FILE))
+    doc["mpc"]["Ts"] = 0.2
+    _refused(tmp_path, doc, r"mpc\.Ts: differs from the file's Ts")
+    doc = json.loads(json.dumps(OLD_MPC_FILE))
+    doc["mpc"]["on_failure"] = "explode"
+    _refused(tmp_path, doc, r"mpc\.on_failure: must be one of raise, fallback")
+
+
+def test_deep_nesting_is_refused_before_parsing(tmp_path):
+    for text in ("[" * 100_000 + "]" * 100_000, '{"a": ' * 100_000 + "1" + "}" * 100_000):
+        _refused(tmp_path, text, "nested 100000 levels deep, more than the 64 levels")
+    # brackets inside strings do not count
+    doc = _doc(_small(recipe={"name": "[[[[" * 100 + "{{" * 100}))
+    assert load_controller(_write(tmp_path, doc)).recipe["name"].startswith("[[[[")
+
+
+def test_numbers_are_json_numbers_and_finite(tmp_path):
+    doc = _doc()
+    doc["matrices"]["A"]["data"] = [str(v) for v in doc["matrices"]["A"]["data"]]
+    _refused(tmp_path, doc, r"ctrl\.json: matrices\.A\.data\[0\]: must be a number, got '0\.5'")
+    doc = _doc()
+    doc["Ts"] = True
+    _refused(tmp_path, doc, r"Ts: must be a number, got true \(a boolean\)")
+    doc = _doc()
+    doc["y_op"] = [False]
+    _refused(tmp_path, doc, r"y_op\[0\]: must be a number, got false")
+    text = json.dumps(_doc()).replace('"x0": [0.0, 0.0]', '"x0": [0.0, 1e999]')
+    _refused(tmp_path, text, r"x0\[1\]: must be finite, got inf")
+    text = json.dumps(_doc()).replace('"x0": [0.0, 0.0]', '"x0": [NaN, 0.0]')
+    _refused(tmp_path, text, re.escape("not a JSON controller file (NaN is not a JSON number"))
+    text = json.dumps(_doc()).replace('"name": "by hand"', '"name": "by hand", "w": 1e999')
+    _refused(tmp_path, text, r"recipe\.w: must be finite")
+    doc = _doc()
+    doc["matrices"]["A"]["shape"] = [2.0, 2]
+    _refused(tmp_path, doc, r"matrices\.A\.shape\[0\]: must be an integer, got 2\.0")
+
+
+def test_unknown_keys_and_extra_matrices_are_refused_with_the_accepted_list(tmp_path):
+    doc = _doc()
+    doc["gain"] = 3
+    _refused(tmp_path, doc, r"ctrl\.json: gain: unknown key; accepted keys: format, version, "
+             r"kind, Ts, measured, commands, state_names, y_op, u_op, x0, matrices, recipe, "
+             r"plant$")
+    doc = _doc()
+    doc["matrices"]["K"] = doc["matrices"]["A"]
+    _refused(tmp_path, doc, r"matrices\.K: unknown key; accepted keys: A, By, Bu, C, Dy, Du$")
+    doc = _doc()
+    doc["matrices"]["A"]["rows"] = 2
+    _refused(tmp_path, doc, r"matrices\.A\.rows: unknown key; accepted keys: shape, data")
+    text = json.dumps(_doc())[:-1] + ', "Ts": 0.2}'  # the same key twice
+    _refused(tmp_path, text, "the key 'Ts' is given twice")
+
+
+def test_shapes_must_agree(tmp_path):
+    doc = _doc()
+    doc["matrices"]["A"]["data"] = doc["matrices"]["A"]["data"][:3]
+    _refused(tmp_path, doc, r"matrices\.A\.data: has 3 values; shape \[2, 2\] needs 4")
+    doc = _doc()
+    doc["matrices"]["By"] = {"shape": [3, 1], "data": [1.0, 0.5, 0.0]}
+    _refused(tmp_path, doc, r"matrices\.By: must have shape \[2, 1\] \(states x measured\), "
+             r"got \[3, 1\]")
+    doc = _doc()
+    doc["x0"] = [0.0]
+    _refused(tmp_path, doc, r"x0: must have 2 entries, got 1")
+    doc = _doc()
+    doc["measured"] = ["th2", "th2"]
+    _refused(tmp_path, doc, r"measured: names \['th2'\] appear more than once")
+
+
+def test_the_plant_section_is_required_and_warns_when_null(tmp_path):
+    doc = _doc()
+    del doc["plant"]
+    _refused(tmp_path, doc, r"plant: missing")
+    lin = _lin()
+    th2 = float(lin.model.outputs(lin.x0(), ["th2"])[0])
+    c = LinearController(A=np.zeros((0, 0)), By=np.zeros((0, 1)), C=np.zeros((1, 0)),
+                         Dy=[[-1.5e7]], Ts=0.1, measured=("th2",), commands=("M",),
+                         y_op=[th2], u_op=[lin.u0[lin.inputs.index("M")]])
+    path = save_controller(c, tmp_path / "noplant.json")  # plant: null
+    with pytest.warns(ControllerFileWarning, match=r"noplant\.json: plant: null"):
+        back = load_controller(path, plant=lin)
+    assert len(back.load_warnings) == 1 and "cannot be compared" in back.load_warnings[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert load_controller(path).load_warnings == ()  # no plant given: nothing to say
+        described = save_controller(c, tmp_path / "plant.json", plant=lin)
+        assert load_controller(described, plant=lin).load_warnings == ()
+    doc = json.loads(described.read_text())
+    doc["plant"]["q0"][0] = "0"
+    _refused(tmp_path, doc, r"plant\.q0\[0\]: must be a number, got '0'")
+
+
+def test_binary_pickle_and_huge_files_are_refused_by_name(tmp_path):
+    import pickle
+
+    _refused(tmp_path, pickle.dumps(_doc()),
+             re.escape("not a JSON controller file (a Python pickle?"))
+    _refused(tmp_path, bytes(range(256)), r"not a JSON controller file \(not UTF-8 text")
+    _refused(tmp_path, "", "not a JSON controller file")
+    _refused(tmp_path, "[1, 2]", "not a crane_lti controller file")
+    from crane_lti.controllers.file_schema import MAX_BYTES
+
+    big = tmp_path / "big.json"
+    with big.open("wb") as fh:
+        fh.truncate(MAX_BYTES + 1)  # sparse: no disk used
+    with pytest.raises(ControllerFileError, match=f"{MAX_BYTES + 1} bytes, more than"):
+        load_controller(big)
+    with pytest.raises(ControllerFileError, match=r"missing\.json: cannot read the file"):
+        load_controller(tmp_path / "missing.json")
+
+
+def test_an_unstable_controller_warns_and_carries_the_warning(tmp_path):
+    from crane_lti.errors import UnstableControllerWarning
+
+    path = save_controller(_small(A=[[3.37, 0.0], [0.0, 0.2]]), tmp_path / "unstable.json")
+    with pytest.warns(UnstableControllerWarning, match=r"unstable\.json: .*spectral radius "
+                      r"3\.37 > 1"):
+        back = load_controller(path)
+    assert np.array_equal(back.A, [[3.37, 0.0], [0.0, 0.2]])  # loaded, not refused
+    assert len(back.load_warnings) == 1 and "3.37" in back.load_warnings[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # stable, and an integrator's radius 1: no warning
+        for A in ([[0.5, 0.1], [0.0, 0.8]], [[1.0, 0.1], [0.0, 1.0]]):
+            p = save_controller(_small(A=A), tmp_path / "ok.json")
+            assert load_controller(p).load_warnings == ()
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+def test_the_exact_controllers_radius_is_its_estimators(lin, tmp_path, delay):
+    from crane_lti.controllers.exact import exact_output_controller
+    from crane_lti.controllers.file_schema import RADIUS_TOL, check_document, state_matrix
+    from crane_lti.controllers.files import controller_to_dict
+
+    exo = combine(bias(("Fw1", "Fw2", "M", "F"), drift=1e5), harmonics(drift=1e5))
+    comp = design_compensator(lin, exo, delay=delay)
+    ex = exact_output_controller(comp)
+    doc = controller_to_dict(ex, plant=lin)
+    assert doc["delay"] == delay
+    # the model A has the exosystem's modes on the unit circle; the recursion is that of
+    # the linear controller of the same design (with a delay: two modes at 1 + 1.6e-15,
+    # which RADIUS_TOL does not call unstable)
+    rec = state_matrix(doc, check_document(doc))
+    np.testing.assert_allclose(rec, comp.controller.A, rtol=1e-9, atol=1e-12)
+    assert np.abs(np.linalg.eigvals(rec)).max() <= 1.0 + RADIUS_TOL
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert load_controller(save_controller(ex, tmp_path / "ex.json", plant=lin),
+                               plant=lin).load_warnings == ()
+
+
+def test_controller_file_errors_pickle_with_their_key():
+    import pickle
+
+    err = ControllerFileError("c.json", "matrices.A", "must be a table")
+    back = pickle.loads(pickle.dumps(err))
+    assert (str(back), back.key, back.path) == ("c.json: matrices.A: must be a table",
+                                                "matrices.A", "c.json")
+
+
+def test_the_cli_reports_a_bad_controller_file_in_one_line(tmp_path):
+    """Missing keys and deep nesting (once KeyError and RecursionError tracebacks)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    (tmp_path / "sc.toml").write_text('[controller]\nfile = "ctrl.json"\n')
+    doc = _doc()
+    del doc["matrices"]
+    for content, message in ((doc, "ctrl.json: matrices: missing"),
+                             ("[" * 100_000 + "]" * 100_000, "levels deep")):
+        _write(tmp_path, content)
+        r = subprocess.run([sys.executable, "-m", "crane_lti.cli", "validate",
+                            str(tmp_path / "sc.toml"), "--out", str(tmp_path / "out"),
+                            "--no-progress", "--no-figures"],
+                           capture_output=True, text=True, timeout=300,
+                           env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])})
+        assert r.returncode == 1 and r.stdout == "", r.stderr
+        assert r.stderr.strip().count("\n") == 0 and message in r.stderr, r.stderr
+        assert r.stderr.startswith("crane-lti: error: ") and "Traceback" not in r.stderr

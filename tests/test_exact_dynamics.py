@@ -253,7 +253,7 @@ def test_controller_files_refuse_a_bad_recipe_or_another_model(comp, lin):
 
     doc = controller_to_dict(exact_output_controller(comp, dynamics=True), plant=lin)
     bad = {**doc, "recipe": {**doc["recipe"], "exact_dynamics": "no"}}
-    with pytest.raises(ControllerFileError, match="recipe.exact_dynamics must be true or "
+    with pytest.raises(ControllerFileError, match="recipe.exact_dynamics: must be true or "
                        "false"):
         controller_from_dict(bad, plant=lin)
     with pytest.raises(ControllerFileError, match="recipe of an exact-output controller"):

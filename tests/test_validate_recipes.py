@@ -178,6 +178,24 @@ def test_file_recipe_checks_Ts_and_sensors(tmp_path):
         build_controller("file", design_context(ok, lin), {"path": str(tmp_path / "none.json")})
 
 
+def test_a_file_scenario_carries_the_load_warnings_of_its_controller(tmp_path):
+    """An unstable controller file loads (a warning), and the controller the run gets
+    carries the message for results.json (``load_warnings``)."""
+    from crane_lti.errors import UnstableControllerWarning
+
+    ctrl, lin = design_controller(scenario())
+    doc = json.loads(json.dumps(controller_to_dict(ctrl, plant=lin)))
+    rho = np.abs(np.linalg.eigvals(ctrl.A)).max()
+    doc["matrices"]["A"]["data"] = [v * 3.37 / rho for v in doc["matrices"]["A"]["data"]]
+    (tmp_path / "unstable.json").write_text(json.dumps(doc))
+    sc = parse_scenario({"controller": {"file": str(tmp_path / "unstable.json")}})
+    with pytest.warns(UnstableControllerWarning, match=r"unstable\.json: .*radius 3\.37 > 1"):
+        loaded, _ = design_controller(sc)
+    assert len(loaded.load_warnings) == 1 and "spectral radius 3.37" in loaded.load_warnings[0]
+    designed, _ = design_controller(scenario())
+    assert not hasattr(designed, "load_warnings")  # a recipe's design: nothing loaded
+
+
 @pytest.mark.parametrize(
     "recipe, parameters, extra, key, accepted",
     [

@@ -13,6 +13,17 @@ the design recipe and a description of the plant it was designed for (states, in
 operating coordinates and inputs). :func:`load_controller` with ``plant=`` checks that
 the plant has the controller's signals and the same operating point.
 
+Reading is as strict as for scenario files (:mod:`~crane_lti.controllers.file_schema`):
+size and nesting limits, UTF-8 JSON only, one schema per kind checked before any object
+is built (required keys, no unknown ones, numbers that are numbers, finite, shapes that
+agree), and every error a :class:`ControllerFileError` naming the file and the dotted
+key. Two things load with a warning, recorded on the controller as ``load_warnings``
+(a tuple of messages): a file without a plant description (saved without ``plant=``)
+loaded for a plant (:class:`~crane_lti.errors.ControllerFileWarning`: its states and
+operating coordinates cannot be compared), and a controller whose state matrix has a
+spectral radius above 1 (:class:`~crane_lti.errors.UnstableControllerWarning`, from
+:func:`load_controller`: an unstable controller can be legitimate).
+
 An :class:`~crane_lti.controllers.exact.ExactOutputController` is written with
 its estimator matrices and names (kind ``"ExactOutputController"``); loading it needs
 ``plant=`` (a :class:`LinearModel`), whose model's exact outputs (the kinematics) it
@@ -23,21 +34,32 @@ uses for the regulated signals, and, for a controller with ``exact_dynamics`` (m
 
 from __future__ import annotations
 
-import json
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from crane_lti.analysis.linearization import LinearModel
-from crane_lti.checks import check_names
 from crane_lti.controllers.exact import (
     DynamicsCorrection,
     ExactOutputController,
     exact_output_map,
     linear_output_map,
 )
+from crane_lti.controllers.file_schema import (
+    FORMAT,
+    KINDS,
+    RADIUS_TOL,
+    VERSION,
+    ControllerFileError,
+    check_document,
+    check_mpc_table,
+    read_json,
+    state_matrix,
+)
 from crane_lti.controllers.mpc import MPC
 from crane_lti.controllers.protocol import LinearController
+from crane_lti.errors import ControllerFileWarning, UnstableControllerWarning
 from crane_lti.outputs import atomic_write_json
 
 __all__ = [
@@ -50,16 +72,7 @@ __all__ = [
     "save_controller",
 ]
 
-#: Format tag written in every controller file.
-FORMAT = "crane_lti.controller"
-VERSION = 1
 _MATRICES = ("A", "By", "Bu", "C", "Dy", "Du")
-#: Controller kinds a file can hold.
-KINDS = ("LinearController", "ExactOutputController", "MPC")
-
-
-class ControllerFileError(ValueError):
-    """A controller file that cannot be read, or that does not match the plant."""
 
 
 def _jsonable(obj):
@@ -184,129 +197,101 @@ def _check_plant(doc: dict, plant: LinearModel, path) -> None:
     names = set(plant.model.output_names())
     missing = [m for m in doc["measured"] if m not in names]
     if missing:
-        raise ControllerFileError(f"{path}: the plant has no output(s) {missing} that the "
-                                  f"controller measures; it has {sorted(names)}")
+        raise ControllerFileError(path, "measured", f"the plant has no output(s) {missing} "
+                                  f"that the controller measures; it has {sorted(names)}")
     bad = [c for c in doc["commands"] if c not in plant.inputs]
     if bad:
-        raise ControllerFileError(f"{path}: the plant has no input(s) {bad}; inputs are "
-                                  f"{list(plant.inputs)}")
-    stored = doc.get("plant")
+        raise ControllerFileError(path, "commands", f"the plant has no input(s) {bad}; "
+                                  f"inputs are {list(plant.inputs)}")
+    stored = doc["plant"]
     if stored is not None:
         if list(plant.states) != stored["states"]:
-            raise ControllerFileError(f"{path}: designed for states {stored['states']}, the "
-                                      f"plant has {list(plant.states)}")
+            raise ControllerFileError(path, "plant.states", f"designed for states "
+                                      f"{stored['states']}, the plant has {list(plant.states)}")
         for key, value in (("q0", plant.q0), ("u0", plant.u0)):
             ref = np.asarray(stored[key], dtype=float)
+            value = np.asarray(value, dtype=float)
+            if ref.shape != value.shape:
+                raise ControllerFileError(path, f"plant.{key}", f"has {ref.size} values, the "
+                                          f"plant's operating point has {value.size}")
             if not np.allclose(value, ref, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(ref).max())):
                 raise ControllerFileError(
-                    f"{path}: designed at {key} = {ref.tolist()}, the plant's operating "
-                    f"point is {key} = {np.asarray(value).tolist()}")
+                    path, f"plant.{key}", f"designed at {key} = {ref.tolist()}, the plant's "
+                    f"operating point is {key} = {value.tolist()}")
     y_op = np.asarray(plant.model.outputs(plant.x0(), doc["measured"]), dtype=float)
     if not np.allclose(y_op, doc["y_op"], rtol=1e-9, atol=1e-12):
-        raise ControllerFileError(f"{path}: the controller's y_op {doc['y_op']} differs from "
-                                  f"the plant's outputs at its operating point {y_op.tolist()}")
+        raise ControllerFileError(path, "y_op", f"the controller's y_op {doc['y_op']} differs "
+                                  f"from the plant's outputs at its operating point "
+                                  f"{y_op.tolist()}")
     u_op = np.array([plant.u0[plant.inputs.index(c)] for c in doc["commands"]])
     if not np.allclose(u_op, doc["u_op"], rtol=1e-9, atol=1e-12):
-        raise ControllerFileError(f"{path}: the controller's u_op {doc['u_op']} differs from "
-                                  f"the plant's trim {u_op.tolist()}")
+        raise ControllerFileError(path, "u_op", f"the controller's u_op {doc['u_op']} differs "
+                                  f"from the plant's trim {u_op.tolist()}")
+
+
+def _check_model_params(doc: dict, plant: LinearModel, path) -> None:
+    """An exact-output controller's model (its kinematics, dynamics) is the plant's."""
+    stored = (doc["plant"] or {}).get("params")
+    own = getattr(plant.model, "params", None)
+    if stored is None or own is None or not hasattr(own, "as_dict"):
+        return
+    differ = sorted(k for k, v in own.as_dict().items()
+                    if k in stored and not np.isclose(stored[k], v, rtol=1e-12, atol=0))
+    if differ:
+        raise ControllerFileError(
+            path, "plant.params", f"the controller's model (its kinematics and dynamics) "
+            f"was designed with other parameters than the plant's: {differ} (stored "
+            f"{[stored[k] for k in differ]}, plant {[own.as_dict()[k] for k in differ]})")
 
 
 def _load_exact(doc: dict, mats: dict, plant, path):
-
+    """An exact-output controller of a checked document (``recipe`` checked there)."""
     if plant is None:
-        raise ControllerFileError(f"{path}: an exact-output controller needs plant= (a "
+        raise ControllerFileError(path, "", "an exact-output controller needs plant= (a "
                                   "LinearModel whose model gives the exact outputs)")
-    if not np.allclose(plant.x0(), doc["x_op"], rtol=1e-9, atol=1e-12):
-        raise ControllerFileError(f"{path}: designed at x_op = {doc['x_op']}, the plant's "
-                                  f"operating state is {plant.x0().tolist()}")
-    names = check_names(doc["regulated"], plant.model.output_names(), "regulated output")
+    x0 = plant.x0()
+    if x0.shape != (len(doc["x_op"]),) or not np.allclose(x0, doc["x_op"], rtol=1e-9,
+                                                          atol=1e-12):
+        raise ControllerFileError(path, "x_op", f"designed at x_op = {doc['x_op']}, the "
+                                  f"plant's operating state is {x0.tolist()}")
+    outputs = plant.model.output_names()
+    missing = [z for z in doc["regulated"] if z not in outputs]
+    if missing:
+        raise ControllerFileError(path, "regulated", f"the plant's model has no output(s) "
+                                  f"{missing}; it has {list(outputs)}")
+    _check_model_params(doc, plant, path)
     recipe = doc["recipe"]
-    if not isinstance(recipe, dict):
-        raise ControllerFileError(f"{path}: the recipe of an exact-output controller must be "
-                                  f"a table, got {type(recipe).__name__}")
-    for key in ("exact_output", "exact_dynamics"):
-        if key in recipe and not isinstance(recipe[key], bool):
-            raise ControllerFileError(f"{path}: recipe.{key} must be true or false, got "
-                                      f"{recipe[key]!r}")
-    stored = (doc.get("plant") or {}).get("params")
-    own = getattr(plant.model, "params", None)
-    if stored is not None and own is not None and hasattr(own, "as_dict"):
-        differ = sorted(k for k, v in own.as_dict().items()
-                        if k in stored and not np.isclose(stored[k], v, rtol=1e-12, atol=0))
-        if differ:
-            raise ControllerFileError(
-                f"{path}: the controller's model (its kinematics and dynamics) was designed "
-                f"with other parameters than the plant's: {differ} (stored "
-                f"{[stored[k] for k in differ]}, plant {[own.as_dict()[k] for k in differ]})")
     kind = recipe.get("output_map", "exact")
     if kind == "exact":
-        output_map = exact_output_map(plant.model, names)
-    elif kind == "linear":  # the dynamics correction alone
+        output_map = exact_output_map(plant.model, list(doc["regulated"]))
+    else:  # "linear" (checked): the dynamics correction alone
         output_map = linear_output_map(mats["Cz"], doc["x_op"], doc["z_op"])
-    else:
-        raise ControllerFileError(f"{path}: recipe.output_map must be 'exact' or 'linear', "
-                                  f"got {kind!r}")
     dynamics = None
     if recipe.get("exact_dynamics", False):
-        if "Hw" not in mats:
-            raise ControllerFileError(f"{path}: exact_dynamics without the matrix Hw")
         try:
             dynamics = DynamicsCorrection(plant, doc["commands"])
         except ValueError as exc:
-            raise ControllerFileError(f"{path}: {exc}") from None
+            raise ControllerFileError(path, "commands", str(exc)) from None
     return ExactOutputController(
         mats, output_map, doc["x_op"], doc["z_op"], doc["y_op"], doc["u_op"], doc["Ts"],
         doc["measured"], doc["commands"], doc["regulated"], doc["state_names"],
         doc["delay"], recipe, dynamics=dynamics, output_kind=kind)
 
 
-def controller_from_dict(doc, *, plant: LinearModel | None = None, source="controller"):
-    """Rebuild a controller from :func:`controller_to_dict` (or a bare ``MPC.to_dict``).
+def _bare_mpc(doc: dict, path) -> dict:
+    """A bare ``MPC.to_dict()`` (checked) as a controller document."""
+    check_mpc_table(doc, path, prefix="")
+    return {"format": FORMAT, "version": VERSION, "kind": "MPC", "Ts": doc["Ts"],
+            "measured": doc["measured"], "commands": doc["commands"],
+            "state_names": doc["state_names"], "y_op": doc["y_op"], "u_op": doc["u_op"],
+            "mpc": doc, "recipe": None, "plant": None}
 
-    Parameters
-    ----------
-    doc : dict
-        The dictionary.
-    plant : LinearModel, optional
-        If given, the controller's measured signals and commands must exist on it and
-        its operating point (stored plant description, ``y_op``, ``u_op``) must match.
-    source : str, optional
-        Where the dictionary came from, for error messages.
 
-    Returns
-    -------
-    LinearController, ExactOutputController or MPC
-
-    Raises
-    ------
-    ControllerFileError
-        Not a controller description, an unknown version or kind, a plant that does not
-        match, or an exact-output controller without ``plant``.
-    """
-
-    path = source
-    if isinstance(doc, dict) and doc.get("type") == "mpc":  # a bare MPC.to_dict()
-        doc = {"format": FORMAT, "version": VERSION, "kind": "MPC", "Ts": doc.get("Ts"),
-               "measured": doc.get("measured"), "commands": doc.get("commands"),
-               "y_op": doc.get("y_op"), "u_op": doc.get("u_op"), "mpc": doc, "plant": None}
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise ControllerFileError(f"{path}: not a crane_lti controller file (format tag "
-                                  f"{doc.get('format') if isinstance(doc, dict) else None!r})")
-    if doc.get("version") != VERSION or doc.get("kind") not in KINDS:
-        raise ControllerFileError(f"{path}: unsupported version {doc.get('version')!r} or kind "
-                                  f"{doc.get('kind')!r} (this reads version {VERSION}, "
-                                  f"{', '.join(KINDS)})")
-    if plant is not None:
-        _check_plant(doc, plant, path)
+def _build(doc: dict, mats: dict, plant, path):
     if doc["kind"] == "MPC":
-        try:
-            mpc = MPC.from_dict(doc["mpc"])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ControllerFileError(f"{path}: not a valid MPC description ({exc})") from exc
-        mpc.recipe = doc.get("recipe") or {}
+        mpc = MPC.from_dict(doc["mpc"])
+        mpc.recipe = doc["recipe"] or {}
         return mpc
-    mats = {k: np.array(m["data"], dtype=float).reshape(m["shape"])
-            for k, m in doc["matrices"].items()}
     if doc["kind"] == "ExactOutputController":
         return _load_exact(doc, mats, plant, path)
     return LinearController(
@@ -316,6 +301,82 @@ def controller_from_dict(doc, *, plant: LinearModel | None = None, source="contr
         state_names=tuple(doc["state_names"]), x0=np.array(doc["x0"], dtype=float),
         recipe=doc["recipe"],
     )
+
+
+def controller_from_dict(doc, *, plant: LinearModel | None = None, source="controller"):
+    """Rebuild a controller from :func:`controller_to_dict` (or a bare ``MPC.to_dict``).
+
+    The dictionary is checked against the schema of its kind first
+    (:func:`~crane_lti.controllers.file_schema.check_document`).
+
+    Parameters
+    ----------
+    doc : dict
+        The dictionary.
+    plant : LinearModel, optional
+        If given, the controller's measured signals and commands must exist on it and
+        its operating point (stored plant description, ``y_op``, ``u_op``) must match.
+        A dictionary without a plant description (``plant`` null) warns
+        (:class:`~crane_lti.errors.ControllerFileWarning`): its states and operating
+        coordinates cannot be compared.
+    source : str, optional
+        Where the dictionary came from, for error messages.
+
+    Returns
+    -------
+    LinearController, ExactOutputController or MPC
+        With ``load_warnings``: the messages of the warnings given (a tuple).
+
+    Raises
+    ------
+    ControllerFileError
+        Not a controller description, an unknown version or kind, a key missing, unknown
+        or of the wrong type or shape, a plant that does not match, or an exact-output
+        controller without ``plant``; naming ``source`` and the dotted key.
+    """
+    return _from_dict(doc, plant, source)[0]
+
+
+def _from_dict(doc, plant, path):
+    """``(controller, checked document, its matrices)``; see :func:`controller_from_dict`."""
+    if isinstance(doc, dict) and doc.get("type") == "mpc":  # a bare MPC.to_dict()
+        doc = _bare_mpc(doc, path)
+    mats = check_document(doc, path)
+    notes = []
+    if plant is not None:
+        _check_plant(doc, plant, path)
+        if doc["plant"] is None:
+            notes.append(f"{path}: plant: null (saved without plant=): the plant's states "
+                         "and operating coordinates cannot be compared with the "
+                         "controller's design; only its signals, y_op and u_op were checked")
+            warnings.warn(ControllerFileWarning(notes[-1]), stacklevel=3)
+    try:
+        ctrl = _build(doc, mats, plant, path)
+    except ControllerFileError:
+        raise
+    except (TypeError, ValueError, np.linalg.LinAlgError) as exc:
+        key = "mpc" if doc["kind"] == "MPC" else "matrices"
+        raise ControllerFileError(path, key, f"not a valid {doc['kind']} ({exc})") from exc
+    ctrl.load_warnings = tuple(notes)
+    return ctrl, doc, mats
+
+
+def _radius_note(doc: dict, mats: dict, path) -> str | None:
+    """The message of an unstable controller (spectral radius > 1), or None."""
+    A = state_matrix(doc, mats)
+    if A is None or A.size == 0:
+        return None
+    try:
+        rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+    except np.linalg.LinAlgError as exc:
+        raise ControllerFileError(path, "matrices.A", f"the eigenvalues of the controller's "
+                                  f"state matrix do not converge ({exc})") from None
+    if rho <= 1.0 + RADIUS_TOL:
+        return None
+    what = "A" if doc["kind"] == "LinearController" else "of its estimator"
+    return (f"{path}: the controller is unstable on its own: its state matrix ({what}) has "
+            f"spectral radius {rho:.4g} > 1 (legitimate for some designs: the closed loop "
+            "decides)")
 
 
 def load_controller(path, *, plant: LinearModel | None = None):
@@ -332,16 +393,28 @@ def load_controller(path, *, plant: LinearModel | None = None):
     Returns
     -------
     LinearController, ExactOutputController or MPC
+        With ``load_warnings``: the messages of the warnings given (a tuple).
 
     Raises
     ------
     ControllerFileError
-        Not a controller file, an unknown version, a plant that does not match, or an
-        exact-output controller without ``plant``.
+        A file that cannot be read, too large (:data:`~.file_schema.MAX_BYTES`) or too
+        deeply nested (:data:`~.file_schema.MAX_DEPTH`), not UTF-8 JSON, not a
+        controller of the schema of its kind, a plant that does not match, or an
+        exact-output controller without ``plant``; naming the file and the dotted key.
+
+    Warns
+    -----
+    UnstableControllerWarning
+        The controller's state matrix has a spectral radius above 1 (the message names
+        it and the file).
+    ControllerFileWarning
+        A file without a plant description loaded for a plant.
     """
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ControllerFileError(f"{path}: not a JSON controller file ({exc})") from exc
-    return controller_from_dict(doc, plant=plant, source=str(path))
+    ctrl, doc, mats = _from_dict(read_json(path), plant, str(path))
+    note = _radius_note(doc, mats, path)
+    if note is not None:
+        warnings.warn(UnstableControllerWarning(note), stacklevel=2)
+        ctrl.load_warnings = (*ctrl.load_warnings, note)
+    return ctrl

@@ -398,6 +398,13 @@ def _recipe_mpc(ctx: DesignContext, params: Mapping):
 
 
 def _recipe_file(ctx: DesignContext, params: Mapping):
+    """The controller of a file, checked against the plant, ``Ts`` and the sensors.
+
+    A file that loads with a warning (an unstable controller, no plant description)
+    returns a controller whose ``load_warnings`` holds the messages, for the run's
+    results; a bad file raises :class:`~crane_lti.controllers.ControllerFileError`
+    naming the file and the key.
+    """
     _check_keys(params, ("path",), "file")
     path = params.get("path")
     if not isinstance(path, str | Path) or not str(path):
