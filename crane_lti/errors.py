@@ -5,6 +5,8 @@ from __future__ import annotations
 __all__ = [
     "ConvergenceError",
     "DivergenceError",
+    "HullModelValidityError",
+    "HullModelValidityWarning",
     "IncompleteSearchWarning",
     "InfeasibleError",
     "InputError",
@@ -135,6 +137,35 @@ class ScenarioError(ValueError):
 
     def __reduce__(self):
         return (type(self), (self.key, self._message))
+
+
+class HullModelValidityError(ValueError):
+    """A sea lies outside the validity of the two-point hull model (``validity="error"``).
+
+    Parameters
+    ----------
+    message : str
+        The share of the sea's elevation energy above the limit, the sea's frequencies and
+        the limit.
+    share : float
+        That share, in [0, 1].
+
+    Attributes
+    ----------
+    share : float
+        The share of the elevation energy (``m0``) above the limit frequency.
+    """
+
+    def __init__(self, message: str, share: float) -> None:
+        super().__init__(message)
+        self.share = share
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.share))
+
+
+class HullModelValidityWarning(UserWarning):
+    """A sea lies largely outside the validity of the two-point hull model (above 1 rad/s)."""
 
 
 class OperatingPointError(ValueError):

@@ -9,11 +9,13 @@ rest. They are defaults, never constants: every field can be overridden with
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from types import MappingProxyType
 
 from crane_lti.checks import as_float
 
-__all__ = ["CraneParams"]
+__all__ = ["PHYSICAL_RANGES", "CraneParams"]
 
 #: Fields that must be strictly positive (masses, inertias, stiffnesses, lengths, g).
 _POSITIVE = (
@@ -22,6 +24,32 @@ _POSITIVE = (
 )
 #: Fields that must be non-negative (dampers, a point load, offsets that may vanish).
 _NONNEGATIVE = ("mL", "l2", "l4", "s0", "dw", "dt", "d")
+#: The physical range of each field beyond its sign: (lowest, highest, unit). Generous
+#: (1e12 kg is over a thousand times the heaviest ship), they keep the derived quantities
+#: finite (weights at most 4e15 N, static sinkage at most 2e21 m); outside them a value is
+#: physically meaningless (``mL = 1e308`` overflows the weights to inf).
+#: docs/parameters.md tabulates them.
+PHYSICAL_RANGES: Mapping[str, tuple[float, float, str]] = MappingProxyType({
+    **dict.fromkeys(("m1", "m2", "m3", "mL"), (0.0, 1e12, "kg")),
+    **dict.fromkeys(("J1", "J2", "J3"), (0.0, 1e18, "kg m^2")),
+    **dict.fromkeys(("b", "h1", "h2", "l1", "l2", "l4", "s0"), (0.0, 1e4, "m")),
+    **dict.fromkeys(("kw", "k1", "k2"), (1e-6, 1e14, "N/m")),
+    **dict.fromkeys(("dw", "d"), (0.0, 1e14, "N s/m")),
+    "dt": (0.0, 1e18, "N m s/rad"),
+    "g": (0.0, 1e3, "m/s^2"),
+})
+
+
+def _physical(name: str, value: float) -> None:
+    """Raise for a value of the right sign outside the field's physical range."""
+    low, high, unit = PHYSICAL_RANGES[name]
+    if low <= value <= high:
+        return
+    opening = "[" if low > 0.0 or name in _NONNEGATIVE else "("
+    raise ValueError(
+        f"CraneParams.{name} = {value:g} {unit} is physically meaningless: accepted "
+        f"{opening}{low:g}, {high:g}] {unit}"
+    )
 
 
 @dataclass(frozen=True)
@@ -68,8 +96,10 @@ class CraneParams:
         If a value is not a real number (booleans and strings are rejected).
     ValueError
         If a value is not finite, a mass, inertia, stiffness or main
-        length is not > 0, or a damper, load or offset is < 0. The message names the
-        field, its value and the accepted range.
+        length is not > 0, or a damper, load or offset is < 0; or if it lies outside
+        its physical range (:data:`PHYSICAL_RANGES`, e.g. masses at most 1e12 kg,
+        stiffnesses in [1e-6, 1e14] N/m): "physically meaningless". The message names
+        the field, its value and the accepted range.
 
     Examples
     --------
@@ -112,6 +142,7 @@ class CraneParams:
                 value = as_float(value, name, low=0.0)
             else:  # pragma: no cover - every field is in one of the lists
                 value = as_float(value, name)
+            _physical(f.name, value)
             object.__setattr__(self, f.name, value)
 
     def replace(self, **changes: float) -> CraneParams:

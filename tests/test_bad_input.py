@@ -26,10 +26,13 @@ import crane_lti.controllers as ct
 from crane_lti.cli import main
 from crane_lti.errors import (
     ConvergenceError,
+    HullModelValidityError,
+    HullModelValidityWarning,
     IncompleteSearchWarning,
     NotAnEquilibriumError,
     OperatingPointError,
     OperatingPointWarning,
+    ScenarioError,
 )
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "bad_input.md"
@@ -134,6 +137,20 @@ def _cli_out_below_file(tmp: Path):
     f = tmp / "results.txt"
     f.write_text("")
     main(["reproduce", "--out", str(f / "sub")])
+
+
+# ---- issue 16: waves and parameters (helpers)
+def _default_sea_quiet():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", HullModelValidityWarning)
+        wf = cl.hull_wave_forces(cl.jonswap_sea(2.0, 10.0, 3.3, seed=2024))
+    assert round(100 * wf.sea.energy_share_above(), 1) == 11.2
+
+
+def _scenario_validity_bad():
+    from crane_lti.validation.scenario_file import parse_scenario
+
+    parse_scenario({"controller": {"recipe": "compensator"}, "waves": {"validity": "loud"}})
 
 
 @dataclass(frozen=True)
@@ -327,6 +344,42 @@ CASES: tuple[Case, ...] = (
       "cannot create the folder", _cli_out_below_file),
     C("cli_debug", "crane-lti", "--debug --set m1=-3", "error _CliError",
       "CraneParams.m1 must be > 0", _cli("--debug", "equilibria", "--set", "m1=-3")),
+    # ---- issue 16: waves and parameters
+    C("waves_far", "hull_wave_forces", "jonswap_sea(2, 10, omega_range=(100, 1000)) (was: "
+      "-62.9 dB and 'stable 100 %' in a scenario, quietly)", "warning HullModelValidityWarning",
+      "100.0 % of the sea's elevation energy lies above 1 rad/s (its components span 101.4 "
+      "to 998.6 rad/s)",
+      lambda: cl.hull_wave_forces(cl.jonswap_sea(2.0, 10.0, seed=0,
+                                                 omega_range=(100.0, 1000.0)))),
+    C("waves_short_tp", "hull_wave_forces", "jonswap_sea(2, 0.05) (was: 7.7e9 N forces at up "
+      "to 1004 rad/s, quietly)", "warning HullModelValidityWarning",
+      "span 64.33 to 1004 rad/s), outside the two-point hull model",
+      lambda: cl.hull_wave_forces(cl.jonswap_sea(2.0, 0.05, seed=0))),
+    C("waves_regular_fast", "hull_wave_forces", "regular_sea(1, 2): one 2 rad/s wave",
+      "warning HullModelValidityWarning", "its one frequency is 2 rad/s",
+      lambda: cl.hull_wave_forces(cl.regular_sea(1.0, 2.0))),
+    C("waves_default_quiet", "hull_wave_forces", "jonswap_sea(2, 10, 3.3), the default sea",
+      "result", "no warning: 11.2 % of m0 above 1 rad/s (seed 2024; the spectrum 11.6 %)",
+      _default_sea_quiet),
+    C("waves_validity_error", "hull_wave_forces", "jonswap_sea(2, 7.5), validity='error'",
+      "error HullModelValidityError", "30.2 % of the sea's elevation energy lies above 1 rad/s",
+      lambda: cl.hull_wave_forces(cl.jonswap_sea(2.0, 7.5, seed=1), validity="error")),
+    C("waves_validity_bad", "hull_wave_forces", "validity='loud'", "error ValueError",
+      "validity must be one of warn, error, ignore; got 'loud'",
+      lambda: cl.hull_wave_forces(cl.regular_sea(1.0, 0.5), validity="loud")),
+    C("scenario_validity_bad", "parse_scenario", "waves.validity = 'loud'",
+      "error ScenarioError", "scenario key 'waves.validity': must be one of warn, error, "
+      "ignore", _scenario_validity_bad),
+    C("param_meaningless", "CraneParams", "mL=1e308 (was: inf weights, nan downstream)",
+      "error ValueError", "CraneParams.mL = 1e+308 kg is physically meaningless: accepted "
+      "[0, 1e+12] kg", lambda: cl.CraneParams(mL=1e308)),
+    C("param_kw_tiny", "CraneParams", "kw=1e-9", "error ValueError",
+      "CraneParams.kw = 1e-09 N/m is physically meaningless: accepted [1e-06, 1e+14] N/m",
+      lambda: cl.CraneParams(kw=1e-9)),
+    C("cli_set_meaningless", "crane-lti reproduce", "--set mL=1e308 (was: a scipy "
+      "RuntimeWarning, then 'no positive kw floats the boat ... kw=nan')", "error SystemExit",
+      "crane-lti: error: --set: CraneParams.mL = 1e+308 kg is physically meaningless",
+      _cli("reproduce", "--out", os.devnull, "--set", "mL=1e308")),
 )
 
 EXCEPTIONS = {
@@ -336,6 +389,9 @@ EXCEPTIONS = {
     )
 }
 WARNINGS = {cls.__name__: cls for cls in (IncompleteSearchWarning, OperatingPointWarning)}
+# ---- issue 16: waves and parameters
+EXCEPTIONS.update({cls.__name__: cls for cls in (HullModelValidityError, ScenarioError)})
+WARNINGS[HullModelValidityWarning.__name__] = HullModelValidityWarning
 
 
 def _call(case: Case, tmp_path: Path):

@@ -1,5 +1,7 @@
 """CraneParams validation and the kinematic description, checked independently."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -126,3 +128,73 @@ def test_batches_and_names():
         kin.jacobians([np.nan, 0, 0, 20])
     with pytest.raises(ValueError, match="qd contains non-finite"):
         kin.biases(np.zeros(4), [0, np.inf, 0, 0])
+
+
+# ------------------------------------------------------------------ physical ranges
+def test_physical_ranges_cover_every_field_and_hold_the_defaults():
+    from crane_lti.params import PHYSICAL_RANGES
+
+    assert set(PHYSICAL_RANGES) == set(CraneParams.names())
+    for name, value in CraneParams().as_dict().items():
+        low, high, _ = PHYSICAL_RANGES[name]
+        assert low <= value <= high and high >= 100 * value and low <= value / 100, name
+
+
+@pytest.mark.parametrize(
+    "field,value,msg",
+    [
+        ("mL", 1e308, "CraneParams.mL = 1e+308 kg is physically meaningless: accepted "
+                      "[0, 1e+12] kg"),
+        ("m1", 2e12, "CraneParams.m1 = 2e+12 kg is physically meaningless: accepted "
+                     "(0, 1e+12] kg"),
+        ("J1", 1e19, "CraneParams.J1 = 1e+19 kg m^2 is physically meaningless"),
+        ("b", 1e5, "CraneParams.b = 100000 m is physically meaningless: accepted (0, 10000] m"),
+        ("s0", 2e4, "accepted [0, 10000] m"),
+        ("kw", 1e-9, "CraneParams.kw = 1e-09 N/m is physically meaningless: accepted "
+                     "[1e-06, 1e+14] N/m"),
+        ("k2", 1e15, "CraneParams.k2 = 1e+15 N/m is physically meaningless"),
+        ("dw", 1e300, "CraneParams.dw = 1e+300 N s/m is physically meaningless"),
+        ("dt", 1e19, "accepted [0, 1e+18] N m s/rad"),
+        ("g", 1e4, "CraneParams.g = 10000 m/s^2 is physically meaningless: accepted "
+                   "(0, 1000] m/s^2"),
+    ],
+)
+def test_physically_meaningless_values_are_named(field, value, msg):
+    with pytest.raises(ValueError, match=re.escape(msg)):
+        CraneParams(**{field: value})
+    with pytest.raises(ValueError, match=re.escape(msg)):
+        CraneParams().replace(**{field: value})
+
+
+def test_the_range_ends_are_accepted_and_keep_the_model_finite():
+    from crane_lti import CraneModel
+    from crane_lti.params import PHYSICAL_RANGES
+
+    q = np.array([0.1, 0.1, 0.3, 22.0])
+    highest = {k: high for k, (_, high, _) in PHYSICAL_RANGES.items()}
+    soft = {**highest, "kw": 1e-6, "k1": 1e-6, "k2": 1e-6}  # heaviest on the softest springs
+    lowest = {k: low if low > 0 or k in ("mL", "l2", "l4", "s0", "dw", "dt", "d") else 1e-300
+              for k, (low, _, _) in PHYSICAL_RANGES.items()}
+    for values in (highest, soft, lowest):
+        p = CraneParams(**values)
+        sinkage = p.total_mass * p.g / (2.0 * p.kw)
+        assert np.isfinite(p.total_mass * p.g) and np.isfinite(sinkage) and sinkage <= 2e21
+        assert np.all(np.isfinite(CraneModel(p).static_force(q)))
+    # the sign rules keep their own messages
+    with pytest.raises(ValueError, match=re.escape("CraneParams.mL must be >= 0")):
+        CraneParams(mL=-1e308)
+
+
+def test_parameters_md_tabulates_the_physical_ranges():
+    from pathlib import Path
+
+    from crane_lti.params import PHYSICAL_RANGES
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "parameters.md").read_text()
+    nonnegative = ("mL", "l2", "l4", "s0", "dw", "dt", "d")
+    for name, (low, high, unit) in PHYSICAL_RANGES.items():
+        opening = "[" if low > 0 or name in nonnegative else "("
+        row = f"| `{name}` | {opening}{low:g}, {high:g}] | {unit} |"
+        assert row in text, row
+        with pytest.raises(ValueError, match="physically meaningless"):
+            CraneParams(**{name: high * 1.5})

@@ -174,3 +174,58 @@ def test_examples_are_valid_toml_with_known_sections():
         with path.open("rb") as fh:
             data = tomllib.load(fh)
         assert "controller" in data
+
+
+# ------------------------------------------------------------------ issue 16: waves.validity
+def test_waves_validity_key():
+    import re
+    import warnings
+
+    from crane_lti.errors import HullModelValidityError, HullModelValidityWarning
+
+    assert parse_scenario(MINIMAL).waves.parameters["validity"] == "warn"
+    regular = {"kind": "regular", "amplitude": 1.0, "omega": 2.0}
+    for value in ("warn", "error", "ignore"):
+        sc = parse_scenario({**MINIMAL, "waves": {**regular, "validity": value}})
+        assert sc.waves.parameters["validity"] == value
+        assert pickle.loads(pickle.dumps(sc)).waves == sc.waves
+        assert sc.to_dict()["waves"]["validity"] == value
+    sc = parse_scenario({**MINIMAL, "waves": {**regular, "validity": "error"}})
+    with pytest.raises(HullModelValidityError, match=re.escape("100.0 %")):
+        sc.waves.build(sc.params)
+    sc = parse_scenario({**MINIMAL, "waves": {**regular, "validity": "ignore"}})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quiet = sc.waves.build(sc.params)
+    with pytest.warns(HullModelValidityWarning, match="its one frequency is 2 rad/s"):
+        loud = parse_scenario({**MINIMAL, "waves": regular}).waves.build(sc.params)
+    np.testing.assert_array_equal(quiet.amplitudes, loud.amplitudes)
+    # the issue's scenario: omega_range = [100, 1000] rad/s
+    far = parse_scenario({**MINIMAL, "waves": {"kind": "jonswap", "omega_range": [100, 1000]}})
+    with pytest.warns(HullModelValidityWarning, match=re.escape("span 1")):
+        far.waves.build(far.params, seed=3)
+    with pytest.raises(ScenarioError, match="must be one of warn, error, ignore") as e:
+        parse_scenario({**MINIMAL, "waves": {"validity": "loud"}})
+    assert e.value.key == "waves.validity"
+    with pytest.raises(ScenarioError, match="accepted keys") as e:  # no sea: no hull model
+        parse_scenario({**MINIMAL, "waves": {"kind": "report", "validity": "error"}})
+    assert e.value.key == "waves.validity"
+
+
+def test_example_scenarios_and_typed_specs_build_quietly():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for path in SCENARIOS:
+            sc = load_scenario(path)
+            sc.waves.build(sc.params, seed=2024)
+        for Tp in (10.0, 12.0):
+            WaveSpec.jonswap(Tp=Tp).build(CraneParams(), seed=2024)
+    assert WaveSpec.jonswap(validity="ignore").parameters["validity"] == "ignore"
+
+
+def test_physically_meaningless_plant_parameters_name_the_key():
+    with pytest.raises(ScenarioError, match="physically meaningless") as e:
+        parse_scenario({**MINIMAL, "plant": {"params": {"mL": 1e308}}})
+    assert e.value.key == "plant.params.mL" and "accepted [0, 1e+12] kg" in str(e.value)

@@ -1,10 +1,16 @@
 """Waves: JONSWAP statistics, the periodogram, hull forces, records that do not repeat."""
 
+import pickle
+import re
+import warnings
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy import integrate, signal
 
 from crane_lti.cases.scenarios import seed_inputs
+from crane_lti.errors import HullModelValidityError, HullModelValidityWarning
 from crane_lti.models.geometry import Kinematics
 from crane_lti.models.waves import (
     Sea,
@@ -18,6 +24,7 @@ from crane_lti.models.waves import (
 from crane_lti.params import CraneParams
 
 T3H = np.arange(0.0, 3 * 3600.0, 0.25)
+VALIDITY_DOC = Path(__file__).resolve().parents[1] / "docs" / "waves.md"
 
 
 @pytest.mark.parametrize("gamma", [1.0, 3.3, 7.0])
@@ -169,9 +176,10 @@ def test_short_wave_drives_h1_h2_in_phase_but_averages_out():
     assert w == pytest.approx(1.447, abs=1e-3)
     sea = regular_sea(1.0, w)
     t = np.linspace(0.0, 30.0, 301)
-    point = hull_wave_forces(sea, params).forces(t)
+    # beyond the hull model's validity (1 rad/s) on purpose: ignored here, warned by default
+    point = hull_wave_forces(sea, params, validity="ignore").forces(t)
     np.testing.assert_allclose(point[:, 0], point[:, 1], atol=1e-6 * np.abs(point).max())
-    avg = hull_wave_forces(sea, params, sampling="half_hull").forces(t)
+    avg = hull_wave_forces(sea, params, sampling="half_hull", validity="ignore").forces(t)
     assert np.abs(avg).max() < 1e-9 * np.abs(point).max()
     # a long wave (0.3 rad/s) is nearly unaffected by the averaging
     long_sea = regular_sea(1.0, 0.3)
@@ -305,3 +313,103 @@ def test_docs_waves_examples_run():
     assert blocks
     for code in blocks:
         exec(compile(code, "docs/waves.md", "exec"), {})
+
+
+# ------------------------------------------------------------------ hull model validity
+def _spectrum_share(Tp: float, omega: float = 1.0) -> float:
+    S = lambda w: jonswap_spectrum(np.atleast_1d(w), 2.0, Tp, 3.3)[0]  # noqa: E731
+    return integrate.quad(S, omega, np.inf, limit=500)[0] / integrate.quad(
+        S, 0.0, np.inf, limit=500)[0]
+
+
+def test_energy_share_above_1_rad_s_of_the_compensation_sea():
+    """JONSWAP Hs 2, Tp 10, gamma 3.3: 11.6 % of m0 above 1 rad/s, quiet at the hull."""
+    assert round(100 * _spectrum_share(10.0), 1) == 11.6
+    # the default discretization (400 jittered components in 0.5 wp .. 8 wp), seed 0 and
+    # the report's Monte Carlo seeds: what a realization holds
+    assert round(100 * jonswap_sea(2.0, 10.0, 3.3, seed=0).energy_share_above(), 2) == 11.75
+    shares = [jonswap_sea(2.0, 10.0, 3.3, seed=s).energy_share_above() for s in range(200)]
+    assert (round(100 * min(shares), 1), round(100 * max(shares), 1)) == (11.0, 11.9)
+    tp8 = [jonswap_sea(2.0, 8.0, 3.3, seed=s).energy_share_above() for s in range(200)]
+    assert round(100 * _spectrum_share(8.0), 1) == 24.8
+    assert (round(100 * min(tp8), 1), round(100 * max(tp8), 1)) == (23.6, 25.6)
+    assert round(100 * _spectrum_share(7.5), 1) == 30.4
+    from crane_lti.cases.compensation import LEVELS
+    from crane_lti.validation.montecarlo import spawn_seeds
+
+    report_seed = spawn_seeds(LEVELS["full"].seed, 1)[0]  # the report's JONSWAP runs
+    assert report_seed == spawn_seeds(LEVELS["quick"].seed, 1)[0]
+    report_tp8 = jonswap_sea(2.0, 8.0, 3.3, seed=report_seed)
+    assert round(100 * report_tp8.energy_share_above(), 1) == 24.9
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", HullModelValidityWarning)
+        for seed in (0, 2024, report_seed):
+            for sampling in ("point", "half_hull"):
+                hull_wave_forces(jonswap_sea(2.0, 10.0, 3.3, seed=seed), sampling=sampling)
+        hull_wave_forces(report_tp8)
+        hull_wave_forces(regular_sea(1.0, 1.0))  # at the limit: not above it
+
+
+def test_the_issues_seas_warn_naming_the_share_and_the_frequencies():
+    with pytest.warns(HullModelValidityWarning, match=re.escape(
+            "100.0 % of the sea's elevation energy lies above 1 rad/s (its components "
+            "span 101.4 to 998.6 rad/s)")) as rec:
+        hull_wave_forces(jonswap_sea(2.0, 10.0, seed=0, omega_range=(100.0, 1000.0)))
+    assert rec[0].filename == __file__  # the warning points at the caller
+    assert "more than 25 % is warned; validity='error' makes it an error" in str(rec[0].message)
+    with pytest.warns(HullModelValidityWarning, match=re.escape("span 64.33 to 1004 rad/s")):
+        wf = hull_wave_forces(jonswap_sea(2.0, 0.05, seed=0))
+    assert np.abs(wf.forces(np.arange(0.0, 10.0, 1e-3))).max() > 5e9  # the issue's 7.7e9 N
+    with pytest.warns(HullModelValidityWarning, match=re.escape("its one frequency is 1.01 rad/s")):
+        hull_wave_forces(regular_sea(1.0, 1.01), sampling="half_hull")
+
+
+def test_validity_error_and_ignore():
+    sea = jonswap_sea(2.0, 7.5, seed=1)
+    share = sea.energy_share_above()
+    with pytest.raises(HullModelValidityError, match=re.escape(f"{100 * share:.1f} %")) as e:
+        hull_wave_forces(sea, validity="error")
+    assert isinstance(e.value, ValueError) and e.value.share == share > 0.25
+    assert "with validity='error' more than 25 % is an error" in str(e.value)
+    back = pickle.loads(pickle.dumps(e.value))  # raised in a worker process, re-raised here
+    assert type(back) is HullModelValidityError and back.share == share
+    assert str(back) == str(e.value)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quiet = hull_wave_forces(sea, validity="ignore")
+    with pytest.warns(HullModelValidityWarning):
+        loud = hull_wave_forces(sea)
+    np.testing.assert_array_equal(quiet.amplitudes, loud.amplitudes)  # numbers unchanged
+    np.testing.assert_array_equal(quiet.phases, loud.phases)
+    ok = jonswap_sea(2.0, 10.0, seed=1)
+    np.testing.assert_array_equal(hull_wave_forces(ok, validity="error").amplitudes,
+                                  hull_wave_forces(ok).amplitudes)
+    for bad in ("loud", None, True):
+        with pytest.raises(ValueError, match="validity must be one of warn, error, ignore"):
+            hull_wave_forces(ok, validity=bad)
+
+
+def test_the_share_limit_is_25_percent_of_m0():
+    at = Sea([1.0, 1.0, 1.0, 1.0], [0.5, 0.6, 0.7, 2.0], [0.0] * 4)  # 1/4 above 1 rad/s
+    assert at.energy_share_above() == 0.25
+    over = Sea([1.0, 1.0, 1.0, 1.1], [0.5, 0.6, 0.7, 2.0], [0.0] * 4)
+    assert over.energy_share_above() == pytest.approx(1.21 / 4.21)
+    assert over.energy_share_above(3.0) == 0.0 and over.energy_share_above(0.1) == 1.0
+    assert Sea([0.0], [2.0], [0.0]).energy_share_above() == 0.0  # no energy, no share
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        hull_wave_forces(at)
+    with pytest.warns(HullModelValidityWarning, match=re.escape("28.7 %")):
+        hull_wave_forces(over)
+
+
+def test_docs_waves_validity_numbers():
+    text = " ".join(VALIDITY_DOC.read_text().split())
+    for quote in ("11.6 % for JONSWAP Hs 2 m, Tp 10 s, gamma 3.3",
+                  "11.0 % to 11.9 % over 200 seeds", "24.8 %", "23.6 % to 25.6 %", "30.4 %",
+                  "more than 25 %", "`validity=\"error\"`", "peaks above 5e9 N",
+                  "the report's Tp 8 s run, 24.9 %, is quiet",
+                  "(63 m waves at g = 10, about twice the H1-H2 distance)"):
+        assert quote in text, quote
+    p = CraneParams()
+    assert round(2 * np.pi * p.g / 1.0**2) == 63 and round(63 / (2 * p.b)) == 2

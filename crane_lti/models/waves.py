@@ -10,7 +10,9 @@ Every wave load here is a sum of cosines, so one object type describes them all:
 * :class:`WaveForces`: the vertical forces ``(Fw1, Fw2)`` [N] as
   ``F_j(t) = mean_j + sum_i A_ji cos(w_i t + phase_ji)``. :func:`report_wave_forces` gives
   the report's ``sin^2`` forces; :func:`hull_wave_forces` turns a :class:`Sea` into the
-  hydrostatic forces ``kw eta_j + dw deta_j/dt`` at H1 and H2.
+  hydrostatic forces ``kw eta_j + dw deta_j/dt`` at H1 and H2, with a warning (or an
+  error) for a sea mostly above 1 rad/s, beyond the hull model
+  (:mod:`crane_lti.models.hull_validity`).
 
 The arrays ``WaveForces.mean``, ``amplitudes``, ``omegas`` and ``phases`` are all a compiled
 integrator needs (:meth:`WaveForces.as_arrays`): the forces depend on time only.
@@ -26,6 +28,7 @@ import numpy as np
 
 from crane_lti.checks import as_array, as_bool, as_float, as_int
 from crane_lti.models.geometry import Kinematics
+from crane_lti.models.hull_validity import HULL_OMEGA_MAX, check_hull_validity, energy_share_above
 from crane_lti.params import CraneParams
 
 __all__ = [
@@ -233,6 +236,22 @@ class Sea:
     def hm0(self) -> float:
         """Spectral significant wave height ``4 sqrt(m0)`` [m]."""
         return float(4.0 * np.sqrt(self.m0))
+
+    def energy_share_above(self, omega: float = HULL_OMEGA_MAX) -> float:
+        """Share of the elevation energy ``m0`` in components above a frequency.
+
+        Parameters
+        ----------
+        omega : float, optional
+            The frequency [rad/s]; default 1 rad/s, the two-point hull model's limit
+            (:mod:`crane_lti.models.hull_validity`).
+
+        Returns
+        -------
+        float
+            ``sum a_i^2 / 2`` over ``w_i > omega``, divided by :attr:`m0` (0 without energy).
+        """
+        return energy_share_above(self.amplitudes, self.omegas, omega)
 
     @property
     def components(self) -> dict[str, np.ndarray]:
@@ -689,6 +708,7 @@ def hull_wave_forces(
     q_ref=None,
     sampling: str = "point",
     half_length: float | None = None,
+    validity: str = "warn",
 ) -> WaveForces:
     """Hydrostatic wave forces ``Fw_j = kw eta_j + dw d(eta_j)/dt`` at H1 and H2.
 
@@ -715,6 +735,10 @@ def hull_wave_forces(
     half_length : float, optional
         Length [m] of each half hull for ``"half_hull"``; default the H1-H2 distance
         (halves that meet at the midship and end ``b`` beyond H1 and H2).
+    validity : {"warn", "error", "ignore"}, optional
+        When more than 25 % of the sea's elevation energy lies above 1 rad/s, outside the
+        two-point hull model (:mod:`crane_lti.models.hull_validity`): a
+        :class:`~crane_lti.errors.HullModelValidityWarning` (default), an error, or nothing.
 
     Returns
     -------
@@ -722,8 +746,10 @@ def hull_wave_forces(
 
     Raises
     ------
+    HullModelValidityError
+        With ``validity="error"`` for a sea beyond the hull model (a ValueError).
     ValueError
-        For an unknown sampling or a bad length.
+        For an unknown sampling, validity or a bad length.
     """
     if not isinstance(sea, Sea):
         raise TypeError(f"sea must be a Sea, got {type(sea).__name__}")
@@ -744,6 +770,7 @@ def hull_wave_forces(
         if half_length is not None:
             raise ValueError("half_length is only used with sampling='half_hull'")
         length = 0.0
+    check_hull_validity(sea.amplitudes, sea.omegas, validity, stacklevel=2)
     w = sea.omegas
     gain = np.hypot(params.kw, params.dw * w)
     lag = np.arctan2(params.dw * w, params.kw)

@@ -33,6 +33,7 @@ Example (every key but ``controller`` has the compensation scenario's default)::
     Hs = 2.0
     Tp = 10.0
     gamma = 3.3
+    validity = "warn"         # warn | error | ignore: a sea mostly above 1 rad/s (hull model)
 
     [sensors]
     names = ["y1", "th1", "th2", "s"]
@@ -55,6 +56,7 @@ from pathlib import Path
 
 from crane_lti.checks import as_bool, as_float, as_int
 from crane_lti.errors import ScenarioError
+from crane_lti.models.hull_validity import VALIDITIES
 from crane_lti.models.waves import SAMPLINGS
 from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import Actuators
@@ -79,10 +81,11 @@ _TOP = (
 )
 _WAVE_KEYS = {
     "report": ("kind", "amplitude", "frequency"),
-    "regular": ("kind", "amplitude", "omega", "phase", "heading", "sampling", "half_length"),
+    "regular": ("kind", "amplitude", "omega", "phase", "heading", "sampling", "half_length",
+                "validity"),
     "jonswap": (
         "kind", "Hs", "Tp", "gamma", "n_components", "omega_range", "jitter", "exact_m0",
-        "heading", "sampling", "half_length",
+        "heading", "sampling", "half_length", "validity",
     ),
 }
 
@@ -254,7 +257,7 @@ def _jonswap_waves(sec: Mapping) -> dict:
 
 
 def _hull(sec: Mapping) -> dict:
-    """Heading and hull sampling of a sea (regular or JONSWAP)."""
+    """Heading, hull sampling and the hull model's validity rule of a sea (regular or JONSWAP)."""
     d, w = WaveSpec.jonswap().parameters, "waves"
     p = {"heading": _float(sec, "heading", w, d["heading"]),
          "sampling": _choice(sec, "sampling", w, SAMPLINGS, d["sampling"])}
@@ -262,6 +265,7 @@ def _hull(sec: Mapping) -> dict:
         if p["sampling"] != "half_hull":
             raise ScenarioError("waves.half_length", "is only used with sampling = 'half_hull'")
         p["half_length"] = _float(sec, "half_length", w, None, low=0.0, low_open=True)
+    p["validity"] = _choice(sec, "validity", w, VALIDITIES, d["validity"])
     return p
 
 

@@ -97,7 +97,8 @@ class WaveSpec:
     @classmethod
     def jonswap(cls, Hs: float = 2.0, Tp: float = 10.0, gamma: float = 3.3, *,
                 n_components: int = 400, jitter: bool = True, exact_m0: bool = False,
-                heading: float = 0.0, sampling: str = "point") -> WaveSpec:
+                heading: float = 0.0, sampling: str = "point",
+                validity: str = "warn") -> WaveSpec:
         """A JONSWAP sea (:func:`~crane_lti.models.waves.jonswap_sea`) at the hull.
 
         The defaults are a scenario file's.
@@ -114,6 +115,10 @@ class WaveSpec:
             Wave heading [rad].
         sampling : str, optional
             Hull sampling (:data:`~crane_lti.models.waves.SAMPLINGS`).
+        validity : str, optional
+            A realization beyond the hull model (more than 25 % of its energy above
+            1 rad/s): ``warn``, ``error`` or ``ignore``
+            (:func:`~crane_lti.models.waves.hull_wave_forces`).
 
         Returns
         -------
@@ -122,7 +127,8 @@ class WaveSpec:
         return cls("jonswap", {
             "Hs": float(Hs), "Tp": float(Tp), "gamma": float(gamma),
             "n_components": int(n_components), "jitter": bool(jitter),
-            "exact_m0": bool(exact_m0), "heading": float(heading), "sampling": sampling})
+            "exact_m0": bool(exact_m0), "heading": float(heading), "sampling": sampling,
+            "validity": validity})
 
     def build(self, params: CraneParams, q_ref=None, seed: int | None = None) -> WaveForces:
         """The wave forces of one realization.
@@ -139,11 +145,17 @@ class WaveSpec:
         Returns
         -------
         WaveForces
+
+        Raises
+        ------
+        HullModelValidityError
+            For a sea beyond the hull model with ``validity = "error"``
+            (a :class:`~crane_lti.models.waves.hull_wave_forces` warning by default).
         """
         p = dict(self.parameters)
         if self.kind == "report":
             return _report_forces(**p)
-        hull = {k: p.pop(k) for k in ("sampling", "half_length") if k in p}
+        hull = {k: p.pop(k) for k in ("sampling", "half_length", "validity") if k in p}
         if self.kind == "regular":
             sea = regular_sea(**p)
         else:
