@@ -237,6 +237,8 @@ def warnings_section(results: Mapping) -> list[str]:
     """Everything flagged: thin margins, low damping, unstable open loop, the wave model,
     failed runs (each a sentence; none: says so)."""
     items = [str(w) for w in results.get("warnings", [])]
+    items += [f"controller file: {w}" for w in results.get("controller", {}).get(
+        "load_warnings", [])]
     items += [f"{f['what']}: {f['message']}" for f in results.get("flags", [])]
     items += [f"run {f['run']} (seed {f['seed']}) failed: {f['error']}"
               for f in results.get("failures", [])]
