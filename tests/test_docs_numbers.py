@@ -471,7 +471,8 @@ def test_recipe_defaults_quoted_in_the_docs():
     quoted("docs/validation_engine.md", "`tolerance` (0.01 m of P")
     assert '_num(params, "tolerance", 0.01' in src
     quoted("docs/validation_engine.md", "over 0.2-5 times the peak frequency")
-    assert "np.linspace(0.2 * wp_, 5.0 * wp_" in src
+    dist = (ROOT / "crane_lti" / "controllers" / "disturbance.py").read_text()
+    assert "jonswap_force_filter(" in src and "np.linspace(0.2 * wp, 5.0 * wp, 400)" in dist
     quoted("docs/validation_engine.md", "`horizon` (20)")
     assert re.search(r'"horizon",\s*20\b', src)
 
