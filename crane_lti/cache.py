@@ -21,6 +21,12 @@ any compiled function of the package is defined:
 :func:`loops_dir` holds the generated integrator loops
 (:func:`crane_lti.simulation.integrator.compiled_loop`), always under the keyed folder.
 Folders of other keys unused for :data:`PRUNE_AFTER_DAYS` days are removed.
+
+When a compiled function has no machine code in the cache for this machine (a first
+run, a new version, a new CPU), :func:`note_compiling` prints one line to stderr, once
+per process, before it is compiled: ``crane_lti: compiling the simulator once for this
+machine (...; cached in <folder>) ...``, so that a first call that compiles for minutes
+does not look hung. ``CRANE_LTI_QUIET=1`` (:data:`QUIET_ENV`) silences it.
 """
 
 from __future__ import annotations
@@ -36,13 +42,27 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["PRUNE_AFTER_DAYS", "cache_dir", "configure", "loops_dir", "prune", "source_key"]
+__all__ = [
+    "PRUNE_AFTER_DAYS",
+    "QUIET_ENV",
+    "cache_dir",
+    "configure",
+    "has_cached_code",
+    "loops_dir",
+    "note_compiling",
+    "prune",
+    "source_key",
+]
 
 #: Cache folders of other keys (other versions or sources) unused this long are removed.
 PRUNE_AFTER_DAYS = 14
 _PACKAGE = Path(__file__).resolve().parent
 _STAMP = ".last_used"
 _STATE: dict[str, Path] = {}
+#: Environment variable that silences the note of :func:`note_compiling` when set to
+#: anything but ``""`` or ``"0"``.
+QUIET_ENV = "CRANE_LTI_QUIET"
+_NOTED: set[str] = set()
 
 
 def source_key(package: Path | None = None) -> str:
@@ -160,6 +180,65 @@ def loops_dir() -> Path:
     path = cache_dir() / "loops"
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def has_cached_code(dispatcher) -> bool | None:
+    """Whether numba's disk cache holds machine code of a function for this machine.
+
+    Reads the function's cache index (a small file; nothing is compiled or loaded): True
+    if it lists an overload compiled for this machine's target (numba's ``magic_tuple``:
+    architecture, CPU name and features), False if the index is missing, stale (the
+    source changed) or of other machines only.
+
+    Parameters
+    ----------
+    dispatcher : numba dispatcher
+        A function compiled with ``cache=True``.
+
+    Returns
+    -------
+    bool or None
+        None when it cannot tell: not a caching dispatcher (``cache=False``, the JIT
+        disabled) or numba internals that moved.
+    """
+    try:
+        index = dispatcher._cache._cache_file._load_index()
+        magic = dispatcher.targetctx.codegen().magic_tuple()
+    except Exception:  # noqa: BLE001 - numba internals: unknown, not an error
+        return None
+    return any(isinstance(key, tuple) and len(key) > 1 and key[1] == magic for key in index)
+
+
+def note_compiling(dispatcher, what: str = "the simulator",
+                   duration: str = "20 s to a few minutes") -> bool:
+    """Print one line to stderr before ``dispatcher`` compiles, once per process.
+
+    Nothing is printed if :func:`has_cached_code` finds its machine code (or cannot
+    tell), if a note was printed already in this process, or if ``CRANE_LTI_QUIET`` is
+    set (to anything but ``""`` or ``"0"``).
+
+    Parameters
+    ----------
+    dispatcher : numba dispatcher
+        The function about to be called for the first time in this process.
+    what : str, optional
+        What compiles, for the message.
+    duration : str, optional
+        How long it takes, for the message.
+
+    Returns
+    -------
+    bool
+        Whether the note was printed.
+    """
+    if _NOTED or os.environ.get(QUIET_ENV, "") not in ("", "0"):
+        return False
+    if has_cached_code(dispatcher) is not False:
+        return False
+    _NOTED.add(what)
+    print(f"crane_lti: compiling {what} once for this machine ({duration}; cached in "
+          f"{cache_dir()}; {QUIET_ENV}=1 silences this) ...", file=sys.stderr, flush=True)
+    return True
 
 
 def configure() -> Path | None:

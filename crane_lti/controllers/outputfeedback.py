@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from crane_lti.analysis.linearization import LinearModel
 from crane_lti.checks import check_names
 from crane_lti.controllers._plant import sort_eigs
 from crane_lti.controllers.observers import DEFAULT_MEASUREMENTS, DISTURBANCES, Observer, kalman
@@ -55,6 +56,45 @@ class LQGController:
         """Regulator and observer eigenvalues together (the closed loop's, sorted)."""
         return sort_eigs(np.concatenate([self.regulator.eigenvalues,
                                          self.observer.eigenvalues]))
+
+    def to_iosys(self, name: str = "lqg"):
+        """The controller in absolute signals as a :class:`control.NonlinearIOSystem`.
+
+        ``d x_hat = A_c x_hat + L (y - y0)``, ``u = u0 - K x_hat``, with ``y0`` the
+        measured outputs at the operating point (of the nonlinear model the plant was
+        linearized from, e.g. ``yP``; :attr:`controller` is the same system in deviation
+        variables). Inputs are named like the measurements and outputs like the actuated
+        inputs, so :func:`control.interconnect` closes it by signal name with
+        ``CraneModel.to_iosys()`` (docs/guide.md).
+
+        Parameters
+        ----------
+        name : str, optional
+            System name.
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            States ``<state>_hat`` (zero at the operating point), inputs the measured
+            outputs, outputs the actuated inputs.
+        """
+        reg, meas = self.regulator, list(self.observer.outputs)
+        p, ctrl = reg.plant, self.controller
+        Ac, L, C = (np.asarray(m, dtype=float) for m in (ctrl.A, ctrl.B, ctrl.C))
+        u0 = p.u0[p.input_columns(reg.inputs)].copy()
+        if isinstance(p.source, LinearModel):
+            y0 = np.asarray(p.source.model.outputs(p.x0, meas), dtype=float)
+        else:  # a StateSpace plant: deviation variables already, x0 = u0 = 0
+            y0 = p.C(meas) @ p.x0 + p.D(meas) @ p.u0
+
+        def updfcn(t, x, u, params):
+            return Ac @ x + L @ (np.asarray(u, dtype=float) - y0)
+
+        def outfcn(t, x, u, params):
+            return u0 + C @ x
+
+        return control.nlsys(updfcn, outfcn, states=list(ctrl.state_labels), inputs=meas,
+                             outputs=list(reg.inputs), name=name)
 
     def closed_loop(
         self,

@@ -153,6 +153,34 @@ class StateFeedback:
         u[..., self.plant.input_columns(self.inputs)] += du
         return u
 
+    def to_iosys(self, name: str = "state_feedback"):
+        """The feedback in absolute signals as a static :class:`control.NonlinearIOSystem`.
+
+        ``u = u0 - K (x - x0)``: inputs named like the states, outputs like the actuated
+        inputs, so :func:`control.interconnect` closes it by signal name with the
+        nonlinear crane, ``CraneModel.to_iosys()`` (whose outputs are its states), in
+        the crane's own absolute states and inputs (docs/guide.md).
+
+        Parameters
+        ----------
+        name : str, optional
+            System name.
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            No states; inputs :attr:`states`, outputs :attr:`inputs`.
+        """
+        K = self.K.copy()
+        x0 = self.x0.copy()
+        u0 = self.u0[self.plant.input_columns(self.inputs)].copy()
+
+        def outfcn(t, x, u, params):
+            return u0 - K @ (np.asarray(u, dtype=float) - x0)
+
+        return control.nlsys(None, outfcn, inputs=list(self.states), outputs=list(self.inputs),
+                             name=name)
+
     def closed_loop(
         self,
         disturbances: Sequence[str] | str | None = None,

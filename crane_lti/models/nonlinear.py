@@ -243,6 +243,13 @@ class SecondOrderSystem:
         -------
         control.NonlinearIOSystem
             States ``y1, th1, ..., y1_dot, ...``, inputs ``Fw1, Fw2, M, F``.
+
+        Notes
+        -----
+        For ``control.find_eqpt``, ``control.linearize``, ``control.input_output_response``
+        and ``control.interconnect``; a controller's ``to_iosys()``
+        (``StateFeedback``, ``LQGController``) joins it by signal name
+        (docs/guide.md, "The crane as a python-control system").
         """
 
         out_names = list(self.states if outputs is None else outputs)

@@ -55,7 +55,7 @@ import numpy as np
 from scipy.integrate import RK45
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from crane_lti.cache import loops_dir
+from crane_lti.cache import loops_dir, note_compiling
 from crane_lti.simulation.rk import no_guard, no_post
 
 __all__ = [
@@ -223,6 +223,7 @@ def _cached_loop(names: tuple[tuple[str, str], ...]):
     module = importlib.util.module_from_spec(spec)
     sys.modules[modname] = module
     spec.loader.exec_module(module)
+    note_compiling(module.run)  # one line on stderr if this machine has no compiled copy
     return module
 
 
@@ -241,8 +242,9 @@ def compiled_loop(rhs, post=None, guard=None):
     One loop per triple and process (memoized). For functions defined at the top of a
     ``crane_lti`` module the loop is a generated module in the cache folder
     (:func:`crane_lti.cache.loops_dir`) that numba caches on disk, so a new process
-    loads it instead of compiling it; for other functions it compiles once per process
-    (see :mod:`crane_lti.simulation.loop`).
+    loads it instead of compiling it (if the cache has no copy for this machine, one line
+    on stderr says so first, once per process: :func:`crane_lti.cache.note_compiling`);
+    for other functions it compiles once per process (see :mod:`crane_lti.simulation.loop`).
 
     Parameters
     ----------
