@@ -3,13 +3,13 @@
 import control
 import numpy as np
 import pytest
-import scipy.linalg
 
 import crane_lti as cl
 from crane_lti.analysis.frequency import frf
 from crane_lti.analysis.modal import DiscreteEigenAnalysis, eigen_analysis
 from crane_lti.controllers import LinearController, lqg, lqr
 from crane_lti.controllers.loops import closed_loop, feedback_loop
+from crane_lti.controllers.margins import balanced_realization, balancing_scale
 
 TS = 0.1
 MEAS = ("y1", "th1", "th2", "s", "y1_dot", "th1_dot", "th2_dot", "s_dot")
@@ -139,13 +139,6 @@ def test_discrete_verdict_and_pole_at_zero():
     assert eigen_analysis(control.ss([[0.5]], [[1]], [[1]], 0, 0.2)).stable
 
 
-def _balanced(sys):
-    """The same system after an exact (powers of 2) diagonal similarity that balances A."""
-    _, (sc, _) = scipy.linalg.matrix_balance(sys.A, permute=False, separate=True)
-    return control.ss(sys.A * sc[None, :] / sc[:, None], sys.B / sc[:, None],
-                      sys.C * sc[None, :], sys.D, sys.dt)
-
-
 def _assert_channels_close(H, G, rtol):
     for i in range(H.shape[0]):
         for j in range(H.shape[1]):
@@ -160,12 +153,12 @@ def test_frf_of_closed_loops_equals_control_frequency_response(lin, dlqr_control
         closed_loop(lin, dlqr_controller),
         closed_loop(lin, dlqr_controller, delay=1, lag=0.1),
     ]
-    for k, sys in enumerate(loops):
+    for sys in loops:
         r = frf(sys, None, None, w)
         # python-control evaluates with slycot tb05ad on the Hessenberg form, which loses
-        # digits on the badly scaled lag loop (actuator states in N next to states in m):
-        # there it is given the balanced realization (the same transfer function)
-        ref = control.frequency_response(sys if k < 2 else _balanced(sys), w)
+        # digits on the badly scaled lag loop as assembled (actuator states in N next to
+        # states in m): the loops are returned balanced (7e-14 here)
+        ref = control.frequency_response(sys, w)
         _assert_channels_close(r.H, ref.magnitude * np.exp(1j * ref.phase), 1e-12)
         assert r.outputs == tuple(sys.output_labels) and r.system == sys.name
 
@@ -376,6 +369,141 @@ def test_disk_margins_equal_those_of_the_exact_frequency_response(lin, dlqr_cont
     np.testing.assert_allclose(m.loop_disk_margin, siso, rtol=1e-9)
 
 
+# ---------------------------------------------------------------- balanced loops
+@pytest.fixture(scope="module")
+def compensation_loops():
+    """The headline's compensation loops, built as crane_lti.cases.compensation builds them.
+
+    The report's-waves and JONSWAP designs on their design linearization, and the
+    report's-waves design with a one-sample delay and a 0.1 s actuator lag.
+    """
+    from crane_lti.cases.compensation_cases import (
+        headline_design,
+        headline_scenario,
+        jonswap_design,
+        report_design,
+    )
+
+    out = {}
+    for waves, par in (("report", report_design()), ("jonswap", jonswap_design())):
+        sc = headline_scenario(cl.CraneParams(), waves=waves, duration=60.0, parameters=par)
+        d = headline_design(sc)
+        out[waves] = feedback_loop(d.lin, d.linear, name=f"{waves} waves")
+        if waves == "report":
+            out["report delay and lag"] = feedback_loop(d.lin, d.linear, delay=1, lag=0.1,
+                                                        name="report delay lag")
+    return out
+
+
+LOOPS = ("closed_loop", "open_loop", "loop_transfer", "sensitivity",
+         "complementary_sensitivity")
+
+
+def _peak_rel(H, G):
+    """Largest error of each channel relative to that channel's peak."""
+    return max(np.max(np.abs(H[i, j] - G[i, j])) / np.max(np.abs(G[i, j]))
+               for i in range(G.shape[0]) for j in range(G.shape[1]))
+
+
+@pytest.mark.parametrize("key", ["report", "jonswap", "report delay and lag"])
+def test_python_control_agrees_with_the_toolbox_on_the_balanced_loops(compensation_loops,
+                                                                      key):
+    """python-control's own frequency_response, stability_margins (of its frequency data)
+    and disk_margins of the loops as returned give the toolbox's numbers to 1e-6."""
+    loop = compensation_loops[key]
+    w = loop.default_frequencies()
+    m = loop.margins()
+    for method in LOOPS:
+        G = getattr(loop, method)()
+        H = frf(G, None, None, w).H
+        Hp = np.asarray(control.frequency_response(G, w).complex).reshape(H.shape)
+        assert _peak_rel(Hp, H) < 1e-6, method  # seen: up to 7e-8
+    for i, c in enumerate(loop.commands):
+        Lj = loop.loop_at_a_time(c)
+        H = frf(Lj, c, c, w).H[0, 0]
+        Hp = np.asarray(control.frequency_response(Lj, w).complex).ravel()
+        assert np.max(np.abs(Hp - H) / np.abs(H)) < 1e-6  # every point; seen 1e-8
+        gm, pm, sm, wpc, wgc, _ = control.stability_margins(control.frd(Lj, w))
+        np.testing.assert_allclose([gm, pm, wpc, wgc],
+                                   [m.gain_margin[i], m.phase_margin[i], m.phase_crossover[i],
+                                    m.gain_crossover[i]], rtol=1e-6)
+        # python-control minimizes |1 + L| between the grid points: the toolbox's value
+        # on a fine grid around its grid minimum
+        wf = m.stability_frequency[i] * np.linspace(0.99, 1.01, 20001)
+        fine = np.abs(1 + frf(Lj, c, c, wf).H[0, 0]).min()
+        np.testing.assert_allclose(sm, fine, rtol=1e-6)
+        assert sm <= m.stability_margin[i] * (1 + 1e-12)
+        alpha = control.disk_margins(Lj, w, skew=0.0)[0]
+        np.testing.assert_allclose(alpha, m.loop_disk_margin[i], rtol=1e-12)
+    alpha, dgm, dpm = control.disk_margins(loop.loop_transfer(), w, skew=0.0)
+    np.testing.assert_allclose([alpha, dgm, dpm], [m.disk_margin, m.disk_gain_margin_db,
+                                                   m.disk_phase_margin], rtol=1e-12)
+
+
+def test_the_loops_as_assembled_fool_python_control(compensation_loops):
+    """Why the loops are balanced (docs/closed_loop_analysis.md, numerical notes): the same
+    evaluation of the SI-state realization is off by orders of magnitude."""
+    import mpmath
+
+    loop = compensation_loops["report"]
+    w = loop.default_frequencies()
+    raw = loop.loop_at_a_time("M", balanced=False)
+    H = frf(loop.loop_at_a_time("M"), "M", "M", w).H[0, 0]
+    Hp = np.asarray(control.frequency_response(raw, w).complex).ravel()
+    k = int(np.argmax(np.abs(H)))
+    assert round(np.abs(H[k]), -3) == 15000 and 0.39 < w[k] < 0.41
+    assert np.abs(Hp).max() < 1e-2 * np.abs(H).max()  # seen: 0.06
+    alpha = control.disk_margins(loop.loop_transfer(balanced=False), w, skew=0.0)[0]
+    assert abs(alpha - loop.margins().disk_margin) > 0.1  # seen: 0.18 instead of 0.48
+    # frf of the balanced loop at the peak against 40-digit arithmetic
+    mpmath.mp.dps = 40
+    n, z = raw.nstates, np.exp(1j * w[k] * TS)
+    M = mpmath.matrix([[mpmath.mpc(complex(z * (i == j) - raw.A[i, j])) for j in range(n)]
+                       for i in range(n)])
+    X = mpmath.lu_solve(M, mpmath.matrix(raw.B.tolist()))
+    exact = complex((mpmath.matrix(raw.C.tolist()) * X)[0, 0]) + raw.D[0, 0]
+    assert abs(H[k] - exact) < 1e-9 * abs(exact)  # seen 5e-11 (as assembled: 1.4e-7)
+
+
+@pytest.mark.parametrize("method", LOOPS + ("loop_at_a_time",))
+def test_balanced_loops_are_the_same_loops_in_scaled_states(compensation_loops, method):
+    """A diagonal similarity by powers of two: names, D, eigenvalues, responses kept."""
+    loop = compensation_loops["report delay and lag"]
+    args = ("F",) if method == "loop_at_a_time" else ()
+    b = getattr(loop, method)(*args)
+    r = getattr(loop, method)(*args, balanced=False)
+    assert b.name == r.name and b.dt == r.dt
+    assert (b.state_labels, b.input_labels, b.output_labels) == (
+        r.state_labels, r.input_labels, r.output_labels)
+    t = balancing_scale(r)
+    assert np.all(np.log2(t) == np.round(np.log2(t))) and np.ptp(np.log2(t)) >= 3
+    np.testing.assert_array_equal(b.A, r.A * t[None, :] / t[:, None])
+    np.testing.assert_array_equal(b.B, r.B / t[:, None])
+    np.testing.assert_array_equal(b.C, r.C * t[None, :])
+    np.testing.assert_array_equal(b.D, r.D)
+    # (repeated eigenvalues, e.g. of the two lag states, move by rounding: 5e-12 seen)
+    assert _match(np.linalg.eigvals(b.A), np.linalg.eigvals(r.A)) < 1e-9
+    w = np.logspace(-2, np.log10(0.99 * np.pi / TS), 200)
+    assert _peak_rel(frf(b, None, None, w).H, frf(r, None, None, w).H) < 1e-8
+
+
+def test_balancing_a_non_square_system_and_a_static_gain():
+    rng = np.random.default_rng(7)
+    A = np.diag([-1.0, -2.0, -3.0])
+    S = np.diag([1e-6, 1.0, 1e6])  # states in wildly different units
+    A = np.linalg.inv(S) @ (A + 0.1 * rng.standard_normal((3, 3))) @ S
+    sys = control.ss(A, np.linalg.inv(S) @ rng.standard_normal((3, 1)),
+                     rng.standard_normal((2, 3)) @ S, np.zeros((2, 1)), name="g")
+    b = balanced_realization(sys)
+    assert b.name == "g_balanced" and balanced_realization(sys, name="h").name == "h"
+    assert np.abs(np.log2(balancing_scale(sys))).max() > 10  # it did rescale
+    assert np.abs(b.A).max() < 1e-3 * np.abs(sys.A).max()
+    w = np.logspace(-2, 2, 50)
+    assert _rel(frf(b, None, None, w).H, frf(sys, None, None, w).H) < 1e-12
+    k = control.ss([], [], [], [[2.0]])
+    assert balanced_realization(k) is k and balancing_scale(k).size == 0
+
+
 # ---------------------------------------------------------------- wave response, checks
 def test_wave_response_and_plots(lin, dlqr_controller):
     import matplotlib
@@ -461,3 +589,6 @@ def test_the_documentation_example_runs_and_prints_its_numbers(capsys):
     out = capsys.readouterr().out
     assert "max |z| = 0.977498" in out  # the damping table, as in the documentation
     assert "69.30" in out and "137.40" in out and "alpha = 1.3082" in out
+    assert "no flags (closed-loop zeta >= 0.1, disk alpha >= 0.3, delay margin >= 1 sample" \
+        in out
+    assert "wave attenuation of 'dlqr'" in out and "Fw2 -> yP" in out

@@ -456,10 +456,36 @@ def test_numerical_notes_of_the_loop_analysis(pose, dlqr_loop_cases):
     quoted("docs/closed_loop_analysis.md", "evaluation is off by tens of percent of a "
                                            "channel's peak")
     loop = dlqr_loop_cases["delay and lag"]
-    G, w = loop.closed_loop(), loop.default_frequencies()
+    G, w = loop.closed_loop(balanced=False), loop.default_frequencies()
     H = cl.frf(G, None, None, w).H
     Hp = np.asarray(control.frequency_response(G, w).complex).reshape(H.shape)
     assert (np.abs(Hp - H).max(axis=-1) / np.abs(H).max(axis=-1)).max() > 0.1
+    quoted("docs/closed_loop_analysis.md", "python-control agrees with `frf` to 1e-12 of "
+                                           "each channel's peak on these loops")
+    G = loop.closed_loop()  # balanced, as returned
+    Hp = np.asarray(control.frequency_response(G, w).complex).reshape(H.shape)
+    assert (np.abs(Hp - H).max(axis=-1) / np.abs(H).max(axis=-1)).max() < 1e-12
+
+
+def test_flag_thresholds_quoted_in_the_loop_analysis():
+    from crane_lti.controllers.flags import DEFAULT_THRESHOLDS, MODE_GROUPS
+
+    text = doc("docs/closed_loop_analysis.md")
+    rows = dict(re.findall(r"\| `(\w+)` \| ([\d.]+) \| ", text))
+    t = DEFAULT_THRESHOLDS
+    assert {k: float(v) for k, v in rows.items()} == {
+        "damping": t.damping, "disk_margin": t.disk_margin,
+        "delay_margin_samples": t.delay_margin_samples,
+        "delay_margin_seconds": t.delay_margin_seconds}
+    # the balanced disk alpha = 0.3: gain (1 + a/2) / (1 - a/2), phase 2 atan(a/2)
+    a = t.disk_margin
+    quoted("docs/closed_loop_analysis.md", "`alpha < 0.3` (`+-2.6 dB`, `+-17 deg`)")
+    assert (round(20 * np.log10((1 + a / 2) / (1 - a / 2)), 1),
+            round(np.degrees(2 * np.arctan(a / 2)))) == (2.6, 17)
+    table = (ROOT / "docs" / "closed_loop_analysis.md").read_text().split(
+        "| label | states |\n| --- | --- |\n", 1)[1].split("\n\n", 1)[0]
+    labels = [line.split(" | ")[0].removeprefix("| ") for line in table.splitlines()]
+    assert tuple(labels) == MODE_GROUPS
 
 
 def test_recipe_defaults_quoted_in_the_docs():

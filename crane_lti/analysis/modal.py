@@ -234,6 +234,13 @@ class EigenAnalysis:
         Share of each mode's kinetic energy carried by the boat, the arm and the rod
         with the load (:data:`MODE_BODIES`); None for a model without the crane's
         kinematics.
+    labels : tuple of str or None
+        What each eigenvalue is, given by the caller (e.g. the physical labels of a
+        closed loop's poles, :func:`crane_lti.controllers.flags.pole_labels`); when
+        given, :attr:`dominant` returns them.
+    notes : tuple of str or None
+        A note per eigenvalue (e.g. ``"zeta < 0.1"``, empty for none); when given, the
+        table has a ``flag`` column.
     """
 
     eigenvalues: np.ndarray
@@ -245,6 +252,8 @@ class EigenAnalysis:
     stability: str
     tol: float
     energy_shares: np.ndarray | None = None
+    labels: tuple[str, ...] | None = None
+    notes: tuple[str, ...] | None = None
 
     def __iter__(self):
         return iter((self.eigenvalues, self.wn, self.zeta))
@@ -262,11 +271,21 @@ class EigenAnalysis:
     @property
     def dominant(self) -> tuple[str, ...]:
         """Body carrying the largest share of each mode's kinetic energy (the
-        coordinate with the largest ``|shape|`` if the shares are unknown)."""
+        coordinate with the largest ``|shape|`` if the shares are unknown); the
+        :attr:`labels` if given."""
+        if self.labels is not None:
+            return tuple(self.labels)
         return dominant_coords(self.shapes, self.coords, self.energy_shares)
 
+    def _with_notes(self, head: list[str], rows: list[list[str]]) -> str:
+        """The table, with a ``flag`` column when :attr:`notes` are given."""
+        if self.notes is not None:
+            head = [*head, "flag"]
+            rows = [[*r, n] for r, n in zip(rows, self.notes, strict=True)]
+        return format_table(head, rows)
+
     def table(self, digits: int = 4) -> str:
-        """The eigenvalues as a text table (eigenvalue, wn, f, zeta, dominant).
+        """The eigenvalues as a text table (eigenvalue, wn, f, zeta, dominant[, flag]).
 
         Parameters
         ----------
@@ -292,7 +311,7 @@ class EigenAnalysis:
             )
         ]
         head = ["#", "eigenvalue [1/s]", "wn [rad/s]", "f [Hz]", "zeta", "dominant"]
-        return format_table(head, rows) + f"\n{self.stability}"
+        return self._with_notes(head, rows) + f"\n{self.stability}"
 
     def __repr__(self) -> str:
         return f"EigenAnalysis(coords={self.coords})\n{self.table()}"
@@ -322,6 +341,8 @@ class DiscreteEigenAnalysis(EigenAnalysis):
         Sample period [s].
     energy_shares : None
         Not defined for a state space (no body kinematics).
+    labels, notes : tuple of str or None
+        See :class:`EigenAnalysis`.
     """
 
     dt: float = 1.0
@@ -342,7 +363,7 @@ class DiscreteEigenAnalysis(EigenAnalysis):
         return np.abs(self.s.imag)
 
     def table(self, digits: int = 4) -> str:
-        """The eigenvalues as a text table (z, |z|, s, wn, f, zeta, dominant).
+        """The eigenvalues as a text table (z, |z|, s, wn, f, zeta, dominant[, flag]).
 
         Parameters
         ----------
@@ -370,7 +391,7 @@ class DiscreteEigenAnalysis(EigenAnalysis):
         ]
         head = ["#", "z", "|z|", "ln(z)/dt [1/s]", "wn [rad/s]", "f [Hz]", "zeta",
                 "dominant"]
-        return (format_table(head, rows)
+        return (self._with_notes(head, rows)
                 + f"\n{self.stability} (dt = {self.dt:g} s, max |z| = "
                   f"{self.magnitude.max(initial=0.0):.{digits + 2}f})")
 

@@ -21,7 +21,11 @@
   loops, delay, actuator lag): :class:`FeedbackLoop`, open and closed loop, loop
   transfer, sensitivities.
 * :mod:`.margins`: :class:`LoopMargins` (loop-at-a-time gain, phase and delay margins,
-  disk margins), :class:`WaveResponse`, :func:`balanced_realization`.
+  disk margins), :class:`WaveResponse` (with :class:`BandAttenuation`),
+  :func:`balanced_realization`.
+* :mod:`.flags`: pole labels by physical meaning (:func:`pole_labels`) and flags of low
+  damping, thin margins and unstable loops (:func:`loop_flags`) against
+  :data:`DEFAULT_THRESHOLDS`.
 * :mod:`.discrete`: :func:`sample_plant`, :func:`dlqr` (weights by signal name),
   :func:`dkalman` (filter and predictor forms).
 * :mod:`.disturbance`: wave-force exosystems (:func:`bias`, :func:`harmonics`,
@@ -47,6 +51,7 @@ from crane_lti.controllers import (
     disturbance,
     exact,
     files,
+    flags,
     lmi,
     loops,
     margins,
@@ -66,6 +71,7 @@ from crane_lti.controllers.discrete import *  # noqa: F403
 from crane_lti.controllers.disturbance import *  # noqa: F403
 from crane_lti.controllers.exact import *  # noqa: F403
 from crane_lti.controllers.files import *  # noqa: F403
+from crane_lti.controllers.flags import *  # noqa: F403
 from crane_lti.controllers.lmi import *  # noqa: F403
 from crane_lti.controllers.loops import *  # noqa: F403
 from crane_lti.controllers.margins import *  # noqa: F403
@@ -91,6 +97,7 @@ __all__ = [
     *mpc.__all__,
     *loops.__all__,
     *margins.__all__,
+    *flags.__all__,
     *discrete.__all__,
     *disturbance.__all__,
     *compensator.__all__,

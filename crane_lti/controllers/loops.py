@@ -30,9 +30,23 @@ names: the closed loop has the disturbance inputs (``Fw1``, ``Fw2``) and measure
 noise inputs ``<signal>_noise``, outputs the performance signals (``xP``, ``yP``) and the
 commands (``M``, ``F``).
 
+Every loop returned for analysis as a :class:`control.StateSpace` (``closed_loop``,
+``open_loop``, ``loop_transfer``, ``loop_at_a_time``, ``sensitivity``,
+``complementary_sensitivity``) is, by default, the
+:func:`~crane_lti.controllers.margins.balanced_realization` of the loop as assembled: a
+diagonal similarity by powers of two (same transfer function, eigenvalues and signal
+and state names), so that python-control's ``frequency_response``, ``disk_margins`` and
+``stability_margins`` of ``control.frd(loop, w)`` give the toolbox's numbers (of the
+loop as assembled, with estimator and command states in N m next to states in m,
+python-control's frequency response is off by orders of magnitude). ``balanced=False``
+gives the states in SI units (initial conditions, simulation). The plant, the
+controller and the designs themselves are not touched.
+
 What the loop measures of itself, :meth:`FeedbackLoop.margins` (loop-at-a-time, delay
 and disk margins) and :meth:`FeedbackLoop.wave_response`, is evaluated in
-:mod:`crane_lti.controllers.margins`.
+:mod:`crane_lti.controllers.margins`; its pole labels and flags
+(:meth:`FeedbackLoop.eigen_analysis`, :meth:`FeedbackLoop.flags`) in
+:mod:`crane_lti.controllers.flags`.
 """
 
 from __future__ import annotations
@@ -48,7 +62,20 @@ from crane_lti.analysis.linearization import LinearModel
 from crane_lti.analysis.modal import EigenAnalysis, eigen_analysis
 from crane_lti.checks import as_bool, as_float, as_int, check_names
 from crane_lti.controllers._plant import as_plant
-from crane_lti.controllers.margins import LoopMargins, WaveResponse, loop_margins
+from crane_lti.controllers.flags import (
+    DEFAULT_THRESHOLDS,
+    Flag,
+    Thresholds,
+    label_poles,
+    loop_flags,
+    unstable_poles,
+)
+from crane_lti.controllers.margins import (
+    LoopMargins,
+    WaveResponse,
+    balanced_realization,
+    loop_margins,
+)
 from crane_lti.controllers.observers import DISTURBANCES
 from crane_lti.controllers.outputfeedback import LQGController
 from crane_lti.controllers.protocol import LinearController, as_controller
@@ -82,6 +109,11 @@ def _named(A, B, C, D, dt, states, inputs, outputs, name) -> control.StateSpace:
     D = np.asarray(D, dtype=float).reshape(len(outputs), len(inputs))
     return control.ss(A, B, C, D, dt if dt else 0, states=list(states) or None,
                       inputs=list(inputs), outputs=list(outputs), name=name)
+
+
+def _analysis(sys: control.StateSpace, balanced: bool) -> control.StateSpace:
+    """A loop as returned for analysis: its balanced realization (same name) or as built."""
+    return balanced_realization(sys, name=sys.name) if balanced else sys
 
 
 def _select(sys, inputs: Sequence[str], outputs: Sequence[str]):
@@ -278,12 +310,21 @@ class FeedbackLoop:
         return dict(Ap=Ap, Bw=B[:, :nd], Bv=B[:, nd:], Cy=C[:nm], Cz=C, Dyw=D[:nm, :nd],
                     Dzw=D[:, :nd], Dzv=D[:, nd:], Ak=Ak, Bk=Bk, Ck=Ck, Dk=Dk)
 
-    def closed_loop(self) -> control.StateSpace:
+    def closed_loop(self, *, balanced: bool = True) -> control.StateSpace:
         """The closed loop as a named StateSpace (deviation variables).
 
         Inputs: the disturbances, then ``<measured>_noise`` (if ``noise``); outputs: the
         performance signals, then the commands (the actuator inputs). States: the
         plant's (with the lag states), then the controller's.
+
+        Parameters
+        ----------
+        balanced : bool, optional
+            Return the :func:`~crane_lti.controllers.margins.balanced_realization`
+            (default: the same transfer function and eigenvalues, states scaled by
+            powers of two, so that python-control's frequency response and margins of
+            it are right); False: the states in SI units as assembled (for initial
+            conditions and simulation).
 
         Returns
         -------
@@ -311,11 +352,16 @@ class FeedbackLoop:
             Bcl, Dz, Dv = np.hstack([Bw, Bn]), np.hstack([Dzw, Dzn]), np.hstack([Vw, Vn])
         ps, cs = self._states()
         outputs = list(self.performance) + list(self.commands)
-        return _named(A, Bcl, np.vstack([Cz, Vx]), np.vstack([Dz, Dv]), self.dt, ps + cs,
-                      inputs, outputs, self.name)
+        return _analysis(_named(A, Bcl, np.vstack([Cz, Vx]), np.vstack([Dz, Dv]), self.dt,
+                                ps + cs, inputs, outputs, self.name), balanced)
 
-    def open_loop(self) -> control.StateSpace:
+    def open_loop(self, *, balanced: bool = True) -> control.StateSpace:
         """The plant side with the commands held at the operating point (``du = 0``).
+
+        Parameters
+        ----------
+        balanced : bool, optional
+            Balanced realization (default) or SI states, see :meth:`closed_loop`.
 
         Returns
         -------
@@ -323,11 +369,17 @@ class FeedbackLoop:
             Disturbances to performance signals, same time base as the loop.
         """
         A, B, C, D = _select(self.plant, self.disturbances, self.performance)
-        return _named(A, B, C, D, self.dt, self.plant.state_labels, self.disturbances,
-                      self.performance, f"{self.name}_open")
+        return _analysis(_named(A, B, C, D, self.dt, self.plant.state_labels,
+                                self.disturbances, self.performance, f"{self.name}_open"),
+                         balanced)
 
-    def loop_transfer(self) -> control.StateSpace:
+    def loop_transfer(self, *, balanced: bool = True) -> control.StateSpace:
         """The loop ``L = -K P`` broken at the actuator inputs (commands to commands).
+
+        Parameters
+        ----------
+        balanced : bool, optional
+            Balanced realization (default) or SI states, see :meth:`closed_loop`.
 
         Returns
         -------
@@ -343,16 +395,18 @@ class FeedbackLoop:
         C = -np.hstack([b["Dk"] @ b["Cy"], b["Ck"]])
         D = np.zeros((len(self.commands), len(self.commands)))
         ps, cs = self._states()
-        return _named(A, B, C, D, self.dt, ps + cs, self.commands, self.commands,
-                      f"{self.name}_L")
+        return _analysis(_named(A, B, C, D, self.dt, ps + cs, self.commands, self.commands,
+                                f"{self.name}_L"), balanced)
 
-    def loop_at_a_time(self, channel: str) -> control.StateSpace:
+    def loop_at_a_time(self, channel: str, *, balanced: bool = True) -> control.StateSpace:
         """The SISO loop of one actuator input with the other loops closed.
 
         Parameters
         ----------
         channel : str
             One of :attr:`commands`.
+        balanced : bool, optional
+            Balanced realization (default) or SI states, see :meth:`closed_loop`.
 
         Returns
         -------
@@ -360,7 +414,7 @@ class FeedbackLoop:
             ``L_j`` (negative-feedback convention), input and output named ``channel``.
         """
         check_names(channel, self.commands, "channel")
-        L = self.loop_transfer()
+        L = self.loop_transfer(balanced=False)
         A, B, C, D = (np.asarray(getattr(L, k), dtype=float) for k in "ABCD")
         j = self.commands.index(channel)
         o = [i for i in range(len(self.commands)) if i != j]
@@ -372,29 +426,39 @@ class FeedbackLoop:
         Bj = B[:, [j]] + B[:, o] @ Ko_e
         Cj = C[[j]] + D[np.ix_([j], o)] @ Ko_x
         Dj = D[np.ix_([j], [j])] + D[np.ix_([j], o)] @ Ko_e
-        return _named(Aj, Bj, Cj, Dj, self.dt, L.state_labels, [channel], [channel],
-                      f"{self.name}_L_{channel}")
+        return _analysis(_named(Aj, Bj, Cj, Dj, self.dt, L.state_labels, [channel],
+                                [channel], f"{self.name}_L_{channel}"), balanced)
 
-    def sensitivity(self) -> control.StateSpace:
+    def sensitivity(self, *, balanced: bool = True) -> control.StateSpace:
         """Input sensitivity ``S = (I + L)^-1`` (reference at the actuator inputs to them).
 
+        Parameters
+        ----------
+        balanced : bool, optional
+            Balanced realization (default) or SI states, see :meth:`closed_loop`.
+
         Returns
         -------
         control.StateSpace
         """
-        return self._sens(complementary=False)
+        return self._sens(complementary=False, balanced=balanced)
 
-    def complementary_sensitivity(self) -> control.StateSpace:
+    def complementary_sensitivity(self, *, balanced: bool = True) -> control.StateSpace:
         """Input complementary sensitivity ``T = L (I + L)^-1`` (``S + T = I``).
 
+        Parameters
+        ----------
+        balanced : bool, optional
+            Balanced realization (default) or SI states, see :meth:`closed_loop`.
+
         Returns
         -------
         control.StateSpace
         """
-        return self._sens(complementary=True)
+        return self._sens(complementary=True, balanced=balanced)
 
-    def _sens(self, complementary: bool) -> control.StateSpace:
-        L = self.loop_transfer()
+    def _sens(self, complementary: bool, balanced: bool) -> control.StateSpace:
+        L = self.loop_transfer(balanced=False)
         A, B, C, D = (np.asarray(getattr(L, k), dtype=float) for k in "ABCD")
         Minv = np.linalg.inv(np.eye(D.shape[0]) + D)
         # e = r - y, y = C x + D e: e = Minv (r - C x); S: r -> e, T: r -> y
@@ -404,23 +468,35 @@ class FeedbackLoop:
             Ccl, Dcl, tag = Minv @ C, D @ Minv, "T"
         else:
             Ccl, Dcl, tag = -Minv @ C, Minv, "S"
-        return _named(Acl, Bcl, Ccl, Dcl, self.dt, L.state_labels, self.commands,
-                      self.commands, f"{self.name}_{tag}")
+        return _analysis(_named(Acl, Bcl, Ccl, Dcl, self.dt, L.state_labels, self.commands,
+                                self.commands, f"{self.name}_{tag}"), balanced)
 
-    def eigen_analysis(self, tol: float | None = None) -> EigenAnalysis:
+    def eigen_analysis(self, tol: float | None = None,
+                       thresholds: Thresholds = DEFAULT_THRESHOLDS) -> EigenAnalysis:
         """Closed-loop eigenvalues, ``wn``, ``zeta`` (and ``|z|``): the damping table.
+
+        Each pole is labelled by physical meaning (``boat heave/pitch``, ``arm``, ``rod
+        and load``, ``actuator``, ``wave model``, ``estimator error``: the ``dominant``
+        column, :func:`crane_lti.controllers.flags.pole_labels`) and flagged (``flag``
+        column: unstable, ``zeta < thresholds.damping``, ``(Nyquist)`` for a real
+        negative ``z``).
 
         Parameters
         ----------
         tol : float, optional
             See :func:`crane_lti.analysis.modal.eigen_analysis`.
+        thresholds : Thresholds, optional
+            Default :data:`~crane_lti.controllers.flags.DEFAULT_THRESHOLDS`.
 
         Returns
         -------
         EigenAnalysis
-            A :class:`~crane_lti.analysis.modal.DiscreteEigenAnalysis` for a sampled loop.
+            A :class:`~crane_lti.analysis.modal.DiscreteEigenAnalysis` for a sampled loop;
+            ``shapes`` are eigenvectors over the SI states
+            (``closed_loop(balanced=False)``).
         """
-        return eigen_analysis(self.closed_loop(), tol=tol)
+        return label_poles(eigen_analysis(self.closed_loop(balanced=False), tol=tol),
+                           thresholds)
 
     def default_frequencies(self, n: int = 4000) -> np.ndarray:
         """Log-spaced grid for margins: 1e-3 rad/s up to 100 rad/s or 0.999 pi/dt.
@@ -469,14 +545,37 @@ class FeedbackLoop:
         Returns
         -------
         WaveResponse
-            Open loop (commands held at the operating point) and closed loop.
+            Open loop (commands held at the operating point; ``open_unstable``: its poles
+        outside the unit circle or in the right half-plane) and closed loop.
         """
+        open_loop = self.open_loop()
         return WaveResponse(
-            open=frf(self.open_loop(), list(self.disturbances), list(self.performance), w),
+            open=frf(open_loop, list(self.disturbances), list(self.performance), w),
             closed=frf(self.closed_loop(), list(self.disturbances),
                        list(self.performance), w),
             name=self.name,
+            open_unstable=unstable_poles(open_loop),
+            dt=self.dt,
         )
+
+    def flags(self, thresholds: Thresholds = DEFAULT_THRESHOLDS, *, omega=None,
+              margins: LoopMargins | None = None) -> list[Flag]:
+        """Low damping, thin margins, unstable closed or open loop: :func:`loop_flags`.
+
+        Parameters
+        ----------
+        thresholds : Thresholds, optional
+            Default :data:`~crane_lti.controllers.flags.DEFAULT_THRESHOLDS`.
+        omega : array_like, optional
+            Grid of the margins [rad/s] (default :meth:`default_frequencies`).
+        margins : LoopMargins, optional
+            Margins already computed (else ``margins(omega)``).
+
+        Returns
+        -------
+        list of Flag
+        """
+        return loop_flags(self, thresholds, margins=margins, omega=omega)
 
 
 # ------------------------------------------------------------------ builders
@@ -578,6 +677,7 @@ def closed_loop(
     performance: Sequence[str] | str | None = None,
     noise: bool = True,
     name: str = "closed_loop",
+    balanced: bool = True,
 ) -> control.StateSpace:
     """The closed loop of a plant and a linear controller as a named StateSpace.
 
@@ -601,6 +701,9 @@ def closed_loop(
         Add measurement-noise inputs ``<signal>_noise``.
     name : str, optional
         System name.
+    balanced : bool, optional
+        The balanced realization (default) or the states in SI units, see
+        :meth:`FeedbackLoop.closed_loop`.
 
     Returns
     -------
@@ -608,4 +711,5 @@ def closed_loop(
         Inputs: disturbances, noise; outputs: performance signals, commands.
     """
     return feedback_loop(plant, controller, delay=delay, lag=lag, disturbances=disturbances,
-                         performance=performance, noise=noise, name=name).closed_loop()
+                         performance=performance, noise=noise,
+                         name=name).closed_loop(balanced=balanced)
