@@ -320,7 +320,7 @@ def max_abs_z(design: Design, scenario: Scenario, delay: int = 0, lag: float = 0
     """
     lin_true = operating_point(scenario).lin
     loop = feedback_loop(lin_true, design.linear, delay=delay, lag=lag or None)
-    return float(np.abs(np.linalg.eigvals(np.asarray(loop.closed_loop().A))).max())
+    return float(np.abs(np.linalg.eigvals(np.asarray(loop.closed_loop(balanced=False).A))).max())
 
 
 # ----------------------------------------------------------------------------- cases
