@@ -87,3 +87,28 @@ def test_formatting_helpers():
     assert md_table(["a", "b"], [["x|y", "1"]]) == ["| a | b |", "|---|---|", "| x\\|y | 1 |"]
     with pytest.raises(ValueError, match="a row has 1 cells, the header 2"):
         md_table(["a", "b"], [["x"]])
+
+
+def test_loop_report_of_a_scenario_flags_by_the_thresholds_given():
+    from pathlib import Path
+
+    from crane_lti.controllers.flags import Thresholds
+    from crane_lti.validation.loop_report import MAX_POLES, loop_report
+    from crane_lti.validation.runner import design_controller
+    from crane_lti.validation.scenario_file import load_scenario
+
+    sc = load_scenario(Path(__file__).resolve().parents[1] / "scenarios"
+                       / "compensation_jonswap.toml")
+    ctrl, lin = design_controller(sc)
+    quiet = loop_report(sc, ctrl, lin)
+    assert quiet["flags"] == [] and len(quiet["poles"]) == MAX_POLES
+    dampings = [p["damping"] for p in quiet["poles"]]
+    assert dampings == sorted(dampings)
+    m = quiet["margins"]
+    assert m["channels"] == ["M", "F"] and 0.3 < m["disk_margin"] < 1.0
+    # stricter thresholds than the loop meets: each is flagged, by name and value
+    strict = loop_report(sc, ctrl, lin, Thresholds(damping=0.2, disk_margin=0.9))
+    whats = {f["what"] for f in strict["flags"]}
+    assert len(whats) >= 2
+    md = validation_summary({"loop": strict, "flags": strict["flags"]})
+    assert md.count("\n- ") == len(strict["flags"])

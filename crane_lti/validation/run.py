@@ -8,7 +8,8 @@ into the output folder,
 
 * ``results.json``: the scenario echo, units, the controller (kind, recipe, states),
   the operating point, the seeds, the per-run table and the aggregate;
-* ``summary.md``: the summary to hand on (:mod:`crane_lti.validation.summary`);
+* ``summary.md``: the summary to hand on (:mod:`crane_lti.validation.summary`), with
+  the linear loop's margins, poles and flags (:mod:`crane_lti.validation.loop_report`);
 * ``load_point.png``, ``inputs.png``, ``waves.png``: the first run's time series.
 
 Each file is written atomically (:mod:`crane_lti.outputs`), and the folder is locked for
@@ -30,6 +31,7 @@ from crane_lti.checks import as_int
 from crane_lti.controllers.files import controller_to_dict
 from crane_lti.outputs import OutputLock, atomic_write_json
 from crane_lti.plotting.validation import validation_figures
+from crane_lti.validation.loop_report import loop_report
 from crane_lti.validation.montecarlo import open_executor, run_monte_carlo, spawn_seeds
 from crane_lti.validation.runner import (
     RunSpec,
@@ -68,6 +70,16 @@ def _plain(obj):
             return None
         return 0.0 if obj == 0.0 else obj
     return obj
+
+
+def _loop_sections(sc: Scenario, ctrl, lin) -> dict:
+    """``loop`` (margins, poles, flags: :func:`loop_report`), ``flags`` and ``warnings``."""
+    loop = loop_report(sc, ctrl, lin)
+    if loop is None:
+        return {"loop": None, "flags": [],
+                "warnings": [f"no linear loop analysis for a {type(ctrl).__name__} "
+                             "(margins and poles are for linear controllers)"]}
+    return {"loop": loop, "flags": loop["flags"], "warnings": []}
 
 
 def validate(
@@ -157,6 +169,7 @@ def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: 
                             "P_ref": op.P_ref.tolist()},
         "executor": {"kind": sc.executor.kind, "workers": n_workers},
         **mc.to_dict(),
+        **_loop_sections(sc, ctrl, lin),
         "wall_time_s": time.perf_counter() - t_start,
     }
     if series is not None:
