@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from crane_lti.cases.compensation import CONTROL_UNITS, LEVELS, control_results
 from crane_lti.outputs import OutputLock, atomic_write_text
@@ -222,6 +223,7 @@ def reproduce(
     animate: bool = False,
     t_final: float = 300.0,
     control: str = "off",
+    progress: bool = True,
 ) -> dict:
     """Reproduce the report's results into ``out_dir``.
 
@@ -251,6 +253,9 @@ def reproduce(
         The load-motion compensation headline (``results["control"]``, a section of
         report.md): ``"off"`` (default here), ``"quick"`` or ``"full"`` (see
         :func:`control_section`; the command line runs ``"full"`` by default).
+    progress : bool, optional
+        A progress bar over the sections on stderr, naming the one running (default
+        True; the control section adds its own bars for its cases and sea realizations).
 
     Returns
     -------
@@ -276,7 +281,10 @@ def reproduce(
     with OutputLock(out, "crane-lti reproduce"):
         run = _Run(out, params, sections)
         results: dict = {}
-        for name in sections:
+        bar = tqdm(sections, desc="reproduce", unit="section", disable=not progress,
+                   leave=False)
+        for name in bar:
+            bar.set_postfix_str(name)
             try:
                 _section(run, name, figures=figures, t_final=t_final, control=control)
                 run.done.append(name)
