@@ -25,6 +25,7 @@ from crane_lti.params import CraneParams
 from crane_lti.report.run import reproduce
 from crane_lti.validation.run import validate
 from crane_lti.validation.scenario_file import load_scenario
+from crane_lti.validation.specs import MAX_RUNS
 
 __all__ = ["main"]
 
@@ -101,8 +102,11 @@ def _positive(value: str, option: str, kind=int):
 
 
 def _validate(args) -> int:
-    out = _check_out(args.out)
     runs = None if args.runs is None else _positive(args.runs, "--runs")
+    if runs is not None and runs > MAX_RUNS:  # (before the output folder is made)
+        raise _CliError(f"--runs: must be <= {MAX_RUNS} (MAX_RUNS, as a scenario file's runs), "
+                        f"got {args.runs}")
+    out = _check_out(args.out)
     workers = None if args.workers is None else _positive(args.workers, "--workers")
     duration = None if args.duration is None else _positive(args.duration, "--duration", float)
     path = Path(args.scenario)
@@ -180,7 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     val = sub.add_parser("validate", help="run a closed-loop scenario (TOML) into a folder")
     val.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/report_waves.toml")
     val.add_argument("--out", required=True, help="output folder (created if missing)")
-    val.add_argument("--runs", help="number of runs (default: the scenario's)")
+    val.add_argument("--runs", help=f"number of runs, 1 to {MAX_RUNS} (default: the scenario's)")
     val.add_argument("--workers", help="executor workers (default: the scenario's)")
     val.add_argument("--duration", help="length of each run [s] (window: its second half)")
     val.add_argument("--no-figures", action="store_true", help="skip the figures")

@@ -14,6 +14,7 @@ __all__ = [
     "OutputLockedError",
     "ScenarioError",
     "SimulationError",
+    "SlowControllerWarning",
 ]
 
 
@@ -147,6 +148,14 @@ class OperatingPointWarning(UserWarning):
 
 class IncompleteSearchWarning(UserWarning):
     """A multistart search may have missed solutions (more starts kept finding new ones)."""
+
+
+class SlowControllerWarning(RuntimeWarning):
+    """A controller's update took longer than its budget (``LoopSpec(update_budget_s)``).
+
+    Warned once per run, naming the controller, the sample and the time it took; the run
+    goes on (``SimOptions(max_wall_time_s=...)`` bounds it).
+    """
 
 
 class OutputLockedError(RuntimeError):

@@ -30,6 +30,7 @@ from crane_lti.errors import (
     NotAnEquilibriumError,
     OperatingPointError,
     OperatingPointWarning,
+    SlowControllerWarning,
 )
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "bad_input.md"
@@ -134,6 +135,100 @@ def _cli_out_below_file(tmp: Path):
     f = tmp / "results.txt"
     f.write_text("")
     main(["reproduce", "--out", str(f / "sub")])
+
+
+# ---- issue 16 helpers: bounds and the sampled loop
+@functools.cache
+def loop_lin() -> cl.LinearModel:
+    """The free-s crane trimmed at th2 = 0.3 rad, s = 22 m (a sampled loop's plant)."""
+    model = cl.CraneModel()
+    return cl.linearize(model, cl.trim(model, fixed={"th2": 0.3, "s": 22.0}))
+
+
+class _Hold:
+    """A discrete controller holding the trim; ``bad`` replaces update's value at k = 3."""
+
+    measured, commands, state_names = ("y1", "th1", "th2", "s"), ("M", "F"), ()
+
+    def __init__(self, Ts=0.1, bad=None, state=None, on_update=None):
+        self.u_op = np.asarray(loop_lin().u0[2:], dtype=float)
+        self.Ts, self.bad, self._state, self.on_update, self.k = Ts, bad, state, on_update, -1
+
+    def reset(self, context):
+        self.k = -1
+
+    def update(self, k, y, u_applied):
+        self.k = k
+        if self.on_update is not None:
+            self.on_update(k)
+        return self.bad if (k == 3 and self.bad is not None) else self.u_op.copy()
+
+    @property
+    def state(self):
+        return self._state if (self._state is not None and self.k >= 2) else np.zeros(0)
+
+
+class _FakeClock:
+    """The wall clock, moved only by the controller of the case (no waiting)."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def _loop(t1=1.0, **kw):
+    lin = loop_lin()
+    return cl.simulate(lin.plant(), (0.0, t1), lin.x0(), controller=_Hold(**kw))
+
+
+def _scenario(**keys):
+    return cl.parse_scenario({"controller": {"recipe": "compensator"}, **keys})
+
+
+def _replace(obj, **changes):
+    from dataclasses import replace
+
+    return replace(obj, **changes)
+
+
+def _cli_runs():
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        main(["validate", str(Path(__file__).parents[1] / "scenarios" / "report_waves.toml"),
+              "--out", str(Path(tmp) / "out"), "--runs", "1000000000"])
+
+
+def _wall_1ns():
+    """Ts = 1e-9 over 1 ms (1e6 samples) with noise, each update 'taking' 0.25 s on a fake
+    clock: max_wall_time_s = 1 stops it at sample 5; one chunk of noise was drawn."""
+    from unittest import mock
+
+    from crane_lti.errors import SimulationError
+    from crane_lti.simulation import LoopSpec, SimOptions, bounds, compensation_sensors
+
+    clock = _FakeClock()
+    ctrl = _Hold(Ts=1e-9, on_update=lambda k: setattr(clock, "t", clock.t + 0.25))
+    lin = loop_lin()
+    with mock.patch.object(bounds, "now", clock), pytest.raises(SimulationError) as info:
+        cl.simulate(cl.DependentModel(), (0.0, 1e-3), lin.x0(), controller=ctrl,
+                    loop=LoopSpec(sensors=compensation_sensors(), seed=1),
+                    options=SimOptions(max_wall_time_s=1.0))
+    assert "wall-time limit of 1 s was reached at t = 5e-09 s" in str(info.value)
+    assert ctrl.k == 4 and info.value.partial.signals["measured"].t.size == 5
+
+
+def _slow_update():
+    from unittest import mock
+
+    from crane_lti.simulation import bounds
+
+    clock = _FakeClock()
+    with mock.patch.object(bounds, "now", clock):
+        _loop(on_update=lambda k: setattr(clock, "t", clock.t + (10.0 if k == 2 else 0.0)))
+
 
 
 @dataclass(frozen=True)
@@ -327,6 +422,59 @@ CASES: tuple[Case, ...] = (
       "cannot create the folder", _cli_out_below_file),
     C("cli_debug", "crane-lti", "--debug --set m1=-3", "error _CliError",
       "CraneParams.m1 must be > 0", _cli("--debug", "equilibria", "--set", "m1=-3")),
+    # ---- issue 16: bounds and the sampled loop
+    C("runs_file", "parse_scenario", "runs = 10**9", "error ValueError",
+      "'runs': runs must be >= 1 and <= 100000", lambda: _scenario(runs=10**9)),
+    C("runs_cli", "crane-lti validate", "--runs 1000000000 (was: accepted)", "error SystemExit",
+      "--runs: must be <= 100000 (MAX_RUNS, as a scenario file's runs)", _cli_runs),
+    C("runs_replace", "Scenario", "replace(scenario, runs=10**9), as validate(runs=...)",
+      "error ValueError", "runs must be >= 1 and <= 100000",
+      lambda: _replace(_scenario(), runs=10**9)),
+    C("duration_huge", "parse_scenario", "duration = 1e12 (was: 'Unable to allocate 72.8 TiB')",
+      "error ValueError", "duration = 1e+12 s at Ts = 0.1 s is 1e+13 samples, more than "
+      "MAX_LOOP_SAMPLES = 2000000 (about 1 kB each", lambda: _scenario(duration=1e12)),
+    C("duration_periods", "parse_scenario", "duration = 2.05 at Ts = 0.1", "error ValueError",
+      "duration = 2.05 s is 20.5 sample periods of controller.Ts = 0.1 s",
+      lambda: _scenario(duration=2.05)),
+    C("span_samples", "simulate", "Ts = 1e-9 over (0, 600) (was: 8 GB and growing)",
+      "error ValueError", "the span (0, 600) s at Ts = 1e-09 s is 6e+11 samples, more than "
+      "MAX_LOOP_SAMPLES = 2000000", lambda: _loop(600.0, Ts=1e-9)),
+    C("span_wall_1ns", "simulate", "Ts = 1e-9 over (0, 1e-3), max_wall_time_s=1, a fake clock",
+      "result", "stopped at sample 5 (the clock checked at every sample); one chunk of noise "
+      "(4096 samples) drawn, not 1e6", _wall_1ns),
+    C("span_periods", "simulate", "(0, 2.05) at Ts = 0.1 (was: stopped at 2.0, silently)",
+      "error ValueError", "t_span = (0, 2.05) s is 20.5 sample periods of Ts = 0.1 s",
+      lambda: _loop(2.05)),
+    C("span_short", "simulate", "(0, 0.05) at Ts = 0.1 (was: one sample at t = 0)",
+      "error ValueError", "t_span = (0, 0.05) s is 0.5 sample periods of Ts = 0.1 s",
+      lambda: _loop(0.05)),
+    C("grid_points", "simulate", "open loop over (0, 1e6) s (a 5e8-point input grid)",
+      "error ValueError", "has 5e+08 points, more than MAX_GRID_POINTS = 8388608 (they would "
+      "take 14.9 GiB", lambda: cl.simulate(cl.DependentModel(), (0.0, 1e6),
+                                            cl.seed_initial_state(), cl.seed_inputs())),
+    C("t_eval_size", "simulate", "t_eval of 10**7 + 1 times", "error ValueError",
+      "t_eval has 1e+07 times, more than MAX_OUTPUT_TIMES = 10000000",
+      lambda: cl.simulate(cl.DependentModel(), (0.0, 1.0), cl.seed_initial_state(),
+                          t_eval=np.linspace(0.0, 1.0, 10**7 + 1))),
+    C("cmd_bool", "simulate", "update returns [True, False] (was: M = 1 N m, F = 0)",
+      "error TypeError", "_Hold.update at sample k = 3 (t = 0.3 s) gave booleans [True, False]",
+      lambda: _loop(bad=[True, False])),
+    C("cmd_complex", "simulate", "update returns complex values (was: a ComplexWarning)",
+      "error TypeError", "_Hold.update at sample k = 3 (t = 0.3 s) gave complex values",
+      lambda: _loop(bad=np.array([3.3e7 + 1e3j, 1.3e7]))),
+    C("cmd_string", "simulate", "update returns ['3e7', 1.3e7] (was: 'could not convert "
+      "string to float')", "error TypeError", "_Hold.update at sample k = 3 (t = 0.3 s) gave "
+      "['3e7', 13000000.0] (dtype <U32), not numbers", lambda: _loop(bad=["3e7", 1.3e7])),
+    C("cmd_length", "simulate", "update returns 1 value for M, F", "error ValueError",
+      "(shape (1,)); expected 2 finite real numbers (M, F)", lambda: _loop(bad=[3.3e7])),
+    C("state_length", "simulate", "state of length 1, no state_names (was: broadcast into "
+      "the records)", "error ValueError", "_Hold.state at sample k = 3 (t = 0.3 s) has shape "
+      "(1,); expected 0 real numbers", lambda: _loop(state=np.zeros(1))),
+    C("slow_update", "simulate", "an update taking 10 s (a fake clock; was: unbounded, "
+      "silently)", "warning SlowControllerWarning", "_Hold.update at sample k = 2 (t = 0.2 s) "
+      "took 10 s, more than LoopSpec(update_budget_s=1)", _slow_update),
+    C("update_budget", "LoopSpec", "update_budget_s=0", "error ValueError",
+      "update_budget_s must be", lambda: cl.LoopSpec(update_budget_s=0.0)),
 )
 
 EXCEPTIONS = {
@@ -335,7 +483,8 @@ EXCEPTIONS = {
         OperatingPointError,
     )
 }
-WARNINGS = {cls.__name__: cls for cls in (IncompleteSearchWarning, OperatingPointWarning)}
+WARNINGS = {cls.__name__: cls for cls in (IncompleteSearchWarning, OperatingPointWarning,
+                                          SlowControllerWarning)}
 
 
 def _call(case: Case, tmp_path: Path):

@@ -3,6 +3,7 @@ dependent plant against the linear loop, sensors, actuators, delay, errors."""
 
 import copy
 import dataclasses
+import re
 
 import control
 import numpy as np
@@ -294,18 +295,29 @@ def test_default_u_initial_is_the_trim(op):
     assert np.allclose(ctrl.seen[0], tr.u[2:], rtol=1e-8)
 
 
-def test_partial_last_period_and_t_eval(op, gain):
+def test_fine_t_eval_and_whole_periods_only(op, gain):
+    """Output times inside the periods; a span that is not a whole number of sample
+    periods is refused (it used to stop at the last sample, or return one sample)."""
     _, _, lin = op
     _, ctrl = gain
-    te = np.linspace(0.0, 1.05, 22)
-    res = cl.simulate(lin.plant(), (0.0, 1.05), lin.x0() + 0.01, controller=ctrl, t_eval=te,
+    te = np.linspace(0.0, 1.0, 21)
+    res = cl.simulate(lin.plant(), (0.0, 1.0), lin.x0() + 0.01, controller=ctrl, t_eval=te,
                       options=SimOptions(rtol=1e-11, atol=1e-11))
     assert np.array_equal(res.t, te)
     assert res.signal_times("M_cmd").size == 11
     # the fine output at the samples equals a run with the default output times
     base = cl.simulate(lin.plant(), (0.0, 1.0), lin.x0() + 0.01, controller=ctrl,
                        options=SimOptions(rtol=1e-11, atol=1e-11))
-    assert np.allclose(res.q[::2][:11], base.q, rtol=0, atol=1e-9)
+    assert np.allclose(res.q[::2], base.q, rtol=0, atol=1e-9)
+    for t1, periods, example in ((2.05, "20.5", "2 s"), (0.05, "0.5", "0.1 s"),
+                                 (1.0 + 1e-6, "10", "1 s")):
+        with pytest.raises(ValueError, match=re.escape(
+                f"is {periods} sample periods of Ts = 0.1 s")) as info:
+            cl.simulate(lin.plant(), (0.0, t1), lin.x0(), controller=ctrl)
+        assert f"t_span = (0, {t1:g}) s" in str(info.value) and example in str(info.value)
+    # within 1e-9 of the span: the last sample is t1 itself
+    res = cl.simulate(lin.plant(), (0.0, 1.0 + 5e-10), lin.x0(), controller=ctrl)
+    assert res.t.size == 11 and res.t[-1] == 1.0 + 5e-10
 
 
 # ------------------------------------------------------------------------ guards, errors

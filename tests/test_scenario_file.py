@@ -174,3 +174,30 @@ def test_examples_are_valid_toml_with_known_sections():
         with path.open("rb") as fh:
             data = tomllib.load(fh)
         assert "controller" in data
+
+
+def test_runs_and_duration_bounds():
+    """Issue 16: MAX_RUNS is the file's cap and Scenario's (replace, as validate(runs=));
+    a recipe's duration is a whole number of Ts, at most MAX_LOOP_SAMPLES samples."""
+    import dataclasses
+
+    from crane_lti.validation.specs import MAX_RUNS
+
+    base = {"controller": {"recipe": "compensator", "Ts": 0.05}}
+    assert parse_scenario({**base, "runs": MAX_RUNS}).runs == MAX_RUNS
+    with pytest.raises(ScenarioError, match=r"'runs': runs must be >= 1 and <= 100000"):
+        parse_scenario({**base, "runs": MAX_RUNS + 1})
+    sc = parse_scenario({**base, "duration": 99999.95})  # 2e6 samples: the limit
+    with pytest.raises(ValueError, match=r"runs must be >= 1 and <= 100000, got 1000000000"):
+        dataclasses.replace(sc, runs=10**9)
+    with pytest.raises(ScenarioError, match=r"'duration': duration = 100000 s at Ts = 0.05 s is "
+                                            r"2e\+06 samples, more than MAX_LOOP_SAMPLES"):
+        parse_scenario({**base, "duration": 100000.0})  # one sample more
+    with pytest.raises(ScenarioError, match=r"duration = 3.01 s is 60.2 sample periods of "
+                                            r"controller.Ts = 0.05 s.*e.g. 3 s"):
+        parse_scenario({**base, "duration": 3.01})
+    with pytest.raises(ValueError, match=r"duration = 1e\+07 s at Ts = 0.05 s is 2e\+08"):
+        dataclasses.replace(sc, duration=1e7)
+    # a controller file brings its own Ts: only duration > 0 here, the run checks its span
+    f = {"controller": {"file": "ctrl.json"}, "duration": 3.01}
+    assert parse_scenario(f, check_files=False).duration == 3.01

@@ -335,7 +335,8 @@ def test_the_groups_hold_the_former_keywords():
 
     grouped = {f.name: "options=SimOptions" for f in fields(SimOptions) if not f.kw_only}
     grouped |= {f.name: "loop=LoopSpec" for f in fields(LoopSpec)}
-    assert grouped == FORMER
+    added = {"update_budget_s": "loop=LoopSpec"}  # fields newer than the keywords
+    assert grouped == FORMER | added
     assert set(inspect.signature(simulate).parameters) == {
         "model", "t_span", "x0", "inputs", "controller", "t_eval", "loop", "options",
         "kwargs"}

@@ -126,3 +126,18 @@ def test_synthesis_scripts_then_validate(tmp_path):
                   '[waves]\nkind = "report"\n')
     with pytest.raises(SystemExit, match="designed at q0"):
         validate(sc, tmp_path / "other")
+
+
+def test_runs_and_duration_bounded_before_any_work(capsys, tmp_path):
+    """Issue 16: --runs has the file's cap (MAX_RUNS) and is checked before the output
+    folder is made; a huge --duration names the sample limit and the memory."""
+    good = ROOT / "scenarios" / "report_waves.toml"
+    out = tmp_path / "new"
+    msg = _error(capsys, "validate", str(good), "--out", str(out), "--runs", "1000000000")
+    assert "--runs: must be <= 100000 (MAX_RUNS" in msg and not out.exists()
+    msg = _error(capsys, "validate", str(good), "--out", str(out), "--duration", "1e12")
+    assert "duration = 1e+12 s at Ts = 0.1 s is 1e+13 samples, more than MAX_LOOP_SAMPLES" in msg
+    assert "Unable to allocate" not in msg and "8.88 PiB" in msg
+    msg = _error(capsys, "validate", str(good), "--out", str(out), "--duration", "2.05")
+    assert "duration = 2.05 s is 20.5 sample periods of controller.Ts = 0.1 s" in msg
+    assert not (out / "results.json").exists()

@@ -22,6 +22,7 @@ from crane_lti.models.dependent import (
 )
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.models.waves import WaveForces
+from crane_lti.simulation.bounds import WallClock
 from crane_lti.simulation.feedback import controller_loop
 from crane_lti.simulation.initial import initial_dependent
 from crane_lti.simulation.inputs import INPUT_TOL, InputGrid, Inputs
@@ -114,7 +115,7 @@ def simulate(
                            beta, project_initial, consistency_tol, projection_tol, input_dt,
                            max_steps, envelope, max_wall_time_s``
     ``loop=LoopSpec``      ``saturation, feedback, sensors, actuators, delay, seed,
-                           u_initial``
+                           u_initial, update_budget_s``
     =====================  ===================================================================
 
     Parameters
@@ -274,6 +275,7 @@ def _continuous_loop(model, inputs, controller, loop: LoopSpec, dependent: bool)
 
 
 def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimOptions):
+    wall = WallClock(opts.max_wall_time_s)  # the input grid and the integration
     x0d = initial_dependent(model, x0, opts)
     stab = opts.stabilization or "baumgarte"
     project = stab in ("projection", "both")
@@ -281,18 +283,18 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
     closed = inp.feedback or loop is not None
     extra = dict(stabilization=stab, alpha=opts.alpha, beta=opts.beta)
     P = model.kernel_params
-    method, grid = _dependent_method(P, inp, opts, stab, project, closed, extra)
+    method, grid = _dependent_method(P, inp, opts, stab, project, closed, extra, wall)
     if grid is not None:
         opts = _with_method(opts, method)
         run = run_compiled(dependent_rhs, dependent_project if project else None,
                            dependent_args(P, a, b, grid, opts.projection_tol), x0d, opts,
-                           _reduce_dependent, dependent_guard)
+                           _reduce_dependent, dependent_guard, wall)
         U = grid.at(run.t)
         extra.update(input_dt=grid.dt, input_interp_error=grid.error,
                      projection_iterations=run.n_post)
         Y, Xh = run.y, None
     else:
-        run, Y, Xh, U = _dependent_scipy(P, a, b, x0d, inp, loop, closed, method, opts)
+        run, Y, Xh, U = _dependent_scipy(P, a, b, x0d, inp, loop, closed, method, opts, wall)
     Y = np.ascontiguousarray(Y)
     Q = np.ascontiguousarray(Y[:, :9])
     QD = np.ascontiguousarray(Y[:, 9:])
@@ -307,7 +309,8 @@ def _simulate_dependent(model: DependentModel, x0, inp: Inputs, loop, opts: SimO
 
 
 def _dependent_method(P, inp: Inputs, opts: SimOptions, stab: str, project: bool,
-                      closed: bool, extra: dict) -> tuple[str, InputGrid | None]:
+                      closed: bool, extra: dict,
+                      wall: WallClock) -> tuple[str, InputGrid | None]:
     """The method that runs and the input grid of the compiled path (None: scipy).
 
     ``"auto"`` is ``"dop853"`` for an open loop, ``"RK45"`` for a closed one, and falls
@@ -325,7 +328,7 @@ def _dependent_method(P, inp: Inputs, opts: SimOptions, stab: str, project: bool
     if method not in COMPILED_METHODS:
         return method, None
     _warmup(P, project)
-    grid = InputGrid(inp, opts.t0, opts.t1, opts.input_dt)
+    grid = InputGrid(inp, opts.t0, opts.t1, opts.input_dt, wall)
     if not grid.error > INPUT_TOL:
         return method, grid
     msg = (f"the inputs are not resolved by linear interpolation on a {grid.dt:.3g} s "
@@ -340,7 +343,7 @@ def _dependent_method(P, inp: Inputs, opts: SimOptions, stab: str, project: bool
 
 
 def _dependent_scipy(P, a: float, b: float, x0d: np.ndarray, inp: Inputs, loop,
-                     closed: bool, method: str, opts: SimOptions):
+                     closed: bool, method: str, opts: SimOptions, wall: WallClock):
     """The dependent model (and an LQG's estimator) through a scipy solver.
 
     Returns the :class:`Run`, the plant states, the estimator states (or None) and the
@@ -373,7 +376,7 @@ def _dependent_scipy(P, a: float, b: float, x0d: np.ndarray, inp: Inputs, loop,
         return dz
 
     z0 = np.concatenate([x0d, np.zeros(n_e)])
-    run = run_scipy(fun, z0, method, opts, _reduce_dependent)
+    run = run_scipy(fun, z0, method, opts, _reduce_dependent, wall)
     Y, Xh = run.y[:, :18], (run.y[:, 18:] if n_e else None)
     U = np.array([plant(t, y, xh)[0] for t, y, xh in
                   zip(run.t, Y, run.y[:, 18:], strict=True)]).reshape(-1, 4)

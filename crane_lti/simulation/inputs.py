@@ -22,10 +22,12 @@ import numpy as np
 from numba import njit
 
 from crane_lti.checks import as_float, check_names
-from crane_lti.errors import InputError
+from crane_lti.errors import InputError, SimulationError
 from crane_lti.models.geometry import INPUTS
+from crane_lti.simulation.bounds import GRID_BLOCK, MAX_GRID_POINTS, WallClock, check_size
 
-__all__ = ["INPUT_TOL", "Inputs", "InputGrid", "interp_inputs", "interpolation_error"]
+__all__ = ["INPUT_TOL", "Inputs", "InputGrid", "grid_points", "interp_inputs",
+           "interpolation_error", "sample_timed"]
 
 #: Largest relative midpoint error of the linear input interpolation of the grid.
 INPUT_TOL = 1e-3
@@ -168,6 +170,73 @@ class Inputs:
         return out
 
 
+def grid_points(t0: float, t1: float, dt: float) -> int:
+    """Points of the uniform input grid of ``[t0, t1]`` at spacing <= ``dt``, checked.
+
+    Parameters
+    ----------
+    t0, t1 : float
+        Interval [s].
+    dt : float
+        Largest grid spacing [s] (``SimOptions.input_dt``).
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ValueError
+        Above :data:`~crane_lti.simulation.bounds.MAX_GRID_POINTS`, before allocating:
+        the count, the limit and the memory.
+    """
+    n = max(math.ceil((t1 - t0) / dt), 1) + 1
+    return check_size(n, MAX_GRID_POINTS, "MAX_GRID_POINTS",
+                      f"the input grid of ({t0:g}, {t1:g}) s at input_dt = {dt:g} s has", "points",
+                      32,
+                      "give a shorter span, a larger SimOptions(input_dt=...) or a scipy "
+                      "method (exact inputs, no grid)")
+
+
+def sample_timed(inputs: Inputs, T: np.ndarray, wall: WallClock | None,
+                 what: str = "sampling the inputs", t_start: float | None = None) -> np.ndarray:
+    """``inputs.sample(T)``, in blocks of ``GRID_BLOCK`` times with the clock checked
+    between them when ``wall`` has a limit (the same numbers for elementwise inputs).
+
+    Parameters
+    ----------
+    inputs : Inputs
+        Open-loop inputs.
+    T : numpy.ndarray
+        Times [s].
+    wall : WallClock or None
+        The run's wall clock.
+    what : str, optional
+        What is being done, for the message.
+    t_start : float, optional
+        Start of the run (the time reached of the error; default ``T[0]``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (len(T), 4)
+
+    Raises
+    ------
+    SimulationError
+        When the wall-time limit is passed (nothing integrated yet: no partial result).
+    """
+    if wall is None or not wall.timed or T.size <= GRID_BLOCK:
+        return inputs.sample(T)
+    out = np.empty((T.size, 4))
+    for a in range(0, T.size, GRID_BLOCK):
+        b = min(a + GRID_BLOCK, T.size)
+        out[a:b] = inputs.sample(T[a:b])
+        if wall.over():
+            msg = wall.message_before(what, float(T[b - 1]))
+            raise SimulationError(msg, float(T[0] if t_start is None else t_start), msg)
+    return out
+
+
 class InputGrid:
     """Open-loop inputs sampled on a uniform grid for the compiled integrator.
 
@@ -179,6 +248,9 @@ class InputGrid:
         Interval [s].
     dt : float
         Largest grid spacing [s].
+    wall : WallClock, optional
+        The run's wall clock: with a limit, the grid and its check are sampled in blocks
+        with the clock checked between them.
 
     Attributes
     ----------
@@ -188,15 +260,24 @@ class InputGrid:
         Values on the grid.
     error : float
         :func:`interpolation_error` of the grid.
+
+    Raises
+    ------
+    ValueError
+        For a grid of more than :data:`~crane_lti.simulation.bounds.MAX_GRID_POINTS`
+        points (before allocating).
+    SimulationError
+        When the wall-time limit is passed while sampling.
     """
 
-    def __init__(self, inputs: Inputs, t0: float, t1: float, dt: float) -> None:
-        n_u = max(int(math.ceil((t1 - t0) / dt)), 1) + 1
+    def __init__(self, inputs: Inputs, t0: float, t1: float, dt: float,
+                 wall: WallClock | None = None) -> None:
+        n_u = grid_points(t0, t1, dt)
         T = np.linspace(t0, t1, n_u)
         self.t0 = t0
         self.dt = (t1 - t0) / (n_u - 1)
-        self.U = np.ascontiguousarray(inputs.sample(T))
-        self.error = interpolation_error(inputs, T, self.U)
+        self.U = np.ascontiguousarray(sample_timed(inputs, T, wall))
+        self.error = interpolation_error(inputs, T, self.U, wall)
 
     @classmethod
     def constant(cls, u: np.ndarray, t0: float, t1: float) -> InputGrid:
@@ -229,7 +310,8 @@ class InputGrid:
         return out
 
 
-def interpolation_error(inputs: Inputs, T: np.ndarray, U: np.ndarray) -> float:
+def interpolation_error(inputs: Inputs, T: np.ndarray, U: np.ndarray,
+                        wall: WallClock | None = None) -> float:
     """Relative error of linear interpolation at the midpoints of the input grid.
 
     Parameters
@@ -240,6 +322,8 @@ def interpolation_error(inputs: Inputs, T: np.ndarray, U: np.ndarray) -> float:
         Grid times.
     U : numpy.ndarray, shape (n, 4)
         Values on the grid.
+    wall : WallClock, optional
+        With a limit: the midpoints sampled in blocks, the clock checked between them.
 
     Returns
     -------
@@ -249,7 +333,9 @@ def interpolation_error(inputs: Inputs, T: np.ndarray, U: np.ndarray) -> float:
     if U.shape[0] < 2:
         return 0.0
     mid = 0.5 * (T[:-1] + T[1:])
-    err = np.max(np.abs(inputs.sample(mid) - (0.5 * U[:-1] + 0.5 * U[1:])), axis=0)
+    exact = sample_timed(inputs, mid, wall, "checking the input grid at its midpoints",
+                         float(T[0]))
+    err = np.max(np.abs(exact - (0.5 * U[:-1] + 0.5 * U[1:])), axis=0)
     scale = np.maximum(np.max(np.abs(U), axis=0), 1e-300)
     return float(np.max(np.where(err > 0, err / scale, 0.0)))
 

@@ -14,11 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from crane_lti.checks import as_array, as_bool, as_int
+from crane_lti.checks import as_array, as_bool, as_float, as_int
 from crane_lti.simulation.actuators import Actuators
 from crane_lti.simulation.sensors import Sensors
 
-__all__ = ["LoopSpec"]
+__all__ = ["LoopSpec", "UPDATE_BUDGET_S"]
+
+#: Default wall time of one update of a sampled controller [s] (``LoopSpec``): the
+#: package's controllers take 8-15 us (the compensator) to a few ms (the MPC).
+UPDATE_BUDGET_S = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,6 +53,13 @@ class LoopSpec:
         Sampled controller only: total command applied before sample 0 (order of
         ``controller.commands``); default the controller's ``u_op``, else the trim.
         Stored as a tuple of floats.
+    update_budget_s : float, optional
+        Sampled controller only: the wall time one ``controller.update`` may take [s]
+        (> 0, inf: no budget; default :data:`UPDATE_BUDGET_S` = 1 s). An update that
+        takes longer warns once per run
+        (:class:`~crane_lti.errors.SlowControllerWarning`, naming the controller and the
+        sample; the first update, which may compile or cache, is not timed); the run
+        goes on (``SimOptions(max_wall_time_s=...)`` stops it).
 
     Raises
     ------
@@ -63,6 +74,7 @@ class LoopSpec:
     delay: int = 0
     seed: object = None
     u_initial: tuple[float, ...] | None = None
+    update_budget_s: float = UPDATE_BUDGET_S
 
     def __post_init__(self) -> None:
         if self.saturation is not None and not isinstance(self.saturation, Mapping):
@@ -79,13 +91,16 @@ class LoopSpec:
         if self.u_initial is not None:
             u = as_array(self.u_initial, "u_initial", real=True).reshape(-1)
             object.__setattr__(self, "u_initial", tuple(float(v) for v in u))
+        object.__setattr__(self, "update_budget_s", as_float(
+            self.update_budget_s, "update_budget_s", low=0.0, low_open=True, allow_inf=True))
 
     @property
     def sampled_only(self) -> list[str]:
         """The fields given that only a sampled-data loop takes."""
         given = [k for k in ("sensors", "actuators", "seed", "u_initial")
                  if getattr(self, k) is not None]
-        return given + (["delay"] if self.delay != 0 else [])
+        return (given + (["delay"] if self.delay != 0 else [])
+                + (["update_budget_s"] if self.update_budget_s != UPDATE_BUDGET_S else []))
 
     def rng(self) -> np.random.Generator:
         """The noise source of one run: ``numpy.random.default_rng(seed)``."""

@@ -12,8 +12,10 @@ limit. The envelope is checked on the initial state and after every accepted ste
 every path: the scipy path in Python, the compiled path by the compiled
 :func:`envelope_index` through the integrator's ``guard`` (so no excursion between
 outputs is missed). With a wall-time limit the compiled path integrates in
-:data:`GUARD_CHUNKS` chunks (one integrator call per chunk, continuing with
-``h_next``) and checks the clock at each chunk end. A violation raises
+:data:`GUARD_CHUNKS` chunks, each in integrator calls of at most
+:data:`~crane_lti.simulation.bounds.STEP_CHUNK` steps (continuing with ``h_next``: the
+same steps), and checks the clock after each call (see
+:mod:`crane_lti.simulation.bounds`). A violation raises
 :class:`~crane_lti.errors.DivergenceError` (time, signal, value) or
 :class:`~crane_lti.errors.SimulationError` (wall time), with the partial result.
 """
@@ -26,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from crane_lti.checks import as_bool, as_float, as_int, check_names, check_span
+from crane_lti.simulation.bounds import MAX_OUTPUT_TIMES, check_size
 
 __all__ = ["METHODS", "STABILIZATIONS", "SCIPY_METHODS", "COMPILED_METHODS", "SimOptions",
            "Envelope", "DEFAULT_ENVELOPE", "REDUCED_SIGNALS", "envelope_index", "GUARD_CHUNKS"]
@@ -217,7 +220,9 @@ class SimOptions:
         every path; default :data:`DEFAULT_ENVELOPE` (limits no legitimate run comes
         near, see :class:`Envelope`); None: no check.
     max_wall_time_s : float, optional
-        Wall-time limit of the integration [s] (default: none).
+        Wall-time limit of the run [s] (default: none): one clock from before the input
+        grid is sampled, checked at least every second of wall time on every path
+        (:class:`~crane_lti.simulation.bounds.WallClock`).
 
     Attributes
     ----------
@@ -290,7 +295,8 @@ class SimOptions:
         t_span : (float, float)
             Time span [s].
         t_eval : array_like, optional
-            Output times inside ``t_span``, increasing.
+            Output times inside ``t_span``, increasing; at most
+            :data:`~crane_lti.simulation.bounds.MAX_OUTPUT_TIMES`.
 
         Returns
         -------
@@ -300,7 +306,8 @@ class SimOptions:
         Raises
         ------
         ValueError
-            For a bad span, bad output times or ``atol`` of the wrong length.
+            For a bad span, bad or too many output times or ``atol`` of the wrong
+            length.
         """
         t0, t1 = check_span(t_span)
         atol = np.asarray(self.atol, dtype=float)
@@ -308,7 +315,7 @@ class SimOptions:
         if atol.shape != (n_state,):
             raise ValueError(f"atol must be a number > 0 or {n_state} of them, got "
                              f"{self.atol!r}")
-        return replace(self, t0=t0, t1=t1, t_eval=_check_t_eval(t_eval, t0, t1),
+        return replace(self, t0=t0, t1=t1, t_eval=_check_t_eval(t_eval, t0, t1, n_state),
                        atol_array=atol)
 
     @property
@@ -341,13 +348,17 @@ def _check_atol(atol) -> float | tuple[float, ...]:
     return float(arr) if arr.ndim == 0 else tuple(float(a) for a in arr)
 
 
-def _check_t_eval(t_eval, t0: float, t1: float) -> np.ndarray | None:
-    """Output times: a non-empty, strictly increasing 1-D array inside ``(t0, t1)``."""
+def _check_t_eval(t_eval, t0: float, t1: float, n_state: int) -> np.ndarray | None:
+    """Output times: a non-empty, strictly increasing 1-D array inside ``(t0, t1)``, of at
+    most ``MAX_OUTPUT_TIMES`` times (the states, rates and accelerations at each)."""
     if t_eval is None:
         return None
     t_eval = np.asarray(t_eval, dtype=float)
     if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
         raise ValueError("t_eval must be a non-empty 1-D array of finite times")
+    check_size(t_eval.size, MAX_OUTPUT_TIMES, "MAX_OUTPUT_TIMES", "t_eval has", "times",
+               8 * (3 * n_state + 4), "give fewer output times (the run stores the state "
+               "only at t_eval)")
     if np.any(np.diff(t_eval) <= 0):
         raise ValueError("t_eval must be strictly increasing")
     if t_eval[0] < t0 or t_eval[-1] > t1:

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 
 from crane_lti.errors import InputError
+from crane_lti.simulation.bounds import STEP_CHUNK, WallClock
 from crane_lti.simulation.integrator import TABLEAUS, Status, integrate
 from crane_lti.simulation.options import GUARD_CHUNKS, SimOptions
 
@@ -88,16 +89,15 @@ def _envelope(opts: SimOptions, reduce, T: np.ndarray, Y: np.ndarray):
     return None
 
 
-def _clock(opts: SimOptions, t: float, tic: float):
+def _clock(wall: WallClock, t: float):
     """``(status, message, None, -1)`` once the wall-time limit is passed, else None."""
-    if time.perf_counter() - tic > opts.max_wall_time_s:
-        return (Status.WALL_TIME, f"the wall-time limit of {opts.max_wall_time_s:g} s was "
-                f"reached at t = {t:.6g} s", None, -1)
+    if wall.timed and wall.over():
+        return (Status.WALL_TIME, wall.message(t), None, -1)
     return None
 
 
 def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions,
-                 reduce=None, guard=None) -> Run:
+                 reduce=None, guard=None, wall: WallClock | None = None) -> Run:
     """Integrate a compiled right-hand side with :func:`integrator.integrate`.
 
     Parameters
@@ -116,15 +116,24 @@ def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions,
         ``guard(t, y, args, limits) -> bool``, the compiled envelope check of this
         right-hand side (called at every accepted step with ``opts.envelope.limits``);
         required when ``opts.envelope`` is set.
+    wall : WallClock, optional
+        The run's wall clock (default: started here, with ``opts.max_wall_time_s``).
 
     Returns
     -------
     Run
+
+    Notes
+    -----
+    With a wall-time limit the span is integrated in :data:`GUARD_CHUNKS` chunks, and
+    each chunk in calls of at most :data:`~crane_lti.simulation.bounds.STEP_CHUNK`
+    steps (continuing the state and the step size), the clock checked after each call.
     """
     tab = TABLEAUS[opts.method]
     env = opts.envelope
     if env is not None and guard is None:
         raise ValueError("an envelope on the compiled path needs the compiled guard")
+    wall = WallClock(opts.max_wall_time_s) if wall is None else wall
     kw = dict(rtol=opts.rtol, atol=opts.atol_array, max_step=opts.max_step, post=post,
               guard=None if env is None else guard,
               limits=None if env is None else env.limits)
@@ -136,52 +145,66 @@ def run_compiled(rhs, post, args: tuple, y0: np.ndarray, opts: SimOptions,
         v = env.violation(reduce(r.y_end))
         return v, f"{v[0]} = {v[1]:.6g} left the envelope at t = {r.t_end:.6g} s"
 
-    if not opts.timed:
+    if not wall.timed:
         r = integrate(rhs, tab, y0, opts.t0, opts.t1, args, t_eval=opts.t_eval,
                       first_step=opts.first_step, max_steps=opts.max_steps, **kw)
-        wall = time.perf_counter() - tic
+        wall_s = time.perf_counter() - tic
         v, message = violation(r)
         return Run(r.t, r.y, r.status, message, r.t_end, r.nfev, r.nsteps,
-                   r.n_rejected, None, None, r.n_post, wall, v)
-    # wall-time limit: one integrator call per chunk, continuing the state and the step
+                   r.n_rejected, None, None, r.n_post, wall_s, v)
+    run = _chunked(lambda y, a, b, want, h, n: integrate(
+        rhs, tab, y, a, b, args, t_eval=want, first_step=h, max_steps=n, **kw),
+        y0, opts, wall)
+    T, Y, status, t_end, stats, last = run
+    message = status.message
+    v = None
+    if status is Status.WALL_TIME:
+        message = wall.message(t_end)
+    elif status is not Status.SUCCESS:
+        v, message = violation(last)
+    return Run(T, Y, status, message, t_end, *stats[:3], None, None, stats[3],
+               time.perf_counter() - tic, v)
+
+
+def _chunked(call, y0: np.ndarray, opts: SimOptions, wall: WallClock):
+    """The span in :data:`GUARD_CHUNKS` chunks of calls of at most ``STEP_CHUNK`` steps.
+
+    ``call(y, a, b, want, first_step, max_steps)`` integrates from ``a`` to ``b``. The
+    clock is checked after every call. Returns ``(T, Y, status, t_end, [nfev, nsteps,
+    nrej, npost], last result)``.
+    """
     edges = np.linspace(opts.t0, opts.t1, GUARD_CHUNKS + 1)
     te = opts.t_eval
     ts, ys = [], []
-    y, h = np.asarray(y0, dtype=float), opts.first_step
-    nfev = nsteps = nrej = npost = 0
-    status, message, v, t_end = Status.SUCCESS, Status.SUCCESS.message, None, opts.t0
-    for k in range(GUARD_CHUNKS):
-        a, b = edges[k], edges[k + 1]
-        if te is None:
-            want = None
-        else:
-            want = te[((te > a) | ((k == 0) & (te >= a))) & (te <= b)]
-            want = np.union1d(want, [b])
-        r = integrate(rhs, tab, y, a, b, args, t_eval=want, first_step=h,
-                      max_steps=opts.max_steps - nsteps - nrej, **kw)
-        nfev, nsteps, nrej, npost = (nfev + r.nfev, nsteps + r.nsteps, nrej + r.n_rejected,
-                                     npost + r.n_post)
+    y, h, a = np.asarray(y0, dtype=float), opts.first_step, opts.t0
+    st = [0, 0, 0, 0]
+    status, k, r = Status.SUCCESS, 0, None
+    while k < GUARD_CHUNKS:
+        b, first = edges[k + 1], not ts  # outputs at t0 once
+        want = None
+        if te is not None:
+            want = np.union1d(te[((te > a) | (first & (te >= a))) & (te <= b)], [b])
+        left = opts.max_steps - st[1] - st[2]
+        r = call(y, a, b, want, h, min(left, STEP_CHUNK))
+        st = [st[0] + r.nfev, st[1] + r.nsteps, st[2] + r.n_rejected, st[3] + r.n_post]
         T, Y = r.t, r.y
         if te is None:
-            T, Y = (T, Y) if k == 0 else (T[1:], Y[1:])
+            T, Y = (T, Y) if first else (T[1:], Y[1:])
         else:
             keep = np.isin(T, te)
             T, Y = T[keep], Y[keep]
         ts.append(T)
         ys.append(Y)
-        t_end = r.t_end
-        if r.status is not Status.SUCCESS:
+        more = r.status is Status.MAX_STEPS and st[1] + st[2] < opts.max_steps
+        if r.status is not Status.SUCCESS and not more:
             status = r.status
-            v, message = violation(r)
             break
-        g = _clock(opts, r.t_end, tic)
-        if g is not None:
-            status, message = g[0], g[1]
+        if wall.over():
+            status = Status.WALL_TIME
             break
-        y, h = r.y_end, r.h_next
-    wall = time.perf_counter() - tic
-    return Run(np.concatenate(ts), np.concatenate(ys, axis=0), status, message, t_end, nfev,
-               nsteps, nrej, None, None, npost, wall, v)
+        y, h, a = r.y_end, r.h_next, r.t_end
+        k += 0 if more else 1
+    return np.concatenate(ts), np.concatenate(ys, axis=0), status, r.t_end, st, r
 
 
 def _initial_outputs(te, t0: float, y0, ts: list, ys: list) -> int:
@@ -197,7 +220,7 @@ def _initial_outputs(te, t0: float, y0, ts: list, ys: list) -> int:
 
 
 def _guard_step(opts: SimOptions, reduce, solver, ts: list, ys: list, n_before: int,
-                tic: float):
+                wall: WallClock):
     """The envelope and the clock after a step (outputs since ``n_before`` and its end).
 
     Returns None, or ``(status, message, violation, t_stop)``; an output outside the
@@ -205,7 +228,7 @@ def _guard_step(opts: SimOptions, reduce, solver, ts: list, ys: list, n_before: 
     """
     T_new = np.concatenate(ts[n_before:] + [np.array([solver.t])])
     Y_new = np.concatenate(ys[n_before:] + [solver.y[None]], axis=0)
-    g = _envelope(opts, reduce, T_new, Y_new) or _clock(opts, solver.t, tic)
+    g = _envelope(opts, reduce, T_new, Y_new) or _clock(wall, solver.t)
     if g is None:
         return None
     status, message, violation, k_bad = g
@@ -219,7 +242,7 @@ def _guard_step(opts: SimOptions, reduce, solver, ts: list, ys: list, n_before: 
 
 
 def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
-              reduce=None) -> Run:
+              reduce=None, wall: WallClock | None = None) -> Run:
     """Step a scipy solver, storing only the output times, counting the steps.
 
     Parameters
@@ -235,11 +258,15 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
     reduce : callable, optional
         ``reduce(y) -> (y1, th1, th2, s, rates)`` for the envelope (checked on the
         initial state and after every step).
+    wall : WallClock, optional
+        The run's wall clock, checked after every step (default: started here, with
+        ``opts.max_wall_time_s``).
 
     Returns
     -------
     Run
     """
+    wall = WallClock(opts.max_wall_time_s) if wall is None else wall
     kw = dict(rtol=opts.rtol, atol=opts.atol_array, max_step=opts.max_step)
     if opts.first_step is not None:
         kw["first_step"] = opts.first_step
@@ -293,16 +320,16 @@ def run_scipy(fun: Callable, y0: np.ndarray, method: str, opts: SimOptions,
                 ys.append(np.atleast_2d(solver.dense_output()(te[i_eval:j]).T))
                 i_eval = j
         if opts.guarded:
-            g = _guard_step(opts, reduce, solver, ts, ys, n_before, tic)
+            g = _guard_step(opts, reduce, solver, ts, ys, n_before, wall)
             if g is not None:
                 status, message, violation, t_stop = g
                 break
-    wall = time.perf_counter() - tic
+    wall_s = time.perf_counter() - tic
     T = np.concatenate(ts)
     Y = np.concatenate(ys, axis=0)
     if status is Status.SUCCESS and te is not None and T.size != te.size:
         status, message = Status.OUTPUT_MISSED, Status.OUTPUT_MISSED.message
     t_reached = t_stop if violation is not None else float(solver.t)
     return Run(T, Y, status, message, t_reached, int(solver.nfev), nsteps,
-               nrej if explicit else None, int(solver.njev), int(solver.nlu), 0, wall,
+               nrej if explicit else None, int(solver.njev), int(solver.nlu), 0, wall_s,
                violation)

@@ -62,6 +62,7 @@ from crane_lti.simulation.sensors import DEFAULT_SIGNALS, Sensors
 from crane_lti.validation.recipes import RECIPES
 from crane_lti.validation.specs import (
     EXECUTORS,
+    MAX_RUNS,
     MODELS,
     WAVE_KINDS,
     ActuatorSpec,
@@ -69,6 +70,7 @@ from crane_lti.validation.specs import (
     ExecutorSpec,
     Scenario,
     WaveSpec,
+    check_duration,
 )
 
 __all__ = ["load_scenario", "parse_scenario"]
@@ -393,19 +395,24 @@ def parse_scenario(
             raise ScenarioError("window", f"must lie inside [0, duration = {duration:g}] s")
     else:
         window = (0.5 * duration, duration)
+    controller = _controller(data, base, check_files)
+    try:  # before any work: a whole number of periods, a bounded number of samples
+        check_duration(duration, controller.Ts if controller.recipe is not None else None)
+    except ValueError as err:
+        raise ScenarioError("duration", str(err)) from None
     return Scenario(
         name=name,
         description=description,
         model=model,
         params=params,
         operating_point=_operating_point(data),
-        controller=_controller(data, base, check_files),
+        controller=controller,
         waves=_waves(data),
         sensors=_sensors(data, locked=model == "reduced_locked"),
         actuators=_actuators(data),
         duration=duration,
         window=window,
-        runs=_int(data, "runs", "", 1, low=1, high=100000),
+        runs=_int(data, "runs", "", 1, low=1, high=MAX_RUNS),
         seed=_int(data, "seed", "", 0, low=0),
         executor=_executor(data),
     )

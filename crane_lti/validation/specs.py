@@ -9,17 +9,21 @@ frozen, picklable spec: :class:`ControllerSpec`, :class:`WaveSpec`,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from crane_lti.checks import as_float, as_int
 from crane_lti.models.waves import WaveForces, hull_wave_forces, jonswap_sea, regular_sea
 from crane_lti.models.waves import report_wave_forces as _report_forces
 from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import Actuators
+from crane_lti.simulation.bounds import MAX_LOOP_SAMPLES, format_bytes, loop_periods
 from crane_lti.simulation.sensors import Sensors
 
 __all__ = [
     "EXECUTORS",
+    "MAX_RUNS",
     "MODELS",
     "WAVE_KINDS",
     "ActuatorSpec",
@@ -27,6 +31,7 @@ __all__ = [
     "ExecutorSpec",
     "Scenario",
     "WaveSpec",
+    "check_duration",
 ]
 
 #: Plant models of a scenario.
@@ -35,6 +40,9 @@ MODELS = ("dependent", "reduced", "reduced_locked")
 WAVE_KINDS = ("report", "regular", "jonswap")
 #: Executors of a scenario's runs.
 EXECUTORS = ("process", "dask")
+#: Most runs of a scenario: the file's ``runs``, ``crane-lti validate --runs`` and
+#: ``validate(runs=...)`` (each run keeps its row of results and a seed).
+MAX_RUNS = 100_000
 
 
 @dataclass(frozen=True)
@@ -246,6 +254,12 @@ class Scenario:
     executor: ExecutorSpec
     source: Path | None = field(default=None, compare=False)
 
+    def __post_init__(self) -> None:
+        # a controller file brings its own Ts: the run checks its span
+        Ts = self.controller.Ts if self.controller.recipe is not None else None
+        object.__setattr__(self, "duration", check_duration(self.duration, Ts))
+        object.__setattr__(self, "runs", as_int(self.runs, "runs", low=1, high=MAX_RUNS))
+
     def to_dict(self) -> dict:
         """The scenario as a plain (JSON-ready) dictionary, for results files."""
         c = self.controller
@@ -279,3 +293,46 @@ class Scenario:
             },
             "source": None if self.source is None else str(self.source),
         }
+
+
+def check_duration(duration: float, Ts: float | None, name: str = "duration") -> float:
+    """A run length: > 0, a whole number of sample periods ``Ts``, at most
+    :data:`~crane_lti.simulation.bounds.MAX_LOOP_SAMPLES` samples (checked before any
+    work; the message names ``name``, the limit and the memory).
+
+    Parameters
+    ----------
+    duration : float
+        Length of a run [s].
+    Ts : float or None
+        The controller's sample period [s] (None: only ``duration > 0`` is checked).
+    name : str, optional
+        The argument's name in messages.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError, TypeError
+        Naming the argument.
+    """
+    d = as_float(duration, name, low=0.0, low_open=True)
+    if Ts is None:
+        return d
+    Ts = as_float(Ts, "controller.Ts", low=0.0, low_open=True)
+    try:
+        n = loop_periods(0.0, d, Ts)
+    except ValueError:
+        raise ValueError(
+            f"{name} = {d:g} s is {d / Ts:.6g} sample periods of controller.Ts = {Ts:g} s: "
+            f"a run is a whole number of periods (to 1e-9 relative), e.g. "
+            f"{max(math.floor(d / Ts + 1e-9), 1) * Ts:g} s") from None
+    if n + 1 > MAX_LOOP_SAMPLES:
+        raise ValueError(
+            f"{name} = {d:g} s at Ts = {Ts:g} s is {n + 1:.4g} samples, more than "
+            f"MAX_LOOP_SAMPLES = {MAX_LOOP_SAMPLES} (about 1 kB each: the run would take "
+            f"{format_bytes(1000.0 * (n + 1))}, the limit "
+            f"{format_bytes(1000.0 * MAX_LOOP_SAMPLES)}); give a shorter duration")
+    return d

@@ -32,6 +32,13 @@ the open-loop inputs (the waves) plus the held (or lagged) commands:
 Commands replace the open-loop values of the inputs they command: a nonzero open-loop
 ``M`` or ``F`` on a commanded input is an error (add a bias to the controller instead).
 
+Bounds (:mod:`crane_lti.simulation.bounds`): the span is a whole number of sample
+periods of at most ``MAX_LOOP_SAMPLES`` samples, checked before anything is allocated;
+the sensor noise is drawn ``NOISE_CHUNK`` samples at a time (the same numbers as one
+draw); ``max_wall_time_s`` is checked at every sample and, inside a long period, between
+calls of at most ``STEP_CHUNK`` steps; an update longer than
+``LoopSpec(update_budget_s)`` warns once per run.
+
 Layout (one job per module):
 
 ==============  ======================================================================
@@ -39,8 +46,12 @@ module          job
 ==============  ======================================================================
 ``run``         :func:`simulate_sampled`: the orchestration of the modules below
 ``hardware``    :class:`Hardware`: controller, sensors, actuators checked once; the
-                measurement, the update, the actuator limits of every sample
-``timing``      :class:`SampleGrid`: sample times, period edges, output times
+                measurement, the controller's state and update (checked, timed), the
+                actuator limits of every sample
+``values``      the checks of what the controller returns (naming the sample and
+                the controller) and the sensor noise drawn in chunks
+``timing``      :class:`SampleGrid`: sample times (a whole number of periods, at most
+                ``MAX_LOOP_SAMPLES``), output times
 ``plant``       the initial state and the choice of the per-period stepper (compiled
                 or scipy; the input grid and its fallback)
 ``steppers``    the compiled and the scipy per-period steppers, :func:`sampled_rhs`

@@ -12,6 +12,7 @@ limits of :meth:`Actuators.apply <crane_lti.simulation.actuators.Actuators.apply
 from __future__ import annotations
 
 import math
+import warnings
 
 import control
 import numpy as np
@@ -20,11 +21,19 @@ from crane_lti.analysis.equilibria import trim
 from crane_lti.analysis.linearization import LinearPlant
 from crane_lti.checks import check_names
 from crane_lti.controllers.protocol import DiscreteController, LoopContext, as_controller
+from crane_lti.errors import SlowControllerWarning
 from crane_lti.models.geometry import COORDS, INPUTS, POINTS, Kinematics
 from crane_lti.models.nonlinear import CraneModel
+from crane_lti.simulation import bounds
 from crane_lti.simulation.actuators import Actuators
 from crane_lti.simulation.inputs import Inputs
 from crane_lti.simulation.loop_spec import LoopSpec
+from crane_lti.simulation.sampled.values import (
+    Noise,
+    command_values,
+    sample_text,
+    state_values,
+)
 from crane_lti.simulation.sensors import Sensors
 
 __all__ = ["ACTUATED", "is_sampled"]
@@ -97,6 +106,10 @@ class Hardware:
         The true values of the sensors' signals.
     state_names : tuple of str
         The controller's states (set by :meth:`start`).
+    budget : float
+        ``LoopSpec.update_budget_s``: an update taking longer warns (once per run).
+    slow : tuple or None
+        ``(k, seconds)`` of the first update over the budget.
     """
 
     def __init__(self, controller, model, loop: LoopSpec) -> None:
@@ -121,6 +134,8 @@ class Hardware:
         self.quantized = bool(np.any(self.sensors.quantum > 0))
         self.outputs = Outputs(self.sensors.names, getattr(model, "params", None))
         self.state_names: tuple[str, ...] = ()
+        self.state_shape: tuple[int] = (0,)
+        self.budget, self.slow = loop.update_budget_s, None
 
     def start(self, model, u_initial, red0: np.ndarray, t0: float):
         """The command before sample 0, and the controller reset to this run.
@@ -156,31 +171,55 @@ class Hardware:
                                     commands=self.commands, u_initial=u_ctrl.copy(),
                                     delay=self.delay))
         self.state_names = tuple(self.ctrl.state_names)
+        self.state_shape = (len(self.state_names),)
         return u_ctrl, u_ctrl[self.act_order]
 
-    def noise(self, n_k: int) -> np.ndarray | None:
-        """The noise of the whole run in one draw, or None when a sensor quantizes.
+    def noise(self, n_k: int) -> Noise | None:
+        """The noise of the run (drawn in chunks), or None when a sensor quantizes.
 
-        :meth:`Sensors.measure` fills in C order: the numbers of sample-by-sample calls.
+        :meth:`Sensors.measure` fills in C order: the numbers of sample-by-sample calls
+        and of one draw for the whole run.
         """
-        if self.quantized:
-            return None
-        return self.sensors.measure(np.zeros((n_k, len(self.sensors.names))), self.rng)
+        return None if self.quantized else Noise(self.sensors, self.rng, n_k)
 
-    def measure(self, red: np.ndarray, offsets: np.ndarray | None, k: int) -> np.ndarray:
+    def measure(self, red: np.ndarray, noise: Noise | None, k: int) -> np.ndarray:
         """The sensors' reading of the reduced state ``red`` at sample ``k``."""
-        if offsets is None:
+        if noise is None:
             return self.sensors.measure(self.outputs(red), self.rng)
-        return self.outputs(red) + offsets[k]
+        return self.outputs(red) + noise.at(k)
 
-    def command(self, k: int, y_meas: np.ndarray, u_fb: np.ndarray) -> np.ndarray:
-        """The controller's command of sample ``k``, checked, in actuator order."""
-        u_cmd = np.asarray(self.ctrl.update(k, y_meas[self.meas_idx], u_fb), dtype=float)
-        m = len(self.commands)
-        if u_cmd.shape != (m,) or not np.isfinite(u_cmd).all():
-            raise ValueError(f"controller.update must return {m} finite values "
-                             f"({', '.join(self.commands)}); got {u_cmd!r} at sample {k}")
+    def command(self, k: int, t: float, y_meas: np.ndarray, u_fb: np.ndarray) -> np.ndarray:
+        """The controller's command of sample ``k`` at ``t``, checked, in actuator order.
+
+        Booleans, complex or non-numeric values, a wrong length or non-finite values
+        raise naming the sample and the controller; an update longer than ``budget``
+        warns (:class:`~crane_lti.errors.SlowControllerWarning`, once per run; not the
+        first update, which may compile or cache).
+        """
+        tic = bounds.now()
+        u_cmd = self.ctrl.update(k, y_meas[self.meas_idx], u_fb)
+        took = bounds.now() - tic
+        if took > self.budget and self.slow is None and k > 0:  # 0: one-time set-up
+            self._warn_slow(k, t, took)
+        if not (type(u_cmd) is np.ndarray and u_cmd.dtype == np.float64
+                and u_cmd.shape == self.act_order.shape and np.isfinite(u_cmd).all()):
+            u_cmd = command_values(u_cmd, self.ctrl, k, t, self.commands)
         return u_cmd if self.same_order else u_cmd[self.act_order]
+
+    def state(self, k: int, t: float) -> np.ndarray:
+        """The controller's state before the update of sample ``k``, checked."""
+        x = self.ctrl.state
+        if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self.state_shape:
+            return x
+        return state_values(x, self.ctrl, k, t, self.state_names)
+
+    def _warn_slow(self, k: int, t: float, took: float) -> None:
+        self.slow = (k, took)
+        warnings.warn(
+            f"{sample_text(self.ctrl, 'update', k, t)} took {took:.3g} s, more than "
+            f"LoopSpec(update_budget_s={self.budget:g}); the run may take long: bound it "
+            "with SimOptions(max_wall_time_s=...) (warned once per run)",
+            SlowControllerWarning, stacklevel=6)
 
     def feedback(self, held: np.ndarray) -> np.ndarray:
         """The held command in controller order (what the controller sees next)."""

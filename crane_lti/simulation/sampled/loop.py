@@ -1,17 +1,16 @@
 """The per-sample loop of a sampled-data run.
 
 At every sample ``k`` (see :mod:`crane_lti.simulation.sampled`): the guards (envelope,
-wall time) on the state at ``t_k``, the measurement, the controller's update, the
-actuator limits and the hold, the records, then one period of the plant
+wall time) on the state at ``t_k``, the measurement, the controller's state and update
+(checked), the actuator limits and the hold, the records, then one period of the plant
 (:meth:`SampleLoop.period`) and the exact lag decay over it.
 """
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
+from crane_lti.simulation.bounds import WallClock
 from crane_lti.simulation.integrator import Status
 from crane_lti.simulation.options import SimOptions
 from crane_lti.simulation.sampled.hardware import Hardware, limit
@@ -35,9 +34,9 @@ class SampleLoop:
     n_state : int
         Size of the plant's state.
     opts : SimOptions
-        Bound options (the envelope and the wall-time limit).
-    tic : float
-        ``time.perf_counter()`` at the start of the run.
+        Bound options (the envelope).
+    wall : WallClock
+        The run's wall clock (checked at every sample).
 
     Attributes
     ----------
@@ -51,8 +50,8 @@ class SampleLoop:
     """
 
     def __init__(self, hw: Hardware, grid: SampleGrid, stepper, n_state: int,
-                 opts: SimOptions, tic: float) -> None:
-        self.hw, self.grid, self.stepper, self.opts, self.tic = hw, grid, stepper, opts, tic
+                 opts: SimOptions, wall: WallClock) -> None:
+        self.hw, self.grid, self.stepper, self.opts, self.wall = hw, grid, stepper, opts, wall
         self.rec = Records(grid, hw, n_state)
         self.decay = np.exp(-np.diff(grid.edges)[:, None] * hw.inv_tau)  # lag over a period
         self.k_done = -1
@@ -74,19 +73,19 @@ class SampleLoop:
             Itself, run (see ``k_done`` and ``failure``).
         """
         hw, grid, rec, reduce = self.hw, self.grid, self.rec, self.stepper.reduce
-        offsets = hw.noise(grid.n_k)
+        noise = hw.noise(grid.n_k)
         i_out = grid.i_first
         rec.Y[:i_out] = y
         rec.n_out = i_out
         a_prev, lag, u_fb = u_init.copy(), u_init.copy(), u_init_ctrl.copy()
         for k in range(grid.n_k):
-            red = reduce(y)
-            self.failure = self.guard(red, grid.T_s[k])
+            red, t_k = reduce(y), grid.T_s[k]
+            self.failure = self.guard(red, t_k)
             if self.failure is not None:
                 break
-            y_meas = hw.measure(red, offsets, k)
-            rec.XC[k] = hw.ctrl.state
-            u_cmd = hw.command(k, y_meas, u_fb)
+            y_meas = hw.measure(red, noise, k)
+            rec.XC[k] = hw.state(k, t_k)
+            u_cmd = hw.command(k, t_k, y_meas, u_fb)
             u_app, sat, rate = limit(u_cmd, a_prev, hw.lim, hw.step_max)
             held = a_prev if hw.delay else u_app
             rec.put(k, y_meas, u_cmd, u_app, sat, rate, held, lag)
@@ -108,10 +107,8 @@ class SampleLoop:
             if v is not None:
                 return ("diverged", t_k, f"{v[0]} = {v[1]:.6g} left the envelope at "
                         f"t = {t_k:.6g} s", v)
-        max_wall = self.opts.max_wall_time_s
-        if time.perf_counter() - self.tic > max_wall:
-            return ("wall", t_k, f"the wall-time limit of {max_wall:g} s was reached at "
-                    f"t = {t_k:.6g} s", None)
+        if self.wall.timed and self.wall.over():
+            return ("wall", t_k, self.wall.message(t_k), None)
         return None
 
     def period(self, k: int, y: np.ndarray, held, lag, i_out: int):

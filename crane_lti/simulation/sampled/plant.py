@@ -16,6 +16,7 @@ import numpy as np
 
 from crane_lti.models.dependent import DependentModel, to_reduced_kernel
 from crane_lti.models.waves import WaveForces
+from crane_lti.simulation.bounds import WallClock
 from crane_lti.simulation.initial import initial_dependent
 from crane_lti.simulation.inputs import INPUT_TOL, InputGrid, Inputs
 from crane_lti.simulation.options import COMPILED_METHODS, SCIPY_METHODS, SimOptions
@@ -79,7 +80,7 @@ def stabilization(opts: SimOptions) -> tuple[str, bool, float, float]:
 
 
 def plant_stepper(model, inp: Inputs, waves: WaveForces | None, hw: Hardware,
-                  opts: SimOptions, T_s: np.ndarray):
+                  opts: SimOptions, T_s: np.ndarray, wall: WallClock):
     """The plant's per-period stepper, its method and the extra statistics.
 
     Parameters
@@ -96,6 +97,9 @@ def plant_stepper(model, inp: Inputs, waves: WaveForces | None, hw: Hardware,
         Bound options.
     T_s : numpy.ndarray
         The sample times.
+    wall : WallClock
+        The run's wall clock (checked while the input grid is made and inside the
+        periods).
 
     Returns
     -------
@@ -104,7 +108,7 @@ def plant_stepper(model, inp: Inputs, waves: WaveForces | None, hw: Hardware,
     if not isinstance(model, DependentModel):
         method = "RK45" if opts.method == "auto" else opts.method
         return ScipyStepper(model.state_derivative, inp, hw.cols, hw.inv_tau, method, opts,
-                            partial(reduce_reduced, model)), method, {}
+                            partial(reduce_reduced, model), wall), method, {}
     stab, project, a, b = stabilization(opts)
     method = "dopri5" if opts.method == "auto" else opts.method
     extra: dict = dict(stabilization=stab, alpha=opts.alpha, beta=opts.beta)
@@ -114,23 +118,23 @@ def plant_stepper(model, inp: Inputs, waves: WaveForces | None, hw: Hardware,
                          f"got method={method!r}")
     grid = None
     if method in COMPILED_METHODS:
-        grid = _input_grid(inp, waves, opts, project, extra)
+        grid = _input_grid(inp, waves, opts, project, extra, wall)
         method = method if grid is not None else "RK45"
     if grid is None:
         return ScipyStepper(dependent_deriv(P, a, b), inp, hw.cols, hw.inv_tau, method, opts,
-                            reduce_dependent), method, extra
+                            reduce_dependent, wall), method, extra
     check_open_loop(None, T_s, hw.cols, grid.U)  # also between the samples
-    stepper = CompiledStepper(P, a, b, grid, hw.cols, hw.inv_tau, method, opts, project)
+    stepper = CompiledStepper(P, a, b, grid, hw.cols, hw.inv_tau, method, opts, project, wall)
     extra.update(input_dt=grid.dt, input_interp_error=grid.error)
     return stepper, method, extra
 
 
-def _input_grid(inp: Inputs, waves, opts: SimOptions, project: bool,
-                extra: dict) -> InputGrid | None:
+def _input_grid(inp: Inputs, waves, opts: SimOptions, project: bool, extra: dict,
+                wall: WallClock) -> InputGrid | None:
     """The run's input grid, or None (noted in ``extra``) where ``"auto"`` falls back."""
     t0, t1 = opts.t0, opts.t1
-    grid = (InputGrid(inp, t0, t1, opts.input_dt) if waves is None
-            else wave_grid(waves, t0, t1, opts.input_dt))
+    grid = (InputGrid(inp, t0, t1, opts.input_dt, wall) if waves is None
+            else wave_grid(waves, t0, t1, opts.input_dt, wall))
     if not grid.error > INPUT_TOL:
         return grid
     msg = (f"the disturbance inputs are not resolved by linear interpolation on "

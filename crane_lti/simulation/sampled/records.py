@@ -10,12 +10,11 @@ plant's states at the output times; :func:`sampled_result` turns them into a
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from crane_lti.errors import DivergenceError, SimulationError
 from crane_lti.models.dependent import DEPENDENT_COORDS, DependentModel, batch_eval
+from crane_lti.simulation.bounds import WallClock
 from crane_lti.simulation.integrator import Status
 from crane_lti.simulation.options import SimOptions
 from crane_lti.simulation.result import SignalGroup, SimulationResult, SolverStats
@@ -71,7 +70,7 @@ class Records:
 
 def sampled_result(model, hw: Hardware, grid: SampleGrid, rec: Records, stepper,
                    k_done: int, failure, method: str, extra: dict, opts: SimOptions,
-                   tic: float) -> SimulationResult:
+                   wall: WallClock) -> SimulationResult:
     """The result of a run up to sample ``k_done`` (all of it when ``failure`` is None).
 
     Parameters
@@ -92,8 +91,8 @@ def sampled_result(model, hw: Hardware, grid: SampleGrid, rec: Records, stepper,
         Further statistics of the path.
     opts : SimOptions
         Bound options.
-    tic : float
-        ``time.perf_counter()`` at the start.
+    wall : WallClock
+        The run's wall clock.
 
     Returns
     -------
@@ -108,7 +107,7 @@ def sampled_result(model, hw: Hardware, grid: SampleGrid, rec: Records, stepper,
     dependent = isinstance(model, DependentModel)
     stats = SolverStats(
         method=method, nfev=st[0], nsteps=st[1], n_rejected=st[2],
-        wall_time_s=time.perf_counter() - tic,
+        wall_time_s=wall.elapsed(),
         message=Status.SUCCESS.message if failure is None else failure[2],
         t_reached=opts.t1 if failure is None else float(failure[1]), rtol=opts.rtol,
         atol=opts.atol_given, max_step=opts.max_step,

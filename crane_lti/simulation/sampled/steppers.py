@@ -16,13 +16,13 @@ inputs plus the held (and lagged) command, and return a :class:`Step`:
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import replace
 
 import numpy as np
 from numba import njit
 
 from crane_lti.models.dependent import DependentModel, state_rhs, to_reduced_kernel
+from crane_lti.simulation.bounds import STEP_CHUNK, WallClock
 from crane_lti.simulation.inputs import InputGrid, Inputs, interp_inputs
 from crane_lti.simulation.integrator import TABLEAUS, Status, compiled_loop
 from crane_lti.simulation.options import NO_LIMITS, SimOptions
@@ -146,10 +146,14 @@ class CompiledStepper:
         Bound options.
     project : bool
         Project after every step.
+    wall : WallClock, optional
+        The run's wall clock: with a limit, a period is integrated in calls of at most
+        ``STEP_CHUNK`` steps (continuing the state and the step size), the clock
+        checked after each.
     """
 
     def __init__(self, P, a, b, grid: InputGrid, cols, inv_tau, method: str,
-                 opts: SimOptions, project: bool) -> None:
+                 opts: SimOptions, project: bool, wall: WallClock | None = None) -> None:
         H = np.zeros((5, 4))
         H[0, cols] = 1.0
         H[3, cols] = inv_tau
@@ -167,6 +171,7 @@ class CompiledStepper:
         # the compiled guard checks the envelope after every accepted step
         self.limits = NO_LIMITS if self.env is None else self.env.limits
         self.reduce = reduce_dependent
+        self.wall = WallClock(np.inf) if wall is None else wall
 
     def disturbance(self, T: np.ndarray) -> np.ndarray:
         """The open-loop inputs at times T (from the grid)."""
@@ -178,23 +183,15 @@ class CompiledStepper:
 
     def step(self, y, ta, tb, inner, held, lag, first) -> Step:
         """Integrate from ``ta`` to ``tb`` with ``held`` (and ``lag``) on the commands."""
-        H, o, c = self.H, self.opts, self.cols
+        H, c = self.H, self.cols
         H[1, c] = held
         H[2, c] = lag
         H[4, 0] = ta
-        st = self.stats
-        T, Yo, status, t_end, y_end, h_next, nfev, nsteps, nrej, npost = self.call(
-            self.project, self.tab, y, float(ta), float(tb),
-            inner if inner.size else self.none, self.args, o.rtol, self.atol, o.max_step,
-            self.h, int(o.max_steps - st[1] - st[2]), self.limits)
-        st[0] += nfev
-        st[1] += nsteps
-        st[2] += nrej
-        st[3] += npost
-        self.h = h_next
-        Yi = Yo if inner.size else Yo[:0]
-        if status != 0:
-            return self._failed(Yi, y_end, Status(int(status)), float(t_end))
+        Yi, status, t_end, y_end = self._integrate(y, float(ta), float(tb), inner)
+        if status is Status.WALL_TIME:
+            return Step(Yi, y_end, status, t_end, self.wall.message(t_end))
+        if status is not Status.SUCCESS:
+            return self._failed(Yi, y_end, status, t_end)
         if self.env is not None and inner.size:
             for j in range(inner.size):
                 v = self.env.violation(reduce_dependent(Yi[j]))
@@ -203,6 +200,37 @@ class CompiledStepper:
                                 f"{v[0]} = {v[1]:.6g} left the envelope at "
                                 f"t = {inner[j]:.6g} s", v)
         return Step(Yi, y_end, Status.SUCCESS, tb, "")
+
+    def _integrate(self, y, ta: float, tb: float, inner: np.ndarray):
+        """The compiled calls of one period: ``(outputs inside, status, t_end, y_end)``.
+
+        One call, or with a wall-time limit calls of at most ``STEP_CHUNK`` steps with
+        the clock checked between them (the same steps).
+        """
+        o, st = self.opts, self.stats
+        timed = self.wall.timed
+        parts = []
+        while True:
+            left = int(o.max_steps - st[1] - st[2])
+            T, Yo, status, t_end, y_end, h_next, nfev, nsteps, nrej, npost = self.call(
+                self.project, self.tab, y, ta, tb, inner if inner.size else self.none,
+                self.args, o.rtol, self.atol, o.max_step, self.h,
+                min(left, STEP_CHUNK) if timed else left, self.limits)
+            st[0] += nfev
+            st[1] += nsteps
+            st[2] += nrej
+            st[3] += npost
+            self.h = h_next
+            parts.append(Yo if inner.size else Yo[:0])
+            status, t_end = Status(int(status)), float(t_end)
+            more = timed and status is Status.MAX_STEPS and st[1] + st[2] < o.max_steps
+            if more and self.wall.over():  # (the loop checks the clock at every sample)
+                status = Status.WALL_TIME
+            if not more or status is Status.WALL_TIME:
+                break
+            y, ta, inner = y_end, t_end, inner[inner > t_end]
+        Yi = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=0)
+        return Yi, status, t_end, y_end
 
     def _failed(self, Yi, y_end, status: Status, t_end: float) -> Step:
         if status is not Status.DIVERGED:
@@ -235,14 +263,16 @@ class ScipyStepper:
         Bound options.
     reduce : callable
         ``reduce(x) -> (y1, th1, th2, s, rates)`` of the plant's state.
+    wall : WallClock, optional
+        The run's wall clock (checked after every step when there is a limit).
     """
 
     def __init__(self, deriv, inp: Inputs, cols, inv_tau, method: str, opts: SimOptions,
-                 reduce) -> None:
+                 reduce, wall: WallClock | None = None) -> None:
         self.deriv, self.inp, self.cols, self.inv_tau = deriv, inp, cols, inv_tau
         self.method, self.opts, self.reduce = method, opts, reduce
         self.stats = [0, 0, 0, 0]
-        self.tic = time.perf_counter()
+        self.wall = WallClock(opts.max_wall_time_s) if wall is None else wall
 
     def disturbance(self, T: np.ndarray) -> np.ndarray:
         """The open-loop inputs at times T (exact)."""
@@ -262,10 +292,9 @@ class ScipyStepper:
         st = self.stats
         te = np.append(inner, tb)
         oseg = replace(o, t0=ta, t1=tb, t_eval=te, first_step=o.first_step if first else None,
-                       max_steps=max(o.max_steps - st[1] - (st[2] or 0), 1),
-                       max_wall_time_s=max(o.max_wall_time_s - (time.perf_counter() - self.tic),
-                                           1e-9))
-        run = run_scipy(fun, np.asarray(y, dtype=float), self.method, oseg, self.reduce)
+                       max_steps=max(o.max_steps - st[1] - (st[2] or 0), 1))
+        run = run_scipy(fun, np.asarray(y, dtype=float), self.method, oseg, self.reduce,
+                        self.wall)
         st[0] += run.nfev
         st[1] += run.nsteps
         st[2] = None if run.n_rejected is None or st[2] is None else st[2] + run.n_rejected

@@ -13,8 +13,10 @@ import math
 import numpy as np
 from numba import njit
 
+from crane_lti.errors import SimulationError
 from crane_lti.models.waves import WaveForces
-from crane_lti.simulation.inputs import InputGrid, Inputs
+from crane_lti.simulation.bounds import GRID_BLOCK, WallClock
+from crane_lti.simulation.inputs import InputGrid, Inputs, grid_points
 
 __all__ = ["wave_grid", "wave_inputs"]
 
@@ -44,12 +46,13 @@ def wave_inputs(waves: WaveForces) -> Inputs:
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
-def _cos_grid(mean, amp, omega, phase, t0, dt, out):  # pragma: no cover - compiled
-    """``out[k, j] = mean[j] + sum_i amp[j, i] cos(omega[i] (t0 + k dt) + phase[j, i])``.
+def _cos_grid(mean, amp, omega, phase, t0, dt, k0, out):  # pragma: no cover - compiled
+    """``out[k, j] = mean[j] + sum_i amp[j, i] cos(omega[i] (t0 + (k0 + k) dt) + phase[j, i])``.
 
     ``exp(i w t)`` advances by one complex rotation per sample, restarted from ``cos``
     and ``sin`` every 512 samples (the blocks of ``WaveForces.forces``' fast path), so
-    the rounding does not accumulate; the sum over components is vectorized.
+    the rounding does not accumulate; the sum over components is vectorized. Rows from
+    ``k0`` (a multiple of 512) are the same numbers as those rows of one call from 0.
     """
     n = out.shape[0]
     m = omega.size
@@ -60,7 +63,7 @@ def _cos_grid(mean, amp, omega, phase, t0, dt, out):  # pragma: no cover - compi
     zr = np.empty(m)
     zi = np.empty(m)
     for start in range(0, n, 512):
-        tb = t0 + dt * start
+        tb = t0 + dt * (k0 + start)
         for i in range(m):
             zr[i] = math.cos(omega[i] * tb)
             zi[i] = math.sin(omega[i] * tb)
@@ -78,7 +81,8 @@ def _cos_grid(mean, amp, omega, phase, t0, dt, out):  # pragma: no cover - compi
             out[k, 1] = mean[1] + s1
 
 
-def wave_grid(waves: WaveForces, t0: float, t1: float, dt: float) -> InputGrid:
+def wave_grid(waves: WaveForces, t0: float, t1: float, dt: float,
+              wall: WallClock | None = None) -> InputGrid:
     """Wave forces on the uniform input grid, with a bound of the interpolation error.
 
     The forces ``mean + sum_i a_i cos(w_i t + p_i)`` of :meth:`WaveForces.as_arrays` are
@@ -99,19 +103,36 @@ def wave_grid(waves: WaveForces, t0: float, t1: float, dt: float) -> InputGrid:
         Interval [s].
     dt : float
         Largest grid spacing [s].
+    wall : WallClock, optional
+        The run's wall clock: with a limit, checked after every ``GRID_BLOCK`` rows (the
+        same numbers).
 
     Returns
     -------
     InputGrid
         Columns ``Fw1, Fw2`` the forces, ``M, F`` zero.
+
+    Raises
+    ------
+    ValueError
+        For more than :data:`~crane_lti.simulation.bounds.MAX_GRID_POINTS` points.
+    SimulationError
+        When the wall-time limit is passed.
     """
-    n_u = max(int(math.ceil((t1 - t0) / dt)), 1) + 1
+    n_u = grid_points(t0, t1, dt)
     grid = InputGrid.__new__(InputGrid)
     grid.t0, grid.dt = t0, (t1 - t0) / (n_u - 1)
     U = np.zeros((n_u, 4))
     w = waves.as_arrays()
     F = np.empty((n_u, 2))
-    _cos_grid(w["mean"], w["amplitudes"], w["omegas"], w["phases"], float(t0), grid.dt, F)
+    step = n_u if wall is None or not wall.timed else GRID_BLOCK
+    for a in range(0, n_u, step):
+        _cos_grid(w["mean"], w["amplitudes"], w["omegas"], w["phases"], float(t0), grid.dt,
+                  a, F[a:a + step])
+        if step < n_u and wall.over():
+            msg = wall.message_before("summing the wave forces on their grid",
+                                      t0 + grid.dt * min(a + step, n_u - 1))
+            raise SimulationError(msg, float(t0), msg)
     U[:, :2] = F
     grid.U = U
     bound = np.abs(waves.amplitudes) @ (1.0 - np.cos(waves.omegas * grid.dt / 2.0))
