@@ -327,7 +327,92 @@ CASES: tuple[Case, ...] = (
       "cannot create the folder", _cli_out_below_file),
     C("cli_debug", "crane-lti", "--debug --set m1=-3", "error _CliError",
       "CraneParams.m1 must be > 0", _cli("--debug", "equilibria", "--set", "m1=-3")),
+    # ---- issue 16: monte carlo
+    C("mc_run_raises", "run_monte_carlo", "run 3 of 6 raises (was: every finished run lost)",
+      "result", "run 3 recorded (index, seed, error), the 5 others kept, RunFailureWarning",
+      lambda: (lambda res: np.testing.assert_equal(
+          ([(f.run, f.seed, f.kind) for f in res.failures], [r["run"] for r in res.runs]),
+          ([(3, cl.spawn_seeds(16, 6)[3], "error")], [0, 1, 2, 4, 5])))(_bounded_mc(
+              {cl.spawn_seeds(16, 6)[3]: "raise"}, 6, 16, workers=2))),
+    C("mc_worker_dies", "run_monte_carlo", "run 3's worker exits (was: BrokenProcessPool, no "
+      "run named)", "result", "run 3 'crashed' (WorkerDiedError, exit code), others kept",
+      lambda: np.testing.assert_equal([(f.run, f.kind, f.error_type) for f in _bounded_mc(
+          {cl.spawn_seeds(16, 6)[3]: "exit"}, 6, 16, workers=2).failures],
+          [(3, "crashed", "WorkerDiedError")])),
+    C("mc_run_hangs", "run_monte_carlo", "run 3 hangs, run_timeout_s=2 (was: all hung)",
+      "result", "run 3 'timed_out', its worker killed, others kept",
+      lambda: np.testing.assert_equal([(f.run, f.kind) for f in _bounded_mc(
+          {cl.spawn_seeds(16, 6)[3]: "hang"}, 6, 16, workers=2, run_timeout_s=2.0).failures],
+          [(3, "timed_out")])),
+    C("mc_all_fail", "run_monte_carlo", "every run raises", "result",
+      "MonteCarloError: no run finished: 2 of 2 runs failed: run 0 (seed ...)",
+      lambda: pytest.raises(cl.MonteCarloError, cl.run_monte_carlo, cl.fault_run,
+                            dict.fromkeys(cl.spawn_seeds(1, 2), "raise"), 2, 1, workers=1,
+                            progress=False).match(r"^no run finished: 2 of 2 runs failed: "
+                                                  r"run 0 \(seed \d+\): error: ")),
+    C("mc_run_timeout", "run_monte_carlo", "run_timeout_s=0", "error ValueError",
+      "run_timeout_s must be > 0",
+      lambda: cl.run_monte_carlo(cl.fault_run, {}, 2, 1, run_timeout_s=0.0)),
+    C("mc_journal_folder", "run_monte_carlo", "journal= a folder", "error ValueError",
+      "is a folder, not a file",
+      lambda: cl.run_monte_carlo(cl.fault_run, {}, 2, 1, journal=DOC.parent)),
+    C("mc_agg_text", "MonteCarloResult.aggregate", "a column holds a string in run 1 (was: "
+      "column silently dropped)", "result", "kept, n=1, non_numeric=[1]",
+      lambda: np.testing.assert_equal(cl.MonteCarloResult(0, (10, 11), (
+          {"run": 0, "seed": 10, "x": 1.0}, {"run": 1, "seed": 11, "x": "a"})).aggregate()["x"],
+          {"n": 1, "mean": 1.0, "std": 0.0, "min": 1.0, "max": 1.0, "non_numeric": [1]})),
+    C("mc_agg_missing", "MonteCarloResult.aggregate", "a column missing in run 1 (was: "
+      "column silently dropped)", "result", "kept, n=1, missing=[1]",
+      lambda: np.testing.assert_equal(cl.MonteCarloResult(0, (10, 11), (
+          {"run": 0, "seed": 10, "x": 1.0}, {"run": 1, "seed": 11})).aggregate()["x"],
+          {"n": 1, "mean": 1.0, "std": 0.0, "min": 1.0, "max": 1.0, "missing": [1]})),
+    C("mc_agg_nonfinite", "MonteCarloResult.aggregate", "NaN in run 1, inf in run 2 (was: "
+      "null in results.json, no flag)", "result", "left out and named: nan=[1], inf=[2]",
+      lambda: np.testing.assert_equal(
+          [cl.MonteCarloResult(0, (10, 11, 12), tuple(
+              {"run": i, "seed": 10 + i, "x": v} for i, v in enumerate((1.0, np.nan, np.inf)))
+          ).aggregate()["x"][k] for k in ("n", "nan", "inf")], [1, [1], [2]])),
+    C("mc_agg_strict", "MonteCarloResult.aggregate", "strict=True, a string in run 1",
+      "error ValueError", "column 'x' is non-numeric in run 1 (seed 11): 'a'",
+      lambda: cl.MonteCarloResult(0, (10, 11), (
+          {"run": 0, "seed": 10, "x": 1.0}, {"run": 1, "seed": 11, "x": "a"})).aggregate(
+          strict=True)),
+    C("mc_dask_unreachable", "open_executor", "a dask address where nothing listens (was: "
+      "a wait, then an error without the address)", "result",
+      "ConnectionError: cannot connect to the dask scheduler at 'tcp://127.0.0.1:1': nothing "
+      "answers there",
+      lambda: pytest.raises(ConnectionError, cl.open_executor(
+          "dask", address="tcp://127.0.0.1:1", connect_timeout_s=2.0).__enter__).match(
+          "dask scheduler at 'tcp://127.0.0.1:1': nothing answers there")),
+    C("mc_connect_timeout", "open_executor", "connect_timeout_s=0", "error ValueError",
+      "connect_timeout_s must be > 0",
+      lambda: cl.open_executor("dask", connect_timeout_s=0.0).__enter__()),
+    C("mc_pool_workers", "WorkerPool", "workers=0", "error ValueError",
+      "workers must be >= 1", lambda: cl.WorkerPool(0)),
 )
+
+
+def _bounded_mc(faults: dict, *args, **kwargs):
+    """Issue 16: ``run_monte_carlo(fault_run, faults, ...)`` warning RunFailureWarning, in
+    a daemon thread joined within 120 s (a bug fails the case instead of hanging)."""
+    import threading
+
+    box: dict = {}
+
+    def target():
+        try:
+            box["res"] = pytest.warns(cl.RunFailureWarning, cl.run_monte_carlo, cl.fault_run,
+                                      faults, *args, progress=False, **kwargs)
+        except BaseException as exc:  # noqa: B036 - raised below
+            box["error"] = exc
+
+    t = threading.Thread(target=target, daemon=True)
+    t.start()
+    t.join(120.0)
+    assert not t.is_alive(), "the Monte Carlo did not end within 120 s"
+    if "error" in box:
+        raise box["error"]
+    return box["res"]
 
 EXCEPTIONS = {
     cls.__name__: cls for cls in (

@@ -1,11 +1,13 @@
 """Monte Carlo: identical per-run results whatever the executor and the number of workers."""
 
 import concurrent.futures
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from crane_lti.models.waves import jonswap_sea
+from crane_lti.validation import MonteCarloError, WorkerPool
 from crane_lti.validation.montecarlo import (
     MonteCarloResult,
     open_executor,
@@ -53,6 +55,9 @@ def test_process_pool_1_and_2_workers_identical(serial_reference):
     np.testing.assert_array_equal(table["run"], np.arange(8))
     d = one.to_dict()
     assert d["n_runs"] == 8 and d["seeds"] == list(one.seeds)
+    assert d["n_completed"] == 8 and d["n_failed"] == 0 and d["failures"] == []
+    assert all(a["n"] == 8 and set(a) == {"n", "mean", "std", "min", "max"}
+               for a in agg.values())  # nothing left out, nothing flagged
 
 
 def test_passed_executor_thread_pool_identical(serial_reference):
@@ -76,7 +81,11 @@ def test_dask_local_cluster_identical(serial_reference):
 
 def test_open_executor_process_pool(serial_reference):
     with open_executor("process", workers=2) as pool:
-        assert isinstance(pool, concurrent.futures.ProcessPoolExecutor)
+        assert isinstance(pool, WorkerPool) and len(pool.pids()) == 2
+        res = run_monte_carlo(sea_statistics, SPEC, 8, 2024, executor=pool, progress=False)
+    assert [{k: r[k] for k in serial_reference[0]} for r in res.runs] == serial_reference
+    # a plain process pool too (its workers are made to end with this process)
+    with concurrent.futures.ProcessPoolExecutor(2) as pool:
         res = run_monte_carlo(sea_statistics, SPEC, 8, 2024, executor=pool, progress=False)
     assert [{k: r[k] for k in serial_reference[0]} for r in res.runs] == serial_reference
     with pytest.raises(ValueError, match="kind"):
@@ -99,12 +108,19 @@ def test_monte_carlo_bad_input():
     with pytest.raises(ValueError, match="workers"):
         with concurrent.futures.ThreadPoolExecutor(1) as ex:
             run_monte_carlo(sea_statistics, SPEC, 2, 1, executor=ex, workers=2)
-    with pytest.raises(TypeError, match="dict"):
+    with pytest.raises(MonteCarloError, match="TypeError: run_one must return a dict"):
         with concurrent.futures.ThreadPoolExecutor(1) as ex:
             run_monte_carlo(_not_a_dict, SPEC, 2, 1, executor=ex, progress=False)
-    with pytest.raises(KeyError):  # a failing run is not swallowed
+    # a failing run is not swallowed: every run failing raises, naming runs and error
+    with pytest.raises(MonteCarloError, match=r"no run finished: 2 of 2 runs failed: run 0 "
+                                              r"\(seed \d+\): error: KeyError: 'Hs'") as info:
         with concurrent.futures.ThreadPoolExecutor(1) as ex:
             run_monte_carlo(sea_statistics, {}, 2, 1, executor=ex, progress=False)
+    assert [f.run for f in info.value.result.failures] == [0, 1]
+    with pytest.raises(ValueError, match="run_timeout_s must be > 0"):
+        run_monte_carlo(sea_statistics, SPEC, 2, 1, run_timeout_s=0.0)
+    with pytest.raises(ValueError, match="journal: .* is a folder"):
+        run_monte_carlo(sea_statistics, SPEC, 2, 1, journal=Path(__file__).parent)
 
 
 def _not_a_dict(spec, seed):

@@ -7,7 +7,18 @@ The loop itself and its hardware (sensors, actuators) live in
 
 from __future__ import annotations
 
-from crane_lti.validation import metrics, montecarlo, recipes, run, runner, scenario_file, specs
+from crane_lti.validation import (
+    isolation,
+    metrics,
+    montecarlo,
+    recipes,
+    run,
+    runner,
+    scenario_file,
+    specs,
+    workers,
+)
+from crane_lti.validation.isolation import *  # noqa: F403
 from crane_lti.validation.metrics import *  # noqa: F403
 from crane_lti.validation.montecarlo import *  # noqa: F403
 from crane_lti.validation.recipes import *  # noqa: F403
@@ -15,6 +26,7 @@ from crane_lti.validation.run import *  # noqa: F403
 from crane_lti.validation.runner import *  # noqa: F403
 from crane_lti.validation.scenario_file import *  # noqa: F403
 from crane_lti.validation.specs import *  # noqa: F403
+from crane_lti.validation.workers import *  # noqa: F403
 
 __all__ = [
     *metrics.__all__,
@@ -24,4 +36,6 @@ __all__ = [
     *specs.__all__,
     *scenario_file.__all__,
     *run.__all__,
+    *workers.__all__,
+    *isolation.__all__,
 ]

@@ -2,19 +2,19 @@
 
 :func:`validate` designs the scenario's controller once (in this process), hands it to
 the runs as a controller dictionary, runs :func:`~crane_lti.validation.runner.run_closed_loop`
-for the scenario's seeds on its executor (a process pool or a dask cluster; with one
-process worker the runs go in this process; tqdm counts completed runs) and writes,
-into the output folder,
+for the scenario's seeds on its executor (a :class:`~crane_lti.validation.WorkerPool` or
+a dask cluster; each run isolated; tqdm counts finished runs) and writes, into the output
+folder,
 
 * ``results.json``: the scenario echo, units, the controller (kind, recipe, states),
-  the operating point, the seeds, the per-run table and the aggregate;
+  the operating point, the seeds, the per-run table, the runs that failed and the
+  aggregate (:meth:`~crane_lti.validation.MonteCarloResult.to_dict`);
+* ``runs.jsonl``: one JSON line per run as it finishes (what a killed run leaves);
 * ``load_point.png``, ``inputs.png``, ``waves.png``: the first run's time series.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
-import contextlib
 import math
 import time
 from dataclasses import replace
@@ -114,20 +114,13 @@ def validate(
     # the first run also returns its time series (for the figures)
     spec = RunSpec(sc, doc, series_seed=seeds[0] if figures else None)
     n_workers = min(n_workers, sc.runs)
-    if sc.executor.kind == "process" and n_workers == 1:
-        # one worker: run in this process (no start-up, compiled code reused); the
-        # numbers are the same on any executor
-        executor = contextlib.nullcontext(concurrent.futures.ThreadPoolExecutor(1))
-    else:
-        executor = open_executor(sc.executor.kind, n_workers, sc.executor.address)
-    with executor as ex:
-        try:
-            mc = run_monte_carlo(run_closed_loop, spec, sc.runs, sc.seed, executor=ex,
-                                 progress=progress)
-        finally:
-            if isinstance(ex, concurrent.futures.ThreadPoolExecutor):
-                ex.shutdown()
-    series = mc.runs[0].pop("series", None)
+    # every run in a worker process, one worker too (the numbers are the same on any
+    # executor): a run that raises, crashes or passes RUN_TIMEOUT_S is recorded in
+    # "failures" and the others kept; runs.jsonl gets each run as it finishes
+    with open_executor(sc.executor.kind, n_workers, sc.executor.address) as ex:
+        mc = run_monte_carlo(run_closed_loop, spec, sc.runs, sc.seed, executor=ex,
+                             progress=progress, journal=out / "runs.jsonl")
+    series = mc.runs[0].pop("series", None) if mc.runs[0]["run"] == 0 else None
     results = {
         "scenario": sc.to_dict(),
         "units": UNITS,
