@@ -23,6 +23,7 @@ from crane_lti.errors import ConvergenceError, OutputLockedError
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 from crane_lti.report.run import reproduce
+from crane_lti.validation.isolation import MonteCarloError
 from crane_lti.validation.run import validate
 from crane_lti.validation.scenario_file import load_scenario
 from crane_lti.validation.specs import MAX_RUNS
@@ -32,7 +33,7 @@ __all__ = ["main"]
 #: Errors reported as one line (anything else is a bug and keeps its traceback).
 _USER_ERRORS = (
     ValueError, TypeError, ArithmeticError, ConvergenceError, OSError, MemoryError,
-    np.linalg.LinAlgError, OutputLockedError,
+    np.linalg.LinAlgError, OutputLockedError, MonteCarloError,
 )
 
 
@@ -122,7 +123,10 @@ def _validate(args) -> int:
         a = agg.get(key)
         return "n/a" if a is None or a["mean"] is None else fmt.format(a["mean"])
 
-    print(f"wrote {out}/results.json: {res['n_runs']} run(s), attenuation "
+    failed = f", {res['n_failed']} failed (results.json: failures)" if res.get("n_failed") \
+        else ""
+    print(f"wrote {out}/results.json: {res.get('n_completed', res['n_runs'])} run(s){failed}, "
+          "attenuation "
           f"{show('attenuation_db', '{:.1f}')} dB, RMS |P - P_ref| "
           f"{show('rms_ref', '{:.4f}')} m, stable {show('stable', '{:.0%}')}, "
           f"in {res['wall_time_s']:.1f} s")

@@ -40,7 +40,9 @@ def _results():
                  "poles": [{"real": -0.835, "imag": 0.0, "magnitude": 0.835,
                             "damping": 0.057, "frequency": 31.4, "label": "actuator"}]},
         "flags": [{"what": "disk margin", "message": "alpha 0.2855 < 0.3"}],
-        "failures": [{"run": 3, "seed": 99, "error": "ValueError: boom"}],
+        "failures": [{"run": 3, "seed": 99, "kind": "raised", "error_type": "ValueError",
+                      "message": "boom"}],
+        "not_aggregated": {"peak_F": "run 3: missing"},
         "figures": ["load_point.png", "inputs.png"],
     }
 
@@ -60,14 +62,15 @@ def test_summary_has_every_section_with_units():
     assert "alpha = 0.2855 (+-2.5 dB, +-16 deg)" in md
     assert "| -0.835 + 0j | 0.835 | 0.057 | 31.4 rad/s | actuator |" in md
     assert "- disk margin: alpha 0.2855 < 0.3" in md
-    assert "- run 3 (seed 99) failed: ValueError: boom" in md
+    assert "- run 3 (seed 99) failed (raised): ValueError: boom" in md
+    assert "- column peak_F not aggregated over every run: run 3: missing" in md
     assert "![load_point](load_point.png)" in md
     assert "| 1 | 12 | 0.004 | 42.6 | 1e+08 | 3e+07 | yes |" in md
 
 
 def test_missing_sections_are_left_out_and_no_warnings_say_so():
     r = _results()
-    for k in ("loop", "flags", "failures", "figures"):
+    for k in ("loop", "flags", "failures", "not_aggregated", "figures"):
         del r[k]
     md = validation_summary(r)
     assert "## Loop" not in md and "## Figures" not in md

@@ -37,7 +37,7 @@ import json
 import math
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,6 +65,7 @@ from crane_lti.params import CraneParams
 from crane_lti.validation.metrics import STABLE_RATIO, compute_metrics
 from crane_lti.validation.montecarlo import MonteCarloResult, run_monte_carlo, spawn_seeds
 from crane_lti.validation.runner import RunSpec, run_closed_loop, with_duration
+from crane_lti.validation.workers import WorkerPool
 
 __all__ = [
     "CONTROL_UNITS",
@@ -215,7 +216,7 @@ def _run_cases(cases: Mapping[str, Case], level: HeadlineLevel, executor: Execut
     _run_job(RunSpec(with_duration(nominal.scenario, 1.0), controller=nominal.design.doc),
              nominal.seed)
     own = executor is None
-    pool = ProcessPoolExecutor(max_workers=level.workers) if own else executor
+    pool = WorkerPool(level.workers) if own else executor  # workers die with us
     try:
         outs = _run_all([(c.spec, c.seed) for c in cases.values()], pool, progress,
                         "control cases")
@@ -317,7 +318,9 @@ def _irregular_waves(mc: MonteCarloResult, max_abs_z: float) -> dict:
     ro = np.array([r["rms_open"] for r in ok], dtype=float)
     rc = np.array([r["rms_closed"] for r in ok], dtype=float)
     return {
-        "runs": len(table), "stable_runs": int(sum(r["stable"] for r in table)),
+        "runs": len(table), "requested": mc.n_requested,
+        "failed": [f.to_dict() for f in mc.failures],
+        "stable_runs": int(sum(r["stable"] for r in table)),
         "stable_runs_relative": int(sum(r["stable_relative"] for r in table)),
         "rms_open_mean": float(ro.mean()) if ok else None,
         "rms_closed_mean": float(rc.mean()) if ok else None,

@@ -161,7 +161,7 @@ def metrics_section(results: Mapping) -> list[str]:
     agg, units = results.get("aggregate"), results.get("units", {})
     if not agg:
         return []
-    n = results.get("n_runs", len(results.get("runs", [])))
+    n = results.get("n_completed", results.get("n_runs", len(results.get("runs", []))))
     rows = [[meaning, fmt_value(agg[k]["mean"], units.get(k, "")),
              fmt_value(agg[k]["min"], units.get(k, "")),
              fmt_value(agg[k]["max"], units.get(k, ""))]
@@ -240,8 +240,11 @@ def warnings_section(results: Mapping) -> list[str]:
     items += [f"controller file: {w}" for w in results.get("controller", {}).get(
         "load_warnings", [])]
     items += [f"{f['what']}: {f['message']}" for f in results.get("flags", [])]
-    items += [f"run {f['run']} (seed {f['seed']}) failed: {f['error']}"
+    items += [f"run {f['run']} (seed {f['seed']}) failed ({f.get('kind', 'error')}): "
+              f"{f.get('error_type', '')}: {' '.join(str(f.get('message', '')).split())}"
               for f in results.get("failures", [])]
+    items += [f"column {k} not aggregated over every run: {why}"
+              for k, why in (results.get("not_aggregated") or {}).items()]
     return ["## Warnings", "", *([f"- {w}" for w in items] or ["None."]), ""]
 
 
