@@ -197,7 +197,8 @@ def _documented_callables():
             if inspect.isfunction(obj):
                 yield f"{mod.__name__}.{name}", obj, obj
             elif inspect.isclass(obj):
-                yield f"{name}.__init__", obj, obj.__init__
+                if "__init__" in vars(obj):  # not an exception's inherited (*args, **kwargs)
+                    yield f"{name}.__init__", obj, obj.__init__
                 for mname, meth in vars(obj).items():
                     if not mname.startswith("_") and inspect.isfunction(meth):
                         yield f"{name}.{mname}", meth, meth

@@ -85,10 +85,16 @@ def _kwargs_callables():
                     yield qual.replace(".__init__", ""), f
 
 
+#: Functions whose ``**kwargs`` are passed on to a callable the user gives, as
+#: ``concurrent.futures.Executor.submit`` does: they cannot know its keywords.
+PASS_THROUGH = {"WorkerPool.submit", "WorkerPool.submit_limited"}
+
+
 def test_every_kwargs_function_is_tested():
     found = dict(_kwargs_callables())
     assert "simulate" in found  # **kwargs only to name the new place of a former keyword
-    missing = sorted(set(found) - set(CALLS))
+    assert PASS_THROUGH <= set(found)
+    missing = sorted(set(found) - set(CALLS) - PASS_THROUGH)
     assert not missing, f"functions taking **kwargs without an unknown-keyword test: {missing}"
     assert len(found) >= 7
 
