@@ -115,3 +115,24 @@ def test_loop_report_of_a_scenario_flags_by_the_thresholds_given():
     assert len(whats) >= 2
     md = validation_summary({"loop": strict, "flags": strict["flags"]})
     assert md.count("\n- ") == len(strict["flags"])
+
+
+def test_validate_records_the_wave_model_warning_and_the_design_flags(tmp_path):
+    """A regular sea at 2 rad/s is beyond the hull model (1 rad/s): results.json and
+    summary.md say so; the loop section and its flags come from the same run."""
+    import warnings as _w
+
+    from crane_lti.errors import HullModelValidityWarning
+    from crane_lti.validation.run import validate
+    from crane_lti.validation.scenario_file import parse_scenario
+
+    sc = parse_scenario({"duration": 2.0, "runs": 1,
+                         "controller": {"recipe": "dlqr"},
+                         "waves": {"kind": "regular", "amplitude": 0.5, "omega": 2.0}})
+    with _w.catch_warnings():
+        _w.simplefilter("ignore", HullModelValidityWarning)  # the run's own warning
+        res = validate(sc, tmp_path, workers=1, figures=False, progress=False)
+    assert any(w.startswith("waves: ") and "1 rad/s" in w for w in res["warnings"])
+    md = (tmp_path / "summary.md").read_text()
+    assert "- waves: " in md and "## Loop (linear, at the operating point)" in md
+    assert res["loop"]["margins"]["channels"] == ["M", "F"]

@@ -448,6 +448,8 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
     exact, js = cases["seed_compensation"].design, cases["jonswap_compensation"].design
     loops = {"report_waves": feedback_loop(exact.lin, exact.linear, name="report waves"),
              "jonswap": feedback_loop(js.lin, js.linear, name="jonswap")}
+    control["loop_flags"] = {k: [f.as_dict() for f in loop.flags()]
+                             for k, loop in loops.items()}
     return _clean(control), {"series": series, "loops": loops}
 
 

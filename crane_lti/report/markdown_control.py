@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from crane_lti.controllers.flags import DEFAULT_THRESHOLDS
 from crane_lti.report.claims import fixed, fmt, fmt_db, fmt_mm, table_lines
 from crane_lti.report.control_statements import Statement, statements
 
@@ -205,6 +206,21 @@ def _mpc(control: Mapping, sts: Mapping[str, Statement]) -> list[str]:
     return out + [""]
 
 
+def _loop_flags(control: Mapping) -> list[str]:
+    """The design loops' flags (the toolbox's thresholds, ``flags.DEFAULT_THRESHOLDS``)."""
+    flags = control.get("loop_flags")
+    if flags is None:
+        return []
+    th = DEFAULT_THRESHOLDS
+    out = [f"Flags of the two design loops (closed-loop damping < {th.damping:g}, MIMO disk "
+           f"margin alpha < {th.disk_margin:g}, delay margin < {th.delay_margin_samples:g} "
+           "sample, unstable poles):"]
+    for name, items in flags.items():
+        text = "; ".join(f["message"] for f in items) if items else "none"
+        out.append(f"- {name.replace('_', ' ')}: {text}")
+    return out + [""]
+
+
 def _figures(figs: Mapping[str, str]) -> list[str]:
     out = []
     for name, caption in FIGURES:
@@ -234,4 +250,4 @@ def control_markdown(control: Mapping, figs: Mapping[str, str] | None = None) ->
     sts = {s.key: s for s in statements(control)}
     return (md + _cases(control, sts) + _exact_model(control) + _irregular_seas(control, sts)
             + _robustness(control, sts) + _limit(control) + _mpc(control, sts)
-            + _figures(figs or {}))
+            + _loop_flags(control) + _figures(figs or {}))

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -29,6 +30,7 @@ import numpy as np
 
 from crane_lti.checks import as_int
 from crane_lti.controllers.files import controller_to_dict
+from crane_lti.errors import HullModelValidityWarning
 from crane_lti.outputs import OutputLock, atomic_write_json
 from crane_lti.plotting.validation import validation_figures
 from crane_lti.validation.loop_report import loop_report
@@ -72,14 +74,25 @@ def _plain(obj):
     return obj
 
 
-def _loop_sections(sc: Scenario, ctrl, lin) -> dict:
+def _wave_warnings(sc: Scenario, seed: int) -> list[str]:
+    """The hull-model validity warning of the first run's sea, if any (the runs warn in
+    their workers; this puts it in results.json and summary.md)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", HullModelValidityWarning)
+        sc.waves.build(sc.params, seed=seed if sc.waves.kind == "jonswap" else None)
+    return [f"waves: {w.message}" for w in caught
+            if issubclass(w.category, HullModelValidityWarning)]
+
+
+def _loop_sections(sc: Scenario, ctrl, lin, seed: int) -> dict:
     """``loop`` (margins, poles, flags: :func:`loop_report`), ``flags`` and ``warnings``."""
     loop = loop_report(sc, ctrl, lin)
+    waves = _wave_warnings(sc, seed)
     if loop is None:
         return {"loop": None, "flags": [],
                 "warnings": [f"no linear loop analysis for a {type(ctrl).__name__} "
-                             "(margins and poles are for linear controllers)"]}
-    return {"loop": loop, "flags": loop["flags"], "warnings": []}
+                             "(margins and poles are for linear controllers)", *waves]}
+    return {"loop": loop, "flags": loop["flags"], "warnings": waves}
 
 
 def validate(
@@ -162,7 +175,7 @@ def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: 
                             "P_ref": op.P_ref.tolist()},
         "executor": {"kind": sc.executor.kind, "workers": n_workers},
         **mc.to_dict(),
-        **_loop_sections(sc, ctrl, lin),
+        **_loop_sections(sc, ctrl, lin, int(seeds[0])),
         "wall_time_s": time.perf_counter() - t_start,
     }
     if series is not None:
