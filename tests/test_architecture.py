@@ -19,7 +19,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "crane_lti"
 #: The layers, bottom first, written once: a module may import from its own layer and
 #: from the layers below it, never from above. A name is a top-level module or a folder.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "checks", "cache", "params", "outputs"),
+    ("errors", "checks", "cache", "params", "uncertainty", "outputs"),
     ("models",),
     ("plotting",),
     ("analysis",),

@@ -15,7 +15,6 @@ The decay rate of the issue, every closed-loop pole with ``Re <= -0.05 1/s`` (or
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -43,6 +42,7 @@ from crane_lti.controllers.statefeedback import (
 from crane_lti.errors import ConvergenceError
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
+from crane_lti.uncertainty import box_vertices
 
 __all__ = [
     "RobustStateFeedback",
@@ -89,7 +89,10 @@ def trimmed_linearization(
 
 
 def parameter_vertices(ranges: Mapping[str, Sequence[float]]) -> list[dict[str, float]]:
-    """The ``2^p`` corners of a box of parameters.
+    """The ``2^p`` corners of a box of parameters (:func:`crane_lti.uncertainty.box_vertices`).
+
+    The corners of an :class:`~crane_lti.uncertainty.Uncertainty` in absolute values are
+    its :meth:`~crane_lti.uncertainty.Uncertainty.vertices`, made by the same function.
 
     Parameters
     ----------
@@ -99,17 +102,9 @@ def parameter_vertices(ranges: Mapping[str, Sequence[float]]) -> list[dict[str, 
     Returns
     -------
     list of dict
-        ``{name: value}`` per vertex.
+        ``{name: value}`` per vertex (a range with ``low == high`` gives one value).
     """
-    names = list(ranges)
-    lims = []
-    for k in names:
-        lo, hi = (as_float(v, f"ranges[{k!r}]") for v in ranges[k])
-        if not lo <= hi:
-            raise ValueError(f"ranges[{k!r}] must be (low, high) with low <= high, got "
-                             f"{ranges[k]!r}")
-        lims.append((lo, hi))
-    return [dict(zip(names, c, strict=True)) for c in itertools.product(*lims)]
+    return box_vertices(ranges)
 
 
 def _crane_linearization(point: Mapping[str, float], th2: float, s: float,
