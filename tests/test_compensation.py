@@ -217,7 +217,8 @@ def test_the_typed_cases_are_their_scenario_file():
         "plant": {"model": "dependent", "params": true.as_dict()},
         "operating_point": {"th2": 0.3, "s": 22.0},
         "controller": {"recipe": "compensator", "Ts": 0.1, "delay": 1,
-                       "parameters": {**jonswap_design(), "design_params": p.as_dict()}},
+                       "parameters": jonswap_design()},
+        "design": {"params": p.as_dict()},
         "waves": {"kind": "jonswap", "Hs": 2.0, "Tp": 8.0, "gamma": 3.3},
         "actuators": {"limits": [5e7, 3e7], "time_constants": [0.1, 0.1]},
     })

@@ -20,6 +20,7 @@ from crane_lti.controllers.files import (
 from crane_lti.controllers.mpc import MPC
 from crane_lti.controllers.protocol import LinearController
 from crane_lti.errors import ScenarioError
+from crane_lti.params import CraneParams
 from crane_lti.validation.recipes import RECIPES, build_controller
 from crane_lti.validation.runner import design_context, design_controller, operating_point
 from crane_lti.validation.scenario_file import parse_scenario
@@ -116,10 +117,18 @@ def test_locked_rod_designs_for_M_alone():
 
 
 def test_design_params_change_the_design_model_only():
-    sc = scenario(parameters={"design_params": {"mL": 0.4e6}})
+    sc = scenario(design={"params": {"mL": 0.4e6}})
     ctrl, lin = design_controller(sc)
     assert lin.model.params.mL == 0.4e6 and sc.params.mL != 0.4e6
     assert operating_point(sc).lin.model.params.mL == sc.params.mL
+
+
+def test_the_design_does_not_see_the_plant_params():
+    """[plant] params are the true plant's: the design stays on CraneParams()."""
+    sc = scenario(plant={"params": {"mL": 0.6e6, "k1": 1.0e6}})
+    _, lin = design_controller(sc)
+    assert lin.model.params == CraneParams()
+    assert operating_point(sc).lin.model.params.mL == 0.6e6
 
 
 def test_mpc_recipe_bounds_and_file_round_trip(tmp_path):
@@ -215,8 +224,6 @@ def test_a_file_scenario_carries_the_load_warnings_of_its_controller(tmp_path):
         ("compensator", {"tolerance": 0}, {}, "controller.parameters.tolerance", "> 0"),
         ("compensator", {"exact_output": 1}, {}, "controller.parameters.exact_output",
          "True or False"),
-        ("compensator", {"design_params": {"mX": 1.0}}, {},
-         "controller.parameters.design_params.mX", "mL"),
         ("dlqr", {"omegas": [0.2]}, {}, "controller.parameters.omegas", "exact_output"),
         ("mpc", {"horizon": 0}, {}, "controller.parameters.horizon", ">= 1"),
         ("mpc", {"on_failure": "ignore"}, {}, "controller.parameters.on_failure",

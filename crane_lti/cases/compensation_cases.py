@@ -45,6 +45,7 @@ from crane_lti.validation.runner import (
 from crane_lti.validation.specs import (
     ActuatorSpec,
     ControllerSpec,
+    DesignSpec,
     ExecutorSpec,
     Scenario,
     WaveSpec,
@@ -173,7 +174,8 @@ def headline_scenario(params: CraneParams, *, waves: str, duration: float,
                       parameters: Mapping, design_params: CraneParams | None = None,
                       Ts: float = TS, delay: int = 0, lag: float = 0.0,
                       limit_M: float = LIMITS[0], Tp: float = SEA["Tp"],
-                      recipe: str = "compensator", name: str = "headline") -> Scenario:
+                      recipe: str = "compensator", name: str = "headline",
+                      design_delay: int | None = None) -> Scenario:
     """A case of the compensation scenario on the dependent-coordinate model.
 
     Parameters
@@ -187,7 +189,7 @@ def headline_scenario(params: CraneParams, *, waves: str, duration: float,
     parameters : mapping
         ``controller.parameters`` of the recipe (e.g. :func:`report_design`).
     design_params : CraneParams, optional
-        Parameters of the design model (default the plant's).
+        Parameters of the design model (default the plant's: ``[design] params``).
     Ts : float, optional
         Sample period [s].
     delay : int, optional
@@ -202,6 +204,8 @@ def headline_scenario(params: CraneParams, *, waves: str, duration: float,
         Recipe of the controller.
     name : str, optional
         Name of the scenario.
+    design_delay : int, optional
+        Delay the design models [samples] (default ``delay``: the design knows it).
 
     Returns
     -------
@@ -212,8 +216,8 @@ def headline_scenario(params: CraneParams, *, waves: str, duration: float,
     wave = (WaveSpec.report() if waves == "report"
             else WaveSpec.jonswap(Hs=SEA["Hs"], Tp=Tp, gamma=SEA["gamma"]))
     par = dict(parameters)
-    if design_params is not None:
-        par["design_params"] = design_params.as_dict()
+    design = DesignSpec(params=(params if design_params is None else design_params).as_dict(),
+                        delay=None if design_delay is None else int(design_delay))
     actuators = Actuators(("M", "F"), limits=[float(limit_M), LIMITS[1]],
                           time_constants=[float(lag), float(lag)] if lag else None)
     d = float(duration)
@@ -223,7 +227,7 @@ def headline_scenario(params: CraneParams, *, waves: str, duration: float,
         controller=ControllerSpec(recipe=recipe, file=None, parameters=par, Ts=float(Ts),
                                   delay=int(delay)),
         waves=wave, sensors=compensation_sensors(), actuators=ActuatorSpec(actuators),
-        duration=d, window=(d / 2, d), runs=1, seed=0, executor=ExecutorSpec())
+        duration=d, window=(d / 2, d), runs=1, seed=0, executor=ExecutorSpec(), design=design)
 
 
 @dataclass(frozen=True, eq=False)

@@ -12,8 +12,14 @@ Over a window (default the second half of the run):
   fraction of samples with any command saturated;
 * ``max_h``: largest ``|h(q)|`` of the constraint residuals, over the WHOLE run (a
   numerical-health check, not a performance figure);
-* the "stable" verdict: ``growth_ratio = RMS |P - P_ref|`` over the last quarter of the run
-  / over the third quarter, stable if ``<= 1.5``.
+* the "stable" verdict of the signals (one definition for the toolbox):
+  ``growth_ratio = RMS |P - P_ref|`` over the second half of the window / over its first
+  half (with the default window, the last quarter of the run over the third) at most
+  ``1.5 x max(1, the reference's own growth)``, and no saturation lock
+  (:func:`saturation_lock`: no 10 s span with a command saturated in >= 90 % of its
+  samples). The run adds what the signals cannot show: the run finished (no divergence)
+  and the linearized sampled loop of its own plant, delay and lag has spectral radius < 1
+  (:func:`~crane_lti.validation.run_closed_loop`).
 
 Means over time (RMS, ``P_mean``) are trapezoidal time averages, exact on any grid for the
 piecewise-linear interpolant of the samples; the fraction saturated counts samples.
@@ -32,15 +38,23 @@ from scipy.integrate import trapezoid
 from crane_lti.checks import as_array, as_float
 
 __all__ = [
+    "LOCK_FRACTION",
+    "LOCK_SPAN",
     "STABLE_RATIO",
     "Metrics",
     "attenuation_db",
     "compute_metrics",
     "growth_ratio",
+    "saturation_lock",
 ]
 
-#: A run is "stable" if RMS |P - P_ref| over the last quarter / third quarter <= this.
+#: A run is "stable" if RMS |P - P_ref| over the window's second half / first half is at
+#: most this times ``max(1, the reference's own growth)``.
 STABLE_RATIO = 1.5
+#: A saturation lock: a span of this many seconds ...
+LOCK_SPAN = 10.0
+#: ... with a command saturated in at least this fraction of its samples.
+LOCK_FRACTION = 0.9
 
 
 def _time_mean(t: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -89,8 +103,9 @@ def _window(t: np.ndarray, window) -> tuple[float, float]:
     return lo, hi
 
 
-def growth_ratio(t, xP, yP, P_ref: Sequence[float]) -> float:
-    """RMS ``|P - P_ref|`` over the last quarter of the run / over its third quarter.
+def growth_ratio(t, xP, yP, P_ref: Sequence[float], window: Sequence[float] | None = None
+                 ) -> float:
+    """RMS ``|P - P_ref|`` over the second half of the window / over its first half.
 
     Parameters
     ----------
@@ -100,23 +115,63 @@ def growth_ratio(t, xP, yP, P_ref: Sequence[float]) -> float:
         Load point [m].
     P_ref : (float, float)
         Reference load point [m].
+    window : (float, float), optional
+        Window [s] (default the second half of the run: the last quarter over the third).
 
     Returns
     -------
     float
-        The ratio (1.0 if both RMS are zero, inf if only the third quarter's is).
+        The ratio (1.0 if both RMS are zero, inf if only the first half's is).
     """
     t, P, ref = _check(t, xP, yP, P_ref)
-    t0, t1 = t[0], t[-1]
-    q3 = (t >= t0 + 0.5 * (t1 - t0)) & (t <= t0 + 0.75 * (t1 - t0))
-    q4 = t >= t0 + 0.75 * (t1 - t0)
-    if q3.sum() < 2 or q4.sum() < 2:
-        raise ValueError("growth_ratio needs at least 2 samples in each of the last two quarters")
-    r3, _ = _rms_distance(t[q3], P[q3], ref)
-    r4, _ = _rms_distance(t[q4], P[q4], ref)
-    if r3 == 0.0:
-        return 1.0 if r4 == 0.0 else math.inf
-    return r4 / r3
+    lo, hi = _window(t, window)
+    mid = 0.5 * (lo + hi)
+    h1 = (t >= lo) & (t <= mid)
+    h2 = (t >= mid) & (t <= hi)
+    if h1.sum() < 2 or h2.sum() < 2:
+        raise ValueError("growth_ratio needs at least 2 samples in each half of the window")
+    r1, _ = _rms_distance(t[h1], P[h1], ref)
+    r2, _ = _rms_distance(t[h2], P[h2], ref)
+    if r1 == 0.0:
+        return 1.0 if r2 == 0.0 else math.inf
+    return r2 / r1
+
+
+def saturation_lock(t, saturated, *, span: float = LOCK_SPAN,
+                    fraction: float = LOCK_FRACTION) -> bool:
+    """True if some ``span`` seconds of the run hold a saturated command in ``>= fraction``
+    of their samples (the loop sits in saturation: its growth ratio says nothing).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times [s], strictly increasing.
+    saturated : array_like of bool, shape (n,) or (n, m)
+        Saturation flags per sample (any command counts).
+    span : float, optional
+        Length of a span [s] (default :data:`LOCK_SPAN`).
+    fraction : float, optional
+        Fraction of its samples (default :data:`LOCK_FRACTION`).
+
+    Returns
+    -------
+    bool
+        False for a run shorter than ``span``.
+    """
+    t = as_array(t, "t", real=True).reshape(-1)
+    s = np.asarray(saturated)
+    if s.dtype != bool or s.shape[0] != t.size or s.ndim > 2:
+        raise ValueError(f"saturated must be booleans of shape ({t.size},) or ({t.size}, m)")
+    span = as_float(span, "span", low=0.0, low_open=True)
+    fraction = as_float(fraction, "fraction", low=0.0, high=1.0, low_open=True)
+    s = s.reshape(t.size, -1).any(axis=1)
+    count = np.concatenate([[0], np.cumsum(s)])
+    start = np.flatnonzero(t + span <= t[-1] * (1 + 1e-12))  # spans inside the run
+    if start.size == 0:
+        return False
+    end = np.searchsorted(t, t[start] + span * (1 + 1e-12), side="right")
+    n = end - start
+    return bool(np.any(count[end] - count[start] >= fraction * n))
 
 
 def _check(t, xP, yP, P_ref):
@@ -156,9 +211,12 @@ class Metrics:
     attenuation_db : float or None
         Attenuation against the open loop [dB] (None without the open loop).
     growth_ratio : float
-        RMS ``|P - P_ref|`` last quarter / third quarter of the run.
+        RMS ``|P - P_ref|`` over the second half of the window / its first half.
+    saturation_lock : bool or None
+        A 10 s span with a command saturated in >= 90 % of its samples (None without
+        saturation flags).
     stable : bool
-        ``growth_ratio <= 1.5``.
+        ``growth_ratio <= 1.5 max(1, reference growth)`` and no saturation lock.
     """
 
     window: tuple[float, float]
@@ -174,6 +232,7 @@ class Metrics:
     max_h: float | None
     attenuation_db: float | None
     growth_ratio: float
+    saturation_lock: bool | None
     stable: bool
 
     def to_dict(self) -> dict:
@@ -216,7 +275,10 @@ def compute_metrics(
     window : (float, float), optional
         Window [s]; default the second half of the run.
     open_loop : Metrics, optional
-        Metrics of the open loop (M, F at trim, same waves, same window) for the attenuation.
+        Metrics of the reference (the open loop with M, F at trim on the same waves, or
+        the rigid crane on the same boat motion; same window): the attenuation is taken
+        against its ``rms_mean`` and the growth ratio allowed up to
+        ``1.5 max(1, its growth_ratio)``.
 
     Returns
     -------
@@ -247,6 +309,7 @@ def compute_metrics(
             raise ValueError(f"saturated must be booleans of shape ({t.size},) or ({t.size}, m)")
         s = s.reshape(t.size, -1).any(axis=1)
         sat_frac = float(s[sel].mean())
+    lock = None if saturated is None else saturation_lock(t, saturated)
     max_h = None
     if h is not None:
         hh = as_array(h, "h", real=True)
@@ -258,7 +321,8 @@ def compute_metrics(
         if not isinstance(open_loop, Metrics):
             raise TypeError(f"open_loop must be Metrics, got {type(open_loop).__name__}")
         att = attenuation_db(open_loop.rms_mean, rms_ref)
-    ratio = growth_ratio(t, P[:, 0], P[:, 1], ref)
+    ratio = growth_ratio(t, P[:, 0], P[:, 1], ref, window=(lo, hi))
+    allowed = STABLE_RATIO * (1.0 if open_loop is None else max(1.0, open_loop.growth_ratio))
     return Metrics(
         window=(lo, hi),
         n_samples=int(sel.sum()),
@@ -273,5 +337,6 @@ def compute_metrics(
         max_h=max_h,
         attenuation_db=att,
         growth_ratio=ratio,
-        stable=bool(ratio <= STABLE_RATIO),
+        saturation_lock=lock,
+        stable=bool(ratio <= allowed and not lock),
     )

@@ -39,8 +39,8 @@ naming ``controller.parameters.<key>`` and the accepted values) and returns the 
 
 Common parameters: ``tolerance`` (load-point deviation weighted as one, 0.01 m),
 ``regulated`` (default ``xP, yP``; ``yP`` with the rod locked), ``noise`` (measurement
-sigmas of the design, default the sensors'), ``design_params`` (CraneParams overrides of
-the design model, e.g. a nominal payload ``{mL = 0.5e6}``).
+sigmas of the design, default the sensors'). The design model's parameters are the
+scenario's ``[design] params`` (not a recipe parameter).
 """
 
 from __future__ import annotations
@@ -58,10 +58,9 @@ from crane_lti.controllers.exact import exact_output_controller
 from crane_lti.controllers.files import load_controller
 from crane_lti.controllers.mpc import compensator_mpc
 from crane_lti.errors import ScenarioError
-from crane_lti.params import CraneParams
 from crane_lti.validation.specs import WaveSpec
 
-__all__ = ["RECIPES", "DesignContext", "build_controller", "compensator_for", "design_params"]
+__all__ = ["RECIPES", "DesignContext", "build_controller", "compensator_for"]
 
 #: Wave models of the compensator recipes.
 WAVE_MODELS = ("auto", "harmonics", "jonswap", "bias")
@@ -181,39 +180,6 @@ def _names(params: Mapping, key: str, default: tuple[str, ...], accepted) -> tup
     return tuple(value)
 
 
-def design_params(parameters: Mapping, params: CraneParams) -> CraneParams:
-    """The design model's parameters: ``params`` with ``parameters["design_params"]``.
-
-    Parameters
-    ----------
-    parameters : mapping
-        The recipe's parameter table.
-    params : CraneParams
-        The plant's parameters.
-
-    Returns
-    -------
-    CraneParams
-
-    Raises
-    ------
-    ScenarioError
-        For an unknown field or a bad value (naming ``controller.parameters.design_params``).
-    """
-    over = parameters.get("design_params", {}) if isinstance(parameters, Mapping) else {}
-    key = _key("design_params")
-    if not isinstance(over, Mapping):
-        raise ScenarioError(key, f"must be a table of CraneParams fields, got {over!r}")
-    bad = [k for k in over if k not in CraneParams.names()]
-    if bad:
-        raise ScenarioError(f"{key}.{bad[0]}", "unknown field; accepted: "
-                            + ", ".join(CraneParams.names()))
-    try:
-        return params.replace(**{k: as_float(v, f"{key}.{k}") for k, v in over.items()})
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(key, str(exc)) from None
-
-
 def _noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
     given = params.get("noise")
     if given is not None:
@@ -236,7 +202,7 @@ def _noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
 # ----------------------------------------------------------------------------- wave models
 _WAVE_KEYS = ("wave_model", "omegas", "jonswap_order", "Hs", "Tp", "gamma", "drift",
               "input_bias", "bias_drift", "input_omegas")
-_DESIGN_KEYS = ("tolerance", "regulated", "noise", "design_params", "form")
+_DESIGN_KEYS = ("tolerance", "regulated", "noise", "form")
 _EXACT_KEYS = ("exact_output", "exact_dynamics")
 
 
@@ -385,8 +351,8 @@ def _mpc_options(ctx: DesignContext, params: Mapping) -> tuple[int, str]:
 
 
 def _recipe_mpc(ctx: DesignContext, params: Mapping):
-    _check_keys(params, _WAVE_KEYS + ("tolerance", "regulated", "noise", "design_params",
-                                      "horizon", "on_failure"), "mpc")
+    _check_keys(params, _WAVE_KEYS + ("tolerance", "regulated", "noise", "horizon",
+                                      "on_failure"), "mpc")
     N, on_failure = _mpc_options(ctx, params)
     comp = _compensator(ctx, params)
     mpc = compensator_mpc(comp, ctx.lin, {c: ctx.limits[c] for c in ctx.commands}, Ts=ctx.Ts,

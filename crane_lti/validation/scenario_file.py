@@ -14,9 +14,21 @@ Example (every key but ``controller`` has the compensation scenario's default)::
     runs = 8
     seed = 2024
 
-    [plant]
+    [plant]                   # the true plant
     model = "dependent"       # dependent | reduced | reduced_locked
-    params = { mL = 0.5e6 }   # CraneParams overrides
+    params = { mL = 0.6e6 }   # CraneParams overrides (the design does not see them)
+    delay = 1                 # loop delay [samples], 0-5; default controller.delay
+
+    [design]                  # what the design knows (every key optional)
+    params = { mL = 0.5e6 }   # CraneParams overrides of the nominal CraneParams()
+    delay = 1                 # samples the design models, 0-2; default controller.delay
+    waves = { kind = "jonswap", Hs = 2.0, Tp = 10.0 }   # default: the run's own sea
+
+    [uncertainty]             # drawn per run from its seed (crane_lti.Uncertainty)
+    k1 = [-0.1, 0.1]          # CraneParams fields: relative, p = p_plant (1 + u)
+    lag = [0.0, 0.1]          # s, on M and F
+    Hs = [1.0, 4.0]           # sea state: absolute
+    heading = [0.0, 3.141592653589793]   # values, one drawn with equal weight
 
     [operating_point]
     th2 = 0.3                 # rad
@@ -25,7 +37,7 @@ Example (every key but ``controller`` has the compensation scenario's default)::
     [controller]
     recipe = "compensator"    # compensator | dlqr | mpc, or: file = "ctrl.json" (relative)
     Ts = 0.1
-    delay = 0
+    delay = 1                 # samples, 0-2: the plant's delay and the design's alike
     parameters = { }
 
     [waves]
@@ -41,6 +53,7 @@ Example (every key but ``controller`` has the compensation scenario's default)::
 
     [actuators]
     limits = [2e8, 3e7]       # |M| N m, |F| N
+    time_constants = [0.05, 0.05]   # s, the real lags (the design models [design] ones)
 
     [executor]
     kind = "process"          # process | dask
@@ -61,14 +74,18 @@ from crane_lti.models.waves import SAMPLINGS
 from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import Actuators
 from crane_lti.simulation.sensors import DEFAULT_SIGNALS, Sensors
+from crane_lti.uncertainty import SEA_KEYS, Uncertainty
 from crane_lti.validation.recipes import RECIPES
 from crane_lti.validation.specs import (
     EXECUTORS,
+    MAX_DESIGN_DELAY,
+    MAX_PLANT_DELAY,
     MAX_RUNS,
     MODELS,
     WAVE_KINDS,
     ActuatorSpec,
     ControllerSpec,
+    DesignSpec,
     ExecutorSpec,
     Scenario,
     WaveSpec,
@@ -79,7 +96,8 @@ __all__ = ["load_scenario", "parse_scenario"]
 
 _TOP = (
     "name", "description", "duration", "window", "runs", "seed", "plant",
-    "operating_point", "controller", "waves", "sensors", "actuators", "executor",
+    "operating_point", "controller", "waves", "sensors", "actuators", "executor", "design",
+    "uncertainty",
 )
 _WAVE_KEYS = {
     "report": ("kind", "amplitude", "frequency"),
@@ -162,24 +180,61 @@ def _pair(value, name: str) -> tuple[float, float]:
 
 
 # ---------------------------------------------------------------------------- specs
-def _plant(data: Mapping) -> tuple[str, CraneParams]:
-    sec = _section(data, "plant")
-    _keys(sec, ("model", "params"), "plant")
-    model = _choice(sec, "model", "plant", MODELS, "dependent")
+def _overrides(sec: Mapping, where: str) -> dict:
+    """CraneParams overrides of a table's ``params`` (each field checked on its own)."""
     overrides = sec.get("params", {})
     if not isinstance(overrides, Mapping):
-        raise ScenarioError(
-            "plant.params", f"must be a table of CraneParams fields, got {overrides!r}"
-        )
-    _keys(overrides, CraneParams.names(), "plant.params")
+        raise ScenarioError(where, f"must be a table of CraneParams fields, got {overrides!r}")
+    _keys(overrides, CraneParams.names(), where)
     values = {}
     for k in overrides:
-        values[k] = _float(overrides, k, "plant.params")
+        values[k] = _float(overrides, k, where)
         try:  # one field at a time, so the error names it
             CraneParams(**{k: values[k]})
         except ValueError as exc:
-            raise ScenarioError(f"plant.params.{k}", str(exc)) from None
-    return model, CraneParams(**values)
+            raise ScenarioError(f"{where}.{k}", str(exc)) from None
+    return values
+
+
+def _plant(data: Mapping) -> tuple[str, CraneParams, int | None]:
+    sec = _section(data, "plant")
+    _keys(sec, ("model", "params", "delay"), "plant")
+    model = _choice(sec, "model", "plant", MODELS, "dependent")
+    delay = (_int(sec, "delay", "plant", 0, low=0, high=MAX_PLANT_DELAY) if "delay" in sec
+             else None)
+    return model, CraneParams(**_overrides(sec, "plant.params")), delay
+
+
+def _design(data: Mapping) -> DesignSpec:
+    sec = _section(data, "design")
+    _keys(sec, ("params", "delay", "time_constants", "waves"), "design")
+    delay = (_int(sec, "delay", "design", 0, low=0, high=MAX_DESIGN_DELAY) if "delay" in sec
+             else None)
+    tc = None
+    if "time_constants" in sec:
+        v = sec["time_constants"]
+        if isinstance(v, str) or not isinstance(v, Sequence) or len(v) != 2:
+            raise ScenarioError("design.time_constants", f"must be [M, F] in s, got {v!r}")
+        tc = tuple(_number(x, f"design.time_constants[{i}]", low=0.0) for i, x in enumerate(v))
+    waves = None
+    if "waves" in sec:
+        if not isinstance(sec["waves"], Mapping):
+            raise ScenarioError("design.waves", "must be a table with the [waves] keys, got "
+                                f"{sec['waves']!r}")
+        waves = _waves({"waves": sec["waves"]}, "design.waves")
+    return DesignSpec(params=_overrides(sec, "design.params"), delay=delay,
+                      time_constants=tc, waves=waves)
+
+
+def _uncertainty(data: Mapping, waves: WaveSpec) -> Uncertainty | None:
+    if "uncertainty" not in data:
+        return None
+    unc = Uncertainty.from_table(_section(data, "uncertainty"))
+    sea = [k for k in SEA_KEYS if k in unc.ranges]
+    if sea and waves.kind != "jonswap" and not (sea == ["heading"] and waves.kind == "regular"):
+        raise ScenarioError(f"uncertainty.{sea[0]}", f"draws the sea state, which needs "
+                            f"waves.kind = 'jonswap' (the waves are {waves.kind!r})")
+    return unc
 
 
 def _operating_point(data: Mapping) -> dict:
@@ -220,7 +275,10 @@ def _controller(data: Mapping, base_dir: Path | None, check_files: bool) -> Cont
     parameters = sec.get("parameters", {})
     if not isinstance(parameters, Mapping):
         raise ScenarioError("controller.parameters", f"must be a table, got {parameters!r}")
-    delay = _int(sec, "delay", "controller", 0, low=0, high=1)
+    if "design_params" in parameters:
+        raise ScenarioError("controller.parameters.design_params", "is now [design] params "
+                            "(the design model's CraneParams overrides of CraneParams())")
+    delay = _int(sec, "delay", "controller", 0, low=0, high=MAX_DESIGN_DELAY)
     return ControllerSpec(
         recipe=recipe,
         file=path,
@@ -230,55 +288,54 @@ def _controller(data: Mapping, base_dir: Path | None, check_files: bool) -> Cont
     )
 
 
-def _report_waves(sec: Mapping) -> dict:
-    d, w = WaveSpec.report().parameters, "waves"
+def _report_waves(sec: Mapping, w: str = "waves") -> dict:
+    d = WaveSpec.report().parameters
     return {"amplitude": _float(sec, "amplitude", w, d["amplitude"], low=0.0),
             "frequency": _float(sec, "frequency", w, d["frequency"], low=0.0, low_open=True)}
 
 
-def _regular_waves(sec: Mapping) -> dict:
-    w = "waves"
+def _regular_waves(sec: Mapping, w: str = "waves") -> dict:
     return {"amplitude": _float(sec, "amplitude", w, None, low=0.0, low_open=True),
             "omega": _float(sec, "omega", w, None, low=0.0, low_open=True),
             "phase": _float(sec, "phase", w, 0.0)}
 
 
-def _jonswap_waves(sec: Mapping) -> dict:
-    d, w = WaveSpec.jonswap().parameters, "waves"
+def _jonswap_waves(sec: Mapping, w: str = "waves") -> dict:
+    d = WaveSpec.jonswap().parameters
     p = {"Hs": _float(sec, "Hs", w, d["Hs"], low=0.0, low_open=True),
          "Tp": _float(sec, "Tp", w, d["Tp"], low=0.0, low_open=True),
          "gamma": _float(sec, "gamma", w, d["gamma"], low=1.0, high=10.0),
          "n_components": _int(sec, "n_components", w, d["n_components"], low=1, high=100000)}
     if "omega_range" in sec:
-        p["omega_range"] = _pair(sec["omega_range"], "waves.omega_range")
+        p["omega_range"] = _pair(sec["omega_range"], f"{w}.omega_range")
         if p["omega_range"][0] <= 0:
-            raise ScenarioError("waves.omega_range", "must be > 0 rad/s")
+            raise ScenarioError(f"{w}.omega_range", "must be > 0 rad/s")
     p["jitter"] = _bool(sec, "jitter", w, d["jitter"])
     p["exact_m0"] = _bool(sec, "exact_m0", w, d["exact_m0"])
     return p
 
 
-def _hull(sec: Mapping) -> dict:
+def _hull(sec: Mapping, w: str = "waves") -> dict:
     """Heading, hull sampling and the hull model's validity rule of a sea (regular or JONSWAP)."""
-    d, w = WaveSpec.jonswap().parameters, "waves"
+    d = WaveSpec.jonswap().parameters
     p = {"heading": _float(sec, "heading", w, d["heading"]),
          "sampling": _choice(sec, "sampling", w, SAMPLINGS, d["sampling"])}
     if "half_length" in sec:
         if p["sampling"] != "half_hull":
-            raise ScenarioError("waves.half_length", "is only used with sampling = 'half_hull'")
+            raise ScenarioError(f"{w}.half_length", "is only used with sampling = 'half_hull'")
         p["half_length"] = _float(sec, "half_length", w, None, low=0.0, low_open=True)
     p["validity"] = _choice(sec, "validity", w, VALIDITIES, d["validity"])
     return p
 
 
-def _waves(data: Mapping) -> WaveSpec:
+def _waves(data: Mapping, where: str = "waves") -> WaveSpec:
     sec = _section(data, "waves")
-    kind = _choice(sec, "kind", "waves", WAVE_KINDS, "jonswap")
-    _keys(sec, _WAVE_KEYS[kind], "waves")
+    kind = _choice(sec, "kind", where, WAVE_KINDS, "jonswap")
+    _keys(sec, _WAVE_KEYS[kind], where)
     if kind == "report":
-        return WaveSpec(kind, _report_waves(sec))
-    p = _regular_waves(sec) if kind == "regular" else _jonswap_waves(sec)
-    return WaveSpec(kind, {**p, **_hull(sec)})
+        return WaveSpec(kind, _report_waves(sec, where))
+    p = _regular_waves(sec, where) if kind == "regular" else _jonswap_waves(sec, where)
+    return WaveSpec(kind, {**p, **_hull(sec, where)})
 
 
 def _per_signal(sec: Mapping, key: str, n: int):
@@ -391,7 +448,7 @@ def parse_scenario(
     if not isinstance(name, str) or not isinstance(description, str):
         bad = "name" if not isinstance(name, str) else "description"
         raise ScenarioError(bad, "must be a string")
-    model, params = _plant(data)
+    model, params, plant_delay = _plant(data)
     duration = _float(data, "duration", "", 600.0, low=0.0, low_open=True)
     if "window" in data:
         window = _pair(data["window"], "window")
@@ -404,6 +461,7 @@ def parse_scenario(
         check_duration(duration, controller.Ts if controller.recipe is not None else None)
     except ValueError as err:
         raise ScenarioError("duration", str(err)) from None
+    waves = _waves(data)
     return Scenario(
         name=name,
         description=description,
@@ -411,7 +469,7 @@ def parse_scenario(
         params=params,
         operating_point=_operating_point(data),
         controller=controller,
-        waves=_waves(data),
+        waves=waves,
         sensors=_sensors(data, locked=model == "reduced_locked"),
         actuators=_actuators(data),
         duration=duration,
@@ -419,6 +477,9 @@ def parse_scenario(
         runs=_int(data, "runs", "", 1, low=1, high=MAX_RUNS),
         seed=_int(data, "seed", "", 0, low=0),
         executor=_executor(data),
+        design=_design(data),
+        plant_delay=plant_delay,
+        uncertainty=_uncertainty(data, waves),
     )
 
 

@@ -20,14 +20,18 @@ from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import Actuators
 from crane_lti.simulation.bounds import MAX_LOOP_SAMPLES, format_bytes, loop_periods
 from crane_lti.simulation.sensors import Sensors
+from crane_lti.uncertainty import Uncertainty
 
 __all__ = [
     "EXECUTORS",
+    "MAX_DESIGN_DELAY",
+    "MAX_PLANT_DELAY",
     "MAX_RUNS",
     "MODELS",
     "WAVE_KINDS",
     "ActuatorSpec",
     "ControllerSpec",
+    "DesignSpec",
     "ExecutorSpec",
     "Scenario",
     "WaveSpec",
@@ -40,6 +44,10 @@ MODELS = ("dependent", "reduced", "reduced_locked")
 WAVE_KINDS = ("report", "regular", "jonswap")
 #: Executors of a scenario's runs.
 EXECUTORS = ("process", "dask")
+#: Most samples of loop delay a design models (``[design] delay``, ``controller.delay``).
+MAX_DESIGN_DELAY = 2
+#: Most samples of loop delay of a scenario's plant (``[plant] delay``, ``[uncertainty]``).
+MAX_PLANT_DELAY = 5
 #: Most runs of a scenario: the file's ``runs``, ``crane-lti validate --runs`` and
 #: ``validate(runs=...)`` (each run keeps its row of results and a seed).
 MAX_RUNS = 100_000
@@ -60,7 +68,9 @@ class ControllerSpec:
     Ts : float
         Sample period [s].
     delay : int
-        Computation delay in samples (0 or 1).
+        Loop delay in samples (0 to :data:`MAX_DESIGN_DELAY`): the shorthand for both the
+        plant's delay and the delay the design models (``[plant] delay`` and
+        ``[design] delay`` override it).
     """
 
     recipe: str | None
@@ -213,6 +223,53 @@ class ExecutorSpec:
 
 
 @dataclass(frozen=True)
+class DesignSpec:
+    """What a scenario's design knows (``[design]``), apart from what only the plant has.
+
+    Attributes
+    ----------
+    params : dict
+        CraneParams overrides of the nominal ``CraneParams()`` the design is made for
+        (default none: the design does not see ``[plant] params``).
+    delay : int or None
+        Samples of loop delay the design models (0 to :data:`MAX_DESIGN_DELAY`; None:
+        ``controller.delay``).
+    time_constants : tuple of float or None
+        Actuator lags ``(M, F)`` the design models [s] (None: none).
+    waves : WaveSpec or None
+        The sea the design's wave model is built from (None: the run's own waves, with
+        an uncertain sea the drawn one: the design knows the sea state).
+    """
+
+    params: dict = field(default_factory=dict)
+    delay: int | None = None
+    time_constants: tuple[float, float] | None = None
+    waves: WaveSpec | None = None
+
+    def crane_params(self) -> CraneParams:
+        """The design's parameters: ``CraneParams()`` with :attr:`params`.
+
+        Returns
+        -------
+        CraneParams
+        """
+        return CraneParams(**self.params)
+
+    def as_dict(self) -> dict:
+        """The design side as a JSON-ready dict (the ``[design]`` table).
+
+        Returns
+        -------
+        dict
+        """
+        return {"params": dict(self.params), "delay": self.delay,
+                "time_constants": None if self.time_constants is None
+                else list(self.time_constants),
+                "waves": None if self.waves is None
+                else {"kind": self.waves.kind, **self.waves.parameters}}
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A checked closed-loop scenario (see the module docstring for the file format).
 
@@ -225,7 +282,7 @@ class Scenario:
     model : str
         ``dependent``, ``reduced`` or ``reduced_locked``.
     params : CraneParams
-        Crane parameters with the file's overrides.
+        The true plant's parameters (``[plant] params`` over ``CraneParams()``).
     operating_point : dict
         ``{"th2": rad, "s": m}`` held by the trim.
     controller : ControllerSpec
@@ -246,6 +303,14 @@ class Scenario:
         Root seed of the runs' SeedSequence.
     executor : ExecutorSpec
         Where the runs go.
+    design : DesignSpec
+        What the design knows (default: the nominal plant, ``controller.delay``).
+    plant_delay : int or None
+        The plant's loop delay in samples (0 to :data:`MAX_PLANT_DELAY`; None:
+        ``controller.delay``).
+    uncertainty : Uncertainty or None
+        What each run draws from its seed (plant parameters around :attr:`params`, lag,
+        delay, sea state).
     source : pathlib.Path or None
         The file read.
     """
@@ -264,6 +329,9 @@ class Scenario:
     runs: int
     seed: int
     executor: ExecutorSpec
+    design: DesignSpec = field(default_factory=DesignSpec)
+    plant_delay: int | None = None
+    uncertainty: Uncertainty | None = None
     source: Path | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -272,13 +340,26 @@ class Scenario:
         object.__setattr__(self, "duration", check_duration(self.duration, Ts))
         object.__setattr__(self, "runs", as_int(self.runs, "runs", low=1, high=MAX_RUNS))
 
+    @property
+    def loop_delay(self) -> int:
+        """The plant's loop delay [samples]: ``[plant] delay``, else ``controller.delay``."""
+        return self.controller.delay if self.plant_delay is None else self.plant_delay
+
+    @property
+    def design_delay(self) -> int:
+        """The delay the design models [samples]: ``[design] delay``, else ``controller.delay``."""
+        return self.controller.delay if self.design.delay is None else self.design.delay
+
     def to_dict(self) -> dict:
         """The scenario as a plain (JSON-ready) dictionary, for results files."""
         c = self.controller
         return {
             "name": self.name,
             "description": self.description,
-            "plant": {"model": self.model, "params": self.params.as_dict()},
+            "plant": {"model": self.model, "params": self.params.as_dict(),
+                      "delay": self.loop_delay},
+            "design": {**self.design.as_dict(), "delay": self.design_delay},
+            "uncertainty": None if self.uncertainty is None else self.uncertainty.as_dict(),
             "operating_point": dict(self.operating_point),
             "controller": {
                 "recipe": c.recipe,
