@@ -74,6 +74,7 @@ __all__ = [
     "operating_point",
     "realize",
     "run_closed_loop",
+    "wave_mean",
     "with_duration",
 ]
 
@@ -143,8 +144,19 @@ def with_duration(scenario: Scenario, duration: float) -> Scenario:
     return replace(scenario, duration=d, window=(0.5 * d, d))
 
 
-def _wave_mean(scenario: Scenario) -> float:
-    """Mean wave force at each hull point [N]: ``A / 2`` of the report's, 0 for a sea."""
+def wave_mean(scenario: Scenario) -> float:
+    """Mean wave force at each hull point [N]: ``A / 2`` of the report's, 0 for a sea.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its waves).
+
+    Returns
+    -------
+    float
+        The constant force the trim holds at H1 and at H2.
+    """
     w = scenario.waves
     return 0.5 * w.parameters["amplitude"] if w.kind == "report" else 0.0
 
@@ -189,7 +201,7 @@ def operating_point(scenario: Scenario, params=None) -> OperatingPoint:
     params = scenario.params if params is None else params
     key = json.dumps({"params": params.as_dict(), "locked": scenario.model == "reduced_locked",
                       "th2": scenario.operating_point["th2"], "s": scenario.operating_point["s"],
-                      "wave_mean": _wave_mean(scenario)}, sort_keys=True)
+                      "wave_mean": wave_mean(scenario)}, sort_keys=True)
     return _trimmed(key)
 
 
