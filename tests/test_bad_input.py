@@ -342,6 +342,13 @@ class _Hold:
         return self._state if (self._state is not None and self.k >= 2) else np.zeros(0)
 
 
+def _delay_gain() -> ct.LinearController:
+    """A zero static gain on the measured signals (a discrete controller of a loop)."""
+    return ct.LinearController(A=np.zeros((0, 0)), By=np.zeros((0, 4)), C=np.zeros((2, 0)),
+                               Dy=np.zeros((2, 4)), Ts=0.1, measured=("y1", "th1", "th2", "s"),
+                               commands=("M", "F"), y_op=np.zeros(4), u_op=np.zeros(2))
+
+
 class _FakeClock:
     """The wall clock, moved only by the controller of the case (no waiting)."""
 
@@ -761,6 +768,18 @@ CASES: tuple[Case, ...] = (
       "took 10 s, more than LoopSpec(update_budget_s=1)", _slow_update),
     C("update_budget", "LoopSpec", "update_budget_s=0", "error ValueError",
       "update_budget_s must be", lambda: cl.LoopSpec(update_budget_s=0.0)),
+    # ---- loop delays: a loop 0 to MAX_LOOP_DELAY = 5 samples, a design model 0 to 2
+    C("loop_delay", "LoopSpec", "delay=6 (more than MAX_LOOP_DELAY = 5)", "error ValueError",
+      "delay must be >= 0 and <= 5, got 6", lambda: cl.LoopSpec(delay=6)),
+    C("loop_delay_linearized", "feedback_loop", "delay=6 (more than MAX_LOOP_DELAY = 5)",
+      "error ValueError", "delay must be >= 0 and <= 5, got 6",
+      lambda: ct.feedback_loop(loop_lin(), _delay_gain(), delay=6)),
+    C("design_delay", "sample_plant", "delay=3 (more than MAX_DESIGN_DELAY = 2)",
+      "error ValueError", "delay must be >= 0 and <= 2, got 3",
+      lambda: ct.sample_plant(loop_lin(), 0.1, delay=3)),
+    C("design_delay_compensator", "design_compensator", "delay=3 (more than "
+      "MAX_DESIGN_DELAY = 2)", "error ValueError", "delay must be >= 0 and <= 2, got 3",
+      lambda: ct.design_compensator(loop_lin(), ct.bias(("Fw1", "Fw2"), drift=1e5), delay=3)),
     # ---- issue 16: monte carlo
     C("mc_run_raises", "run_monte_carlo", "run 3 of 6 raises (was: every finished run lost)",
       "result", "run 3 recorded (index, seed, error), the 5 others kept, RunFailureWarning",

@@ -89,10 +89,11 @@ def _by_interconnect(lin, ctrl, delay, lag):
     z1 = control.ss(np.zeros((2, 2)), np.eye(2), np.eye(2), np.zeros((2, 2)), TS,
                     inputs=["v_M", "v_F"], outputs=["a_M", "a_F"], name="memory")
     blocks = [pd, noisy, K, z1]
-    if delay:
-        blocks.append(control.ss(np.zeros((2, 2)), np.eye(2), np.eye(2), np.zeros((2, 2)),
-                                 TS, inputs=["c_M", "c_F"], outputs=["v_M", "v_F"],
-                                 name="delay"))
+    if delay:  # a shift register of delay samples: c[k] reaches v at k + delay
+        Ad = np.eye(2 * delay, k=-2)
+        Bd, Cd = np.eye(2 * delay, 2), np.eye(2, 2 * delay, k=2 * delay - 2)
+        blocks.append(control.ss(Ad, Bd, Cd, np.zeros((2, 2)), TS, inputs=["c_M", "c_F"],
+                                 outputs=["v_M", "v_F"], name="delay"))
     else:
         blocks.append(control.ss([], [], [], np.eye(2), TS, inputs=["c_M", "c_F"],
                                  outputs=["v_M", "v_F"], name="hold"))
@@ -208,7 +209,8 @@ def test_continuous_loops_equal_the_designs_closed_loops(lin):
     assert _match(loop.eigen_analysis().eigenvalues, c.eigenvalues) < 1e-6
 
 
-@pytest.mark.parametrize("delay,lag", [(0, None), (1, None), (0, 0.1), (1, 0.1)])
+@pytest.mark.parametrize("delay,lag", [(0, None), (1, None), (0, 0.1), (1, 0.1), (2, None),
+                                       (3, 0.1), (5, None)])
 def test_sampled_loop_equals_python_control_interconnect(lin, dynamic_controller, delay,
                                                          lag):
     loop = feedback_loop(lin, dynamic_controller, delay=delay, lag=lag)
@@ -528,8 +530,8 @@ def test_wave_response_and_plots(lin, dlqr_controller):
 
 
 def test_feedback_loop_rejects_bad_arguments(lin, dlqr_controller):
-    with pytest.raises(ValueError, match="delay"):
-        feedback_loop(lin, dlqr_controller, delay=2)
+    with pytest.raises(ValueError, match="delay must be >= 0 and <= 5, got 6"):
+        feedback_loop(lin, dlqr_controller, delay=6)
     with pytest.raises(ValueError, match="delay"):
         feedback_loop(lin, lqr(lin), delay=1)
     with pytest.raises(ValueError, match="lag"):

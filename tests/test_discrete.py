@@ -131,8 +131,8 @@ def test_named_weight_and_bad_input(lin):
         named_weight({"a": -1.0}, ["a", "b"], "Q")
     with pytest.raises(ValueError, match="Ts"):
         sample_plant(lin, 0.0)
-    with pytest.raises(ValueError, match="delay"):
-        sample_plant(lin, 0.1, delay=2)
+    with pytest.raises(ValueError, match="delay must be >= 0 and <= 2, got 3"):
+        sample_plant(lin, 0.1, delay=3)
     with pytest.raises(ValueError, match="output"):
         dlqr(lin, ("M", "F"), Q={"xQ": 1.0})
     with pytest.raises(ValueError, match="noise"):

@@ -347,7 +347,7 @@ def test_bad_arguments(op, gain):
     with pytest.raises(ValueError, match="commands replace"):
         cl.simulate(model, (0.0, 1.0), x0, {"M": 1e6}, controller=ctrl)
     with pytest.raises(ValueError, match="delay"):
-        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, loop=LoopSpec(delay=2))
+        cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, loop=LoopSpec(delay=6))
     with pytest.raises(TypeError, match="seed"):
         cl.simulate(model, (0.0, 1.0), x0, controller=ctrl, loop=LoopSpec(seed=1.5))
     with pytest.raises(ValueError, match="actuators"):

@@ -5,7 +5,9 @@
 1. the augmented continuous model ``[x; w]`` of the plant and an :class:`Exosystem`
    (wave forces, input biases), sampled exactly (:func:`sample_plant`: zero-order
    hold on the commands, the exosystem signal itself is not held), optionally with a
-   one-sample computation delay; the exosystem noise is sampled with Van Loan's formula;
+   computation delay of 1 or 2 samples (the delay states ``<input>_prev``,
+   ``<input>_prev2`` of :func:`sample_plant`); the exosystem noise is sampled with Van
+   Loan's formula;
 2. a discrete LQR ``K`` on the plant states (:func:`dlqr`, weights on named outputs);
 3. the regulator equations ``Pi S_d = A Pi + B Gamma + E``, ``C_z Pi = 0`` for the
    feedforward ``u = -K (x - Pi w) + Gamma w``;
@@ -22,7 +24,8 @@ sample, ``xp`` the predicted augmented state ``[x; w][k|k-1]``)::
 
 is a :class:`~crane_lti.controllers.protocol.LinearController`. Because the estimator is
 driven by the *applied* command, it sees saturation (anti-windup by construction); with a
-computation delay the model's delay states are driven by the controller's own command.
+computation delay the model's delay states are driven by the controller's own command
+(it enters the first one, ``<input>_prev``; the chain shifts it to the plant).
 The input-bias states (``bias(("M", "F"))``) make the loop offset-free under a wrong trim.
 
 :class:`~crane_lti.controllers.exact.ExactOutputController` runs the same estimator with
@@ -35,6 +38,7 @@ discrete loop with the model's process and measurement noise (discrete Lyapunov 
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -51,13 +55,14 @@ from crane_lti.controllers.discrete import (
     DiscreteKalman,
     DiscreteStateFeedback,
     SampledPlant,
+    delayed_signal,
     dlqr,
     kalman_gains,
     measurement_sigmas,
     sample_plant,
 )
 from crane_lti.controllers.disturbance import Exosystem, regulator_equations, van_loan
-from crane_lti.controllers.protocol import LinearController, LoopContext
+from crane_lti.controllers.protocol import MAX_LOOP_DELAY, LinearController, LoopContext
 from crane_lti.controllers.statefeedback import ACTUATORS
 
 __all__ = [
@@ -290,7 +295,8 @@ def design_compensator(
     form : str, optional
         ``"filter"`` (default; feedback on ``x[k|k]``) or ``"predictor"``.
     delay : int, optional
-        One-sample computation delay in the design model (0 or 1).
+        Computation delay in the design model [samples], 0 to
+        :data:`~crane_lti.controllers.discrete.MAX_DESIGN_DELAY` (2).
     force_noise : mapping, optional
         ``{input: sqrt intensity}`` of white forces on the plant (N sqrt(s)), a model
         of what the exosystem misses (default none).
@@ -346,7 +352,7 @@ def design_compensator(
     F[:, widx] = -(Gamma + reg.K @ Pi)
     V = np.diag(sig**2)
     scale = np.ones(model.n)
-    scale[pidx] = [max_deviation(s[:-5] if s.endswith("_prev") else s) for s in dplant.states]
+    scale[pidx] = [max_deviation(delayed_signal(s)) for s in dplant.states]
     scale[widx] = _exo_scale(exosystem)
     kf = kalman_gains(Ad, np.eye(model.n), model.C(measured), Qd, V, scale=scale,
                       states=model.states, outputs=measured)
@@ -410,7 +416,8 @@ def linear_controller(comp: Compensator, recipe: dict | None = None) -> LinearCo
         Cc, Dy, Du = -F @ I_LuC, -F @ Lu, -F @ I_LuC @ B
         names = tuple(s + "_pred" for s in comp.model.states)
     else:
-        # state xp[k]; the delay states are driven by the controller's own command
+        # state xp[k]; the delay states are driven by the controller's own command (B
+        # feeds only <input>_prev; A shifts the chain, its oldest state acts on the plant)
         Ac = A @ I_LC - B @ F @ I_LuC
         By = A @ L - B @ F @ Lu
         Bu = np.zeros((n, len(comp.inputs)))
@@ -463,7 +470,7 @@ def compensator_closed_loop(comp: Compensator) -> dict[str, np.ndarray]:
 def _model_scale(comp: Compensator) -> np.ndarray:
     """State scaling of the design model (plant and delay states, exosystem)."""
     scale = np.ones(comp.model.n)
-    scale[comp.plant_index] = [max_deviation(s[:-5] if s.endswith("_prev") else s)
+    scale[comp.plant_index] = [max_deviation(delayed_signal(s))
                                for s in comp.plant.states]
     scale[comp.exo_index] = _exo_scale(comp.exosystem)
     return scale
@@ -591,14 +598,16 @@ def linear_loop(lin, controller, t_end: float, disturbance=None, *,
     seed : int, optional
         Seed of the measurement noise.
     delay : int, optional
-        Computation delay of the loop in samples (0 or 1): the command computed at
-        ``t_k`` is applied over ``[t_{k+1}, t_{k+2})``.
+        Computation delay of the loop in samples (0 to
+        :data:`~crane_lti.controllers.protocol.MAX_LOOP_DELAY`, 5): the command computed
+        at ``t_k`` is applied over ``[t_{k+delay}, t_{k+delay+1})``, the operating
+        command before.
 
     Returns
     -------
     LinearLoopResult
     """
-    delay = as_int(delay, "delay", low=0, high=1)
+    delay = as_int(delay, "delay", low=0, high=MAX_LOOP_DELAY)
     plant = as_plant(lin)
     Ts = DEFAULT_TS if controller is None else float(controller.Ts)
     t_end = as_float(t_end, "t_end", low=0.0, low_open=True)
@@ -632,7 +641,7 @@ def linear_loop(lin, controller, t_end: float, disturbance=None, *,
     if controller is not None:
         controller.reset(LoopContext(Ts=Ts, t0=0.0, measured=measured, commands=commands,
                                      u_initial=u_app.copy(), delay=delay))
-    u_next = u_app.copy()  # with a delay: the command waiting for the next sample
+    pending = deque(u_app.copy() for _ in range(delay))  # commands waiting to act
     Z = np.zeros((N, len(outputs)))
     U = np.zeros((N, len(commands)))
     for k in range(N):
@@ -640,10 +649,8 @@ def linear_loop(lin, controller, t_end: float, disturbance=None, *,
         if controller is not None:
             y = y_op + Cy @ x + sig * rng.standard_normal(len(measured))
             u_cmd = np.clip(np.asarray(controller.update(k, y, u_app), dtype=float), lo, hi)
-            if delay:
-                u_app, u_next = u_next, u_cmd
-            else:
-                u_app = u_cmd
+            pending.append(u_cmd)
+            u_app = pending.popleft()
         U[k] = u_app
         du = np.zeros(len(plant.inputs))
         du[ucols] = u_app - u0[ucols]

@@ -2,8 +2,16 @@
 
 :func:`sample_plant` samples a linearization with a zero-order hold
 (:func:`control.sample_system`, ``method="zoh"``) at ``Ts`` (default 0.1 s), optionally
-with a one-sample computation delay in the design model (the previous command as
-extra states ``<input>_prev``: ``x[k+1] = A x + B u_prev``, ``u_prev[k+1] = u[k]``).
+with a computation delay of ``d`` samples (0 to :data:`MAX_DESIGN_DELAY` = 2) in the
+design model: the previous commands as extra states, ``<input>_prev`` holding
+``u[k-1]`` and ``<input>_prev2`` holding ``u[k-2]``::
+
+    x[k+1] = A x[k] + B u_prev_d[k]    (the command computed d samples ago)
+    u_prev[k+1] = u[k],  u_prev2[k+1] = u_prev[k]
+
+(delay 1: ``x[k+1] = A x + B u_prev``, ``u_prev[k+1] = u[k]``). The states are the
+plant's, then ``<input>_prev`` of every delayed input, then ``<input>_prev2``;
+:func:`delayed_signal` gives the input of a delay state (``"M_prev2"`` -> ``"M"``).
 
 :func:`dlqr` weights any named outputs and inputs (``lqry`` style):
 ``Q={"xP": 1/0.01**2, "yP": 1/0.01**2}``, ``R={"M": 1/2e8**2, "F": 1/3e7**2}`` give
@@ -25,6 +33,7 @@ Both forms run the same prediction; they differ in which estimate the feedback u
 
 from __future__ import annotations
 
+import re
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -40,9 +49,11 @@ from crane_lti.errors import ConvergenceError
 
 __all__ = [
     "DEFAULT_TS",
+    "MAX_DESIGN_DELAY",
     "DiscreteKalman",
     "DiscreteStateFeedback",
     "SampledPlant",
+    "delayed_signal",
     "dkalman",
     "dlqr",
     "named_weight",
@@ -51,6 +62,12 @@ __all__ = [
 
 #: Default sample period [s] (10 Hz).
 DEFAULT_TS = 0.1
+#: Largest computation delay of a design model [samples] (:func:`sample_plant`,
+#: ``design_compensator``); a loop may have more
+#: (:data:`~crane_lti.controllers.protocol.MAX_LOOP_DELAY`).
+MAX_DESIGN_DELAY = 2
+#: A delay state of a design model: ``<input>_prev`` (``u[k-1]``) or ``<input>_prev<j>``.
+_DELAY_STATE = re.compile(r"^(?P<signal>.+)_prev(?P<age>[2-9]|[1-9]\d+)?$")
 #: Kalman forms.
 FORMS = ("filter", "predictor")
 
@@ -65,15 +82,17 @@ class SampledPlant:
         Discrete state matrix.
     B : numpy.ndarray, shape (n, m)
         Discrete input matrix of all inputs (with a delay, the delayed inputs act
-        through the ``<input>_prev`` states and their columns feed those states).
+        through the delay states and their columns feed ``<input>_prev``).
     states, inputs : tuple of str
-        Names (with a delay, the states end with ``<input>_prev``).
+        Names (with a delay, the plant's states are followed by ``<input>_prev``, then
+        with 2 samples ``<input>_prev2``: see :func:`sample_plant`).
     Ts : float
         Sample period [s].
     delay : int
-        Computation delay in samples (0 or 1) built into the model.
+        Computation delay in samples (0 to :data:`MAX_DESIGN_DELAY`) built into the
+        model.
     delayed : tuple of str
-        Inputs delayed by one sample (empty without delay).
+        Inputs delayed by ``delay`` samples (empty without delay).
     plant : Plant
         The continuous plant it was sampled from.
     """
@@ -142,7 +161,7 @@ class SampledPlant:
         values = []
         for o in outputs:
             if o in self.states[self.plant.n:]:
-                values.append(self.plant.u0[self.plant.inputs.index(o[: -len("_prev")])])
+                values.append(self.plant.u0[self.plant.inputs.index(delayed_signal(o))])
             elif isinstance(src, LinearModel):
                 values.append(float(src.model.outputs(src.x0(), [o])[0]))
             else:
@@ -168,6 +187,29 @@ class SampledPlant:
                           outputs=list(outputs), name=name)
 
 
+def delayed_signal(name: str) -> str:
+    """The signal of a design model's delay state, or ``name`` itself for another state.
+
+    Parameters
+    ----------
+    name : str
+        A state name of a :class:`SampledPlant` (``<input>_prev``, ``<input>_prev2``,
+        or a plant or exosystem state).
+
+    Returns
+    -------
+    str
+        The input the delay state holds (``"M_prev2"`` -> ``"M"``), else ``name``.
+
+    Examples
+    --------
+    >>> delayed_signal("F_prev"), delayed_signal("M_prev2"), delayed_signal("th2")
+    ('F', 'M', 'th2')
+    """
+    m = _DELAY_STATE.match(name)
+    return name if m is None else m["signal"]
+
+
 def sample_plant(lin, Ts: float = DEFAULT_TS, *, delay: int = 0,
                  delayed: Sequence[str] | str = ACTUATORS) -> SampledPlant:
     """Sample a linearization with a zero-order hold, optionally with a computation delay.
@@ -179,8 +221,10 @@ def sample_plant(lin, Ts: float = DEFAULT_TS, *, delay: int = 0,
     Ts : float, optional
         Sample period [s], > 0 (default 0.1).
     delay : int, optional
-        0 (default) or 1: a one-sample computation delay of the ``delayed`` inputs,
-        modelled by the states ``<input>_prev``.
+        0 (default) to :data:`MAX_DESIGN_DELAY` (2): a computation delay of the
+        ``delayed`` inputs in samples, modelled by the states ``<input>_prev``
+        (``u[k-1]``) and, with 2 samples, ``<input>_prev2`` (``u[k-2]``, the command
+        acting on the plant over ``[t_k, t_{k+1})``).
     delayed : str or sequence of str, optional
         Inputs computed by the controller (default the actuators present, ``M, F``).
 
@@ -196,9 +240,11 @@ def sample_plant(lin, Ts: float = DEFAULT_TS, *, delay: int = 0,
     >>> lin = cl.linearize(m, cl.trim(m, fixed={"th2": 0.3, "s": 22.0}))
     >>> sample_plant(lin, 0.1, delay=1).states[-2:]
     ('M_prev', 'F_prev')
+    >>> sample_plant(lin, 0.1, delay=2).states[-4:]
+    ('M_prev', 'F_prev', 'M_prev2', 'F_prev2')
     """
     Ts = as_float(Ts, "Ts", low=0.0, low_open=True)
-    delay = as_int(delay, "delay", low=0, high=1)
+    delay = as_int(delay, "delay", low=0, high=MAX_DESIGN_DELAY)
     if isinstance(lin, SampledPlant):
         if np.isclose(lin.Ts, Ts) and lin.delay == delay:
             return lin
@@ -212,19 +258,27 @@ def sample_plant(lin, Ts: float = DEFAULT_TS, *, delay: int = 0,
     if delay:
         names = tuple(i for i in check_names(delayed, plant.inputs, "delayed input")
                       if i in plant.inputs)
-        cols = plant.input_columns(names, "delayed input")
-        n, nd = plant.n, len(cols)
-        Aa = np.zeros((n + nd, n + nd))
-        Aa[:n, :n] = A
-        Aa[:n, n:] = B[:, cols]
-        Ba = np.zeros((n + nd, B.shape[1]))
-        Ba[:n] = B
-        Ba[:n, cols] = 0.0
-        Ba[n + np.arange(nd), cols] = 1.0
-        A, B = Aa, Ba
-        states = states + tuple(f"{i}_prev" for i in names)
+        A, B = _delay_states(A, B, plant.input_columns(names, "delayed input"), delay)
+        states = states + tuple(f"{i}_prev{j if j > 1 else ''}" for j in range(1, delay + 1)
+                                for i in names)
     return SampledPlant(A=A, B=B, states=states, inputs=tuple(plant.inputs), Ts=Ts,
                         delay=delay, delayed=names, plant=plant)
+
+
+def _delay_states(A: np.ndarray, B: np.ndarray, cols: list[int], delay: int):
+    """``A, B`` with ``delay`` samples of the inputs ``cols`` as states (oldest last)."""
+    n, nd = A.shape[0], len(cols)
+    na = n + delay * nd
+    Aa = np.zeros((na, na))
+    Aa[:n, :n] = A
+    Aa[:n, na - nd:] = B[:, cols]  # the oldest command acts on the plant
+    for j in range(1, delay):  # u_prev<j+1>[k+1] = u_prev<j>[k]
+        Aa[n + j * nd + np.arange(nd), n + (j - 1) * nd + np.arange(nd)] = 1.0
+    Ba = np.zeros((na, B.shape[1]))
+    Ba[:n] = B
+    Ba[:n, cols] = 0.0
+    Ba[n + np.arange(nd), cols] = 1.0  # u_prev[k+1] = u[k]
+    return Aa, Ba
 
 
 def named_weight(weights, names: Sequence[str], what: str) -> np.ndarray:
@@ -346,8 +400,7 @@ def _solve_dare(solver, args, residual, what: str, rtol: float = 1e-8):
 
 
 def _state_scale(dplant: SampledPlant) -> np.ndarray:
-    return np.array([max_deviation(s[: -len("_prev")] if s.endswith("_prev") else s)
-                     for s in dplant.states])
+    return np.array([max_deviation(delayed_signal(s)) for s in dplant.states])
 
 
 def dlqr(
@@ -379,7 +432,8 @@ def dlqr(
     Ts : float, optional
         Sample period [s] if ``lin`` is continuous (default 0.1).
     delay : int, optional
-        Computation delay in samples (0 or 1) if ``lin`` is continuous.
+        Computation delay in samples (0 to :data:`MAX_DESIGN_DELAY`) if ``lin`` is
+        continuous.
 
     Returns
     -------
@@ -565,7 +619,7 @@ def dkalman(
     Ts : float, optional
         Sample period [s] if ``lin`` is continuous (default 0.1).
     delay : int, optional
-        Computation delay (0 or 1) if ``lin`` is continuous.
+        Computation delay (0 to :data:`MAX_DESIGN_DELAY`) if ``lin`` is continuous.
 
     Returns
     -------

@@ -21,7 +21,9 @@ load point P when the boat moves by metres:
   with ``d_u`` evaluated at the applied command and the estimate of that sample (so it
   sees saturation); with a computation delay in the design the estimator's delay
   states are driven by the controller's own linear command, and the correction is
-  evaluated at the prediction of the sample where the command acts. ``d`` is of
+  evaluated at the prediction of the sample where the command acts (``x[k+d|k]`` with
+  a design delay of ``d`` samples: the model run ``d - 1`` samples past ``x[k+1|k]``,
+  the commands already in its delay states included). ``d`` is of
   second order in the deviations, so the linearized loop (its eigenvalues, margins and
   the H2 prediction) is that of the linear design.
 
@@ -36,6 +38,7 @@ import numpy as np
 from crane_lti.analysis.linearization import LinearModel
 from crane_lti.checks import as_array, as_bool, as_float, as_int, check_names
 from crane_lti.controllers.compensator import Compensator
+from crane_lti.controllers.discrete import MAX_DESIGN_DELAY
 from crane_lti.controllers.protocol import LoopContext, check_context
 from crane_lti.models.dependent import kernel_parameters, reduced_accelerations
 from crane_lti.models.nonlinear import CraneModel
@@ -274,7 +277,8 @@ class ExactOutputController:
     measured, commands, regulated, state_names : sequence of str
         Names.
     delay : int
-        Computation delay of the design model (0 or 1).
+        Computation delay of the design model (0 to
+        :data:`~crane_lti.controllers.discrete.MAX_DESIGN_DELAY`).
     recipe : dict
         Design recipe (``"output_map"``, ``"exact_output"`` and ``"exact_dynamics"`` are
         added).
@@ -321,7 +325,7 @@ class ExactOutputController:
         self.z_op = np.asarray(z_op, dtype=float).reshape(-1)
         self.y_op = np.asarray(y_op, dtype=float).reshape(-1)
         self.u_op = np.asarray(u_op, dtype=float).reshape(-1)
-        self.delay = as_int(delay, "delay", low=0, high=1)
+        self.delay = as_int(delay, "delay", low=0, high=MAX_DESIGN_DELAY)
         n = self.x_op.size
         if matrices["A"].shape[0] < n:
             raise ValueError(f"x_op has {n} states, more than the estimator's "
@@ -433,11 +437,23 @@ class ExactOutputController:
         xh = xp + m["Lu"] @ innov
         du = self.command_deviation(xh)
         self._s = m["A"] @ (xp + m["L"] @ innov) + (m["B"] @ du if self.delay else 0.0)
-        # the correction where the command acts: at x[k|k], or with a design delay at the
-        # prediction x[k+1|k] (the command goes out over [t_k+1, t_k+2))
+        # the correction where the command acts: at x[k|k], or with a design delay d at
+        # the prediction x[k+d|k] (the command goes out over [t_k+d, t_k+d+1))
         self._xh = xh
-        self._d = self.correction(xh if self.delay == 0 else self._s, du)
+        self._d = self.correction(xh if self.delay == 0 else self.prediction(), du)
         return self.u_op + du - self._d
+
+    def prediction(self) -> np.ndarray:
+        """``x[k+d|k]`` after an update: where a command of a design delay ``d`` acts.
+
+        The estimator state ``x[k+1|k]`` run ``d - 1`` samples through the model ``A``
+        (the commands in its delay states move the plant; later commands do not reach
+        it before ``t_{k+d}``). Delay 0: ``x[k+1|k]`` (not used by :meth:`update`).
+        """
+        x = self._s
+        for _ in range(self.delay - 1):
+            x = self.matrices["A"] @ x
+        return x
 
     @property
     def state(self) -> np.ndarray:
@@ -484,8 +500,9 @@ def exact_output_controller(compensator: Compensator, output_map=None, x_op=None
     dynamics : bool, optional
         Also cancel the model's nonlinear dynamics on the commands
         (:class:`DynamicsCorrection`; needs a design on a LinearModel). With a
-        computation delay in the design the correction computed at ``t_k`` goes out
-        with that sample's command, one sample later.
+        computation delay of ``d`` samples in the design the correction computed at
+        ``t_k`` goes out with that sample's command, ``d`` samples later (evaluated at
+        the prediction of that sample).
 
     Returns
     -------

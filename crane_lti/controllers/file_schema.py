@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from crane_lti.controllers.discrete import MAX_DESIGN_DELAY
 from crane_lti.controllers.mpc.settings import FAILURE_MODES
 
 __all__ = [
@@ -450,7 +451,7 @@ def _check_exact(r: _Reader, doc: Mapping, ny: int, nu: int) -> dict[str, np.nda
     for k, arr in m.items():
         r.shape(arr, f"matrices.{k}", *expect[k])
     r.names(doc["state_names"], "state_names", na)
-    r.integer(doc["delay"], "delay", 0, 1)
+    r.integer(doc["delay"], "delay", 0, MAX_DESIGN_DELAY)
     r.vector(doc["z_op"], "z_op", nz)
     return m
 

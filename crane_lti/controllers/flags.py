@@ -5,7 +5,8 @@
   ``boat heave/pitch`` (``y1``, ``th1`` and their rates), ``arm`` (``th2``), ``rod and
   load`` (``s``), ``actuator`` (actuator lag, the applied-command memory and the
   computation delay of :mod:`crane_lti.controllers.loops`: ``<command>_actuator``,
-  ``_applied_prev``, ``_delayed``, a design model's ``_prev``), ``wave model`` (the
+  ``_applied_prev``, ``_delayed``, ``_delayed2``, ..., a design model's ``_prev``,
+  ``_prev2``), ``wave model`` (the
   controller's disturbance-model states: wave forces and input biases, ``Fw1_bias``,
   ``Fw1_c0``, ``Fw1_f2``, ``M_bias`` and their estimates), ``estimator error`` (the
   estimates ``<state>_pred`` / ``<state>_hat`` of plant states, taken as errors
@@ -176,7 +177,8 @@ MODE_GROUPS: tuple[str, ...] = ("boat heave/pitch", "arm", "rod and load", "actu
 _COORDINATE_GROUPS = {"y1": "boat heave/pitch", "th1": "boat heave/pitch", "th2": "arm",
                       "s": "rod and load"}
 _ESTIMATE = ("_pred", "_hat")
-_COMMAND_STATE = re.compile(r"^(?P<signal>.+?)_(actuator|applied_prev|delayed|prev|command)$")
+_COMMAND_STATE = re.compile(
+    r"^(?P<signal>.+?)_(actuator|applied_prev|delayed(\d+)?|prev(\d+)?|command)$")
 _DISTURBANCE_STATE = re.compile(r"^(?P<signal>.+?)_(bias|[csf]\d+)$")
 _INTERNAL_MODEL = re.compile(r"^.+_im\d+$")
 
@@ -204,6 +206,8 @@ def state_group(name: str) -> tuple[str, str | None]:
     (('arm', None), ('wave model', None), ('actuator', None))
     >>> state_group("y1_pred")
     ('estimator error', 'y1')
+    >>> state_group("M_delayed2"), state_group("controller_F_prev2_hat")
+    (('actuator', None), ('actuator', None))
     """
     base = name.removeprefix("controller_")
     estimate = next((s for s in _ESTIMATE if base.endswith(s)), None)

@@ -12,8 +12,10 @@
   the plant sampled by :func:`control.sample_system` with a zero-order hold at the
   controller's ``Ts`` (or a plant already sampled at ``Ts``). The controller's
   applied-command input ``du[k-1]`` is the command held over the previous sample, as in
-  :mod:`crane_lti.controllers.protocol`; an optional one-sample computation delay holds
-  ``u_command[k]`` over ``[t_{k+1}, t_{k+2})``.
+  :mod:`crane_lti.controllers.protocol`; an optional computation delay of ``d``
+  samples (0 to :data:`~crane_lti.controllers.protocol.MAX_LOOP_DELAY`) holds
+  ``u_command[k]`` over ``[t_{k+d}, t_{k+d+1})`` through the controller-side states
+  ``<c>_delayed`` (``u_command[k-1]``), ``<c>_delayed2`` (``u_command[k-2]``), ...
 
 An optional first-order actuator lag ``tau du_act/dt = du - du_act`` on every command
 is part of the plant side (inside the zero-order hold: exact sampling of lag and plant).
@@ -78,11 +80,12 @@ from crane_lti.controllers.margins import (
 )
 from crane_lti.controllers.observers import DISTURBANCES
 from crane_lti.controllers.outputfeedback import LQGController
-from crane_lti.controllers.protocol import LinearController, as_controller
+from crane_lti.controllers.protocol import MAX_LOOP_DELAY, LinearController, as_controller
 from crane_lti.controllers.statefeedback import StateFeedback
 
 __all__ = [
     "FeedbackLoop",
+    "delay_state_names",
     "closed_loop",
     "feedback_loop",
 ]
@@ -158,7 +161,7 @@ def _controller_side(controller, delay: int):
     nx, ny, nu = lc.A.shape[0], len(lc.measured), len(lc.commands)
     memory = bool(np.any(lc.Bu) or np.any(lc.Du))  # reads the applied command du[k-1]
     nm = nu if memory else 0
-    # states: xc, m (= v[k-1], if read), p (= v[k] = u_command[k-1], with a delay)
+    # states: xc, m (= v[k-1], if read), p_1 .. p_d (p_j = u_command[k-j], with a delay)
     Cu = np.hstack([lc.C, lc.Du[:, :nm]])  # u_command = Cu [xc; m] + Dy dy
     Axm = np.vstack([np.hstack([lc.A, lc.Bu[:, :nm]]), np.zeros((nm, nx + nm))])
     Bxm = np.vstack([lc.By, np.zeros((nm, ny))])
@@ -170,19 +173,56 @@ def _controller_side(controller, delay: int):
             Bxm[nx:, :] = lc.Dy
         A, B, C, D = Axm, Bxm, Cu, lc.Dy
     else:
-        # p+ = u_command; v = p; m+ = p
-        n1 = nx + nm
-        A = np.zeros((n1 + nu, n1 + nu))
-        A[:n1, :n1] = Axm
-        A[n1:, :n1] = Cu
-        if nm:
-            A[nx:n1, n1:] = np.eye(nu)
-        B = np.vstack([Bxm, lc.Dy])
-        C = np.hstack([np.zeros((nu, n1)), np.eye(nu)])
-        D = np.zeros((nu, ny))
-        names += [f"{c}_delayed" for c in lc.commands]
+        A, B, C, D = _delay_chain(Axm, Bxm, Cu, lc.Dy, nx, nm, delay)
+        names += delay_state_names(lc.commands, delay)
     ctrl = _named(A, B, C, D, lc.Ts, names, lc.measured, lc.commands, "controller")
     return ctrl, lc.Ts
+
+
+def delay_state_names(commands: Sequence[str], delay: int) -> list[str]:
+    """Names of the delay states of a loop's controller side, oldest command last.
+
+    ``<c>_delayed`` holds ``u_command[k-1]``, ``<c>_delayed<j>`` holds ``u_command[k-j]``
+    (``j = 2 .. delay``; the last ones are applied at ``t_k``).
+
+    Parameters
+    ----------
+    commands : sequence of str
+        The commands.
+    delay : int
+        Computation delay [samples].
+
+    Returns
+    -------
+    list of str
+        ``delay * len(commands)`` names, sample by sample.
+
+    Examples
+    --------
+    >>> delay_state_names(("M", "F"), 2)
+    ['M_delayed', 'F_delayed', 'M_delayed2', 'F_delayed2']
+    """
+    return [f"{c}_delayed{j if j > 1 else ''}" for j in range(1, delay + 1) for c in commands]
+
+
+def _delay_chain(Axm, Bxm, Cu, Dy, nx: int, nm: int, delay: int):
+    """The controller side with ``delay`` samples of command states ``p_1 .. p_d``.
+
+    ``p_1+ = u_command``, ``p_j+ = p_{j-1}``, the applied ``v = p_d`` and ``m+ = p_d``.
+    """
+    nu = Cu.shape[0]
+    n1 = nx + nm
+    n = n1 + delay * nu
+    A = np.zeros((n, n))
+    A[:n1, :n1] = Axm
+    A[n1:n1 + nu, :n1] = Cu
+    for j in range(1, delay):
+        A[n1 + j * nu:n1 + (j + 1) * nu, n1 + (j - 1) * nu:n1 + j * nu] = np.eye(nu)
+    if nm:
+        A[nx:n1, n - nu:] = np.eye(nu)
+    B = np.vstack([Bxm, Dy, np.zeros(((delay - 1) * nu, Dy.shape[1]))])
+    C = np.hstack([np.zeros((nu, n - nu)), np.eye(nu)])
+    return A, B, C, np.zeros_like(Dy)
 
 
 def _check_feedthrough(D: np.ndarray, measured, commands) -> None:
@@ -605,7 +645,9 @@ def feedback_loop(
         discrete named StateSpace); its measured signals must be plant outputs and its
         commands plant inputs.
     delay : int, optional
-        Computation delay of a discrete controller, 0 or 1 samples.
+        Computation delay of a discrete controller, 0 to
+        :data:`~crane_lti.controllers.protocol.MAX_LOOP_DELAY` (5) samples (delay states
+        ``<c>_delayed``, ``<c>_delayed2``, ...: :func:`delay_state_names`).
     lag : float, optional
         Time constant [s] (> 0) of a first-order lag on every command (unmodelled
         actuator dynamics); default none.
@@ -633,7 +675,7 @@ def feedback_loop(
         Unknown signal names, a delay with a continuous controller, a bad lag, sample
         periods that differ, a feedthrough from commands to measurements.
     """
-    delay = as_int(delay, "delay", low=0, high=1)
+    delay = as_int(delay, "delay", low=0, high=MAX_LOOP_DELAY)
     if lag is not None:
         lag = as_float(lag, "lag", low=0.0, low_open=True)
     noise = as_bool(noise, "noise")
@@ -690,7 +732,8 @@ def closed_loop(
     controller : StateFeedback, LQGController, LinearController or control.StateSpace
         The controller.
     delay : int, optional
-        Computation delay of a discrete controller [samples], 0 or 1.
+        Computation delay of a discrete controller [samples], 0 to
+        :data:`~crane_lti.controllers.protocol.MAX_LOOP_DELAY` (5).
     lag : float, optional
         First-order actuator time constant [s].
     disturbances : str or sequence of str, optional

@@ -10,7 +10,8 @@ where ``u_applied_prev`` is the command that was applied (after saturation and r
 limits, before any actuator lag) over ``[t_{k-1}, t_k)``; at ``k = 0`` it is the
 context's ``u_initial``. ``u_command_k`` (totals of the controller's :attr:`commands`,
 e.g. ``M`` [N m] and ``F`` [N], trim included) is held by a zero-order hold over
-``[t_k, t_{k+1})``, or over ``[t_{k+1}, t_{k+2})`` with a one-sample computation delay.
+``[t_k, t_{k+1})``, or over ``[t_{k+d}, t_{k+d+1})`` with a computation delay of ``d``
+samples (0 to :data:`MAX_LOOP_DELAY`; the initial command is held before).
 Feeding back the applied command lets an estimator see what the plant really got
 (saturation is then modelled; an actuator lag is not, unless the design includes it).
 
@@ -32,12 +33,20 @@ import numpy as np
 from crane_lti.checks import as_array, as_float, check_names
 
 __all__ = [
+    "MAX_LOOP_DELAY",
     "check_context",
     "DiscreteController",
     "LinearController",
     "LoopContext",
     "as_controller",
 ]
+
+#: Largest computation delay of a loop [samples]: ``LoopSpec(delay=...)`` of the
+#: sampled-data simulation, ``feedback_loop(delay=...)`` and ``linear_loop(delay=...)``
+#: take 0 to 5 (a 10 Hz crane loop has 1-2 samples of I/O, bus and valve; a validation
+#: may draw the plant's delay up to 5). A design model takes fewer
+#: (:data:`~crane_lti.controllers.discrete.MAX_DESIGN_DELAY`).
+MAX_LOOP_DELAY = 5
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,7 +66,7 @@ class LoopContext:
     u_initial : numpy.ndarray
         Total command applied before sample 0 (e.g. the trim), shape ``(len(commands),)``.
     delay : int
-        Computation delay in samples (0 or 1).
+        Computation delay in samples (0 to :data:`MAX_LOOP_DELAY`).
     """
 
     Ts: float

@@ -4,7 +4,10 @@
 saturation of a continuous controller, how to read a callable ``inputs``, and the
 sensors, actuators, delay, noise seed and initial command of the sampled-data loop
 (:mod:`crane_lti.simulation.sampled`). It is checked when made; what depends on the
-controller (its measured signals and commands) is checked by the run.
+controller (its measured signals and commands) is checked by the run. The computation
+delay is 0 to :data:`~crane_lti.controllers.protocol.MAX_LOOP_DELAY` (5) samples (the
+constant lives with the loop's timing in :mod:`crane_lti.controllers.protocol`, which the
+linearized loops share; ``crane_lti.MAX_LOOP_DELAY``).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crane_lti.checks import as_array, as_bool, as_float, as_int
+from crane_lti.controllers.protocol import MAX_LOOP_DELAY
 from crane_lti.simulation.actuators import Actuators
 from crane_lti.simulation.sensors import Sensors
 
@@ -46,7 +50,10 @@ class LoopSpec:
         ``Actuators(controller.commands)``: ``|M| <= 2e8 N m``, ``|F| <= 3e7 N`` on the
         total command).
     delay : int, optional
-        Sampled controller only: computation delay in samples, 0 (default) or 1.
+        Sampled controller only: computation delay in samples, 0 (default) to
+        :data:`~crane_lti.controllers.protocol.MAX_LOOP_DELAY` (5): the command
+        computed at ``t_k`` is held over ``[t_{k+delay}, t_{k+delay+1})``; before that
+        the initial command is held.
     seed : None, int, numpy.random.SeedSequence or numpy.random.Generator, optional
         Sampled controller only: the source of the sensor noise (reproducible by seed).
     u_initial : array_like, optional
@@ -86,7 +93,8 @@ class LoopSpec:
         if self.actuators is not None and not isinstance(self.actuators, Actuators):
             raise TypeError(f"actuators must be an Actuators, got "
                             f"{type(self.actuators).__name__}")
-        object.__setattr__(self, "delay", as_int(self.delay, "delay", low=0, high=1))
+        object.__setattr__(self, "delay",
+                           as_int(self.delay, "delay", low=0, high=MAX_LOOP_DELAY))
         object.__setattr__(self, "seed", _check_seed(self.seed))
         if self.u_initial is not None:
             u = as_array(self.u_initial, "u_initial", real=True).reshape(-1)

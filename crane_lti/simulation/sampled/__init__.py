@@ -10,14 +10,16 @@ discrete named :class:`control.StateSpace`, via
     u_cmd_k    = controller.update(k, y_k[measured], u_fb_k)    # u_fb_k: applied over
                                                                 #   [t_{k-1}, t_k)
     a_k, sat_k, rate_k = Actuators.apply(u_cmd_k, a_{k-1}, Ts)   # saturation, rate limit
-    held_k     = a_k (delay 0)  or  a_{k-1} (delay 1)           # held over [t_k, t_k+1)
+    held_k     = a_{k-d}  (delay d = 0 .. MAX_LOOP_DELAY)       # held over [t_k, t_k+1)
     plant input over [t_k, t_k+1):  Actuators.lag_output(lag_k, held_k, t - t_k)
     lag_{k+1}  = Actuators.lag_step(lag_k, held_k, Ts)
 
-with ``a_{-1} = lag_0 = u_initial`` and ``u_fb_k = held_{k-1}`` (``u_initial`` at
-``k = 0``): the controller sees what the plant got over the previous sample after the
-limits, not the lagged actuator output. Between samples the plant is integrated with
-the open-loop inputs (the waves) plus the held (or lagged) commands:
+with ``a_j = u_initial`` for ``j < 0``, ``lag_0 = u_initial`` (with delay ``d`` the
+command limited at ``t_k`` is held over ``[t_{k+d}, t_{k+d+1})``, ``u_initial`` over the
+first ``d`` periods; ``LoopSpec(delay=...)``) and ``u_fb_k = held_{k-1}``
+(``u_initial`` at ``k = 0``): the controller sees what the plant got over the previous
+sample after the limits, not the lagged actuator output. Between samples the plant is
+integrated with the open-loop inputs (the waves) plus the held (or lagged) commands:
 
 * :class:`~crane_lti.models.dependent.DependentModel` with ``"dopri5"`` / ``"dop853"``: the
   compiled integrator, one call per sample period continuing the step size, with the

@@ -93,7 +93,8 @@ class Hardware:
     cols : list of int
         The plant input columns of the actuators, in actuator order.
     delay : int
-        Computation delay (samples).
+        Computation delay (samples, 0 to ``MAX_LOOP_DELAY``): the command limited at
+        ``t_k`` is held over ``[t_{k+delay}, t_{k+delay+1})``.
     rng : numpy.random.Generator
         The noise source.
     inv_tau : numpy.ndarray

@@ -2,11 +2,14 @@
 
 At every sample ``k`` (see :mod:`crane_lti.simulation.sampled`): the guards (envelope,
 wall time) on the state at ``t_k``, the measurement, the controller's state and update
-(checked), the actuator limits and the hold, the records, then one period of the plant
-(:meth:`SampleLoop.period`) and the exact lag decay over it.
+(checked), the actuator limits and the hold (with a computation delay of ``d`` samples
+the command limited at ``t_k`` is held over ``[t_{k+d}, t_{k+d+1})``), the records, then
+one period of the plant (:meth:`SampleLoop.period`) and the exact lag decay over it.
 """
 
 from __future__ import annotations
+
+from collections import deque
 
 import numpy as np
 
@@ -78,6 +81,8 @@ class SampleLoop:
         rec.Y[:i_out] = y
         rec.n_out = i_out
         a_prev, lag, u_fb = u_init.copy(), u_init.copy(), u_init_ctrl.copy()
+        # the limited commands waiting to be held (delay d: a_{k-d}; u_init before)
+        pending = deque(u_init.copy() for _ in range(hw.delay))
         for k in range(grid.n_k):
             red, t_k = reduce(y), grid.T_s[k]
             self.failure = self.guard(red, t_k)
@@ -87,7 +92,8 @@ class SampleLoop:
             rec.XC[k] = hw.state(k, t_k)
             u_cmd = hw.command(k, t_k, y_meas, u_fb)
             u_app, sat, rate = limit(u_cmd, a_prev, hw.lim, hw.step_max)
-            held = a_prev if hw.delay else u_app
+            pending.append(u_app)
+            held = pending.popleft()
             rec.put(k, y_meas, u_cmd, u_app, sat, rate, held, lag)
             a_prev, u_fb, self.k_done = u_app, hw.feedback(held), k
             if k >= grid.n_seg:
