@@ -217,7 +217,9 @@ def _reference_run(ctrl, n=30, seed=1, clip=3e6):
         xh = xp + m["Lu"] @ innov
         du = ctrl.command_deviation(xh)
         s = m["A"] @ (xp + m["L"] @ innov) + (m["B"] @ du if ctrl.delay else 0.0)
-        d = ctrl.correction(xh if ctrl.delay == 0 else s, du)
+        # with a design delay d: at x[k+d|k], the prediction x[k+1|k] run d - 1 samples
+        at = xh if ctrl.delay == 0 else np.linalg.matrix_power(m["A"], ctrl.delay - 1) @ s
+        d = ctrl.correction(at, du)
         np.testing.assert_allclose(u, ctrl.u_op + du - d, rtol=1e-12, atol=1e-6)
         np.testing.assert_allclose(ctrl.state, s, rtol=1e-12, atol=1e-12 * np.abs(s).max())
         assert np.abs(d).max() > 0  # the correction is active
@@ -225,9 +227,9 @@ def _reference_run(ctrl, n=30, seed=1, clip=3e6):
         u_app = np.clip(u, ctrl.u_op - clip, ctrl.u_op + clip)  # saturation: applied != u
 
 
-@pytest.mark.parametrize("delay", [0, 1])
+@pytest.mark.parametrize("delay", [0, 1, 2])
 def test_update_is_the_documented_recursion(lin, comp, delay):
-    c = comp if delay == 0 else design_compensator(lin, comp.exosystem, delay=1)
+    c = comp if delay == 0 else design_compensator(lin, comp.exosystem, delay=delay)
     dyn = exact_output_controller(c, dynamics=True)
     assert dyn.delay == delay
     _reference_run(dyn)

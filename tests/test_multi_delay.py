@@ -20,7 +20,9 @@ from crane_lti.controllers import (
     exact_output_controller,
     feedback_loop,
     harmonics,
+    load_controller,
     sample_plant,
+    save_controller,
     state_group,
 )
 from crane_lti.controllers.compensator import linear_loop
@@ -302,3 +304,16 @@ def test_exact_controller_two_sample_design(lin, comp2):
     err = np.linalg.norm(P - P_ref, axis=1)
     # from 1 m to about 2 mm in 30 s, still decaying (the slow wave-model modes)
     assert err[-1] < 3e-3 * err.max() and err[-1] < 0.9 * err[-20]
+
+
+def test_exact_controller_file_with_two_samples(lin, comp2, tmp_path):
+    """A controller file keeps a design delay of 2 (and runs the same)."""
+    ctrl = exact_output_controller(comp2, dynamics=True)
+    back = load_controller(save_controller(ctrl, tmp_path / "c.json", plant=lin), plant=lin)
+    assert back.delay == 2
+    ctrl.reset()
+    back.reset()
+    y = ctrl.y_op + 0.01
+    for k in range(3):
+        u = ctrl.update(k, y, ctrl.u_op)
+        assert np.allclose(back.update(k, y, back.u_op), u, rtol=1e-12, atol=0)

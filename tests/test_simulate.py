@@ -367,7 +367,7 @@ def test_options_and_loop_are_checked_frozen_values():
         "seed", "u_initial"]
     for bad, err in ((dict(saturation=[1.0]), TypeError), (dict(feedback="yes"), TypeError),
                      (dict(sensors="xP"), TypeError), (dict(actuators=("M",)), TypeError),
-                     (dict(delay=2), ValueError), (dict(seed=-1), TypeError),
+                     (dict(delay=6), ValueError), (dict(seed=-1), TypeError),
                      (dict(u_initial=[np.nan]), ValueError)):
         with pytest.raises(err, match=next(iter(bad))):
             LoopSpec(**bad)
