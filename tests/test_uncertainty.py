@@ -154,3 +154,11 @@ def test_the_target_is_the_design_trim_not_the_plant_trim():
     assert gap > 0.1  # the boat sits lower: the plant's trim point moves by decimetres
     # the controller holds its own target: the offset is a small part of rms_closed
     assert r["rms_closed"] < 0.2 * gap and r["rms_closed"] >= r["rms_residual"]
+
+
+def test_the_delay_range_is_the_loop_s():
+    """uncertainty (layer 0) cannot import the loop's limit: the two agree."""
+    from crane_lti.controllers.protocol import MAX_LOOP_DELAY
+    from crane_lti.uncertainty import LIMITS
+
+    assert LIMITS["delay"] == (0, MAX_LOOP_DELAY)

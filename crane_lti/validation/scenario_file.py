@@ -68,6 +68,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from crane_lti.checks import as_bool, as_float, as_int
+from crane_lti.controllers.discrete import MAX_DESIGN_DELAY
+from crane_lti.controllers.protocol import MAX_LOOP_DELAY
 from crane_lti.errors import ScenarioError
 from crane_lti.models.hull_validity import VALIDITIES
 from crane_lti.models.waves import SAMPLINGS
@@ -78,8 +80,6 @@ from crane_lti.uncertainty import SEA_KEYS, Uncertainty
 from crane_lti.validation.recipes import RECIPES
 from crane_lti.validation.specs import (
     EXECUTORS,
-    MAX_DESIGN_DELAY,
-    MAX_PLANT_DELAY,
     MAX_RUNS,
     MODELS,
     WAVE_KINDS,
@@ -200,7 +200,7 @@ def _plant(data: Mapping) -> tuple[str, CraneParams, int | None]:
     sec = _section(data, "plant")
     _keys(sec, ("model", "params", "delay"), "plant")
     model = _choice(sec, "model", "plant", MODELS, "dependent")
-    delay = (_int(sec, "delay", "plant", 0, low=0, high=MAX_PLANT_DELAY) if "delay" in sec
+    delay = (_int(sec, "delay", "plant", 0, low=0, high=MAX_LOOP_DELAY) if "delay" in sec
              else None)
     return model, CraneParams(**_overrides(sec, "plant.params")), delay
 

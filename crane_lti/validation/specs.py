@@ -24,8 +24,6 @@ from crane_lti.uncertainty import Uncertainty
 
 __all__ = [
     "EXECUTORS",
-    "MAX_DESIGN_DELAY",
-    "MAX_PLANT_DELAY",
     "MAX_RUNS",
     "MODELS",
     "WAVE_KINDS",
@@ -44,10 +42,6 @@ MODELS = ("dependent", "reduced", "reduced_locked")
 WAVE_KINDS = ("report", "regular", "jonswap")
 #: Executors of a scenario's runs.
 EXECUTORS = ("process", "dask")
-#: Most samples of loop delay a design models (``[design] delay``, ``controller.delay``).
-MAX_DESIGN_DELAY = 2
-#: Most samples of loop delay of a scenario's plant (``[plant] delay``, ``[uncertainty]``).
-MAX_PLANT_DELAY = 5
 #: Most runs of a scenario: the file's ``runs``, ``crane-lti validate --runs`` and
 #: ``validate(runs=...)`` (each run keeps its row of results and a seed).
 MAX_RUNS = 100_000
@@ -68,7 +62,7 @@ class ControllerSpec:
     Ts : float
         Sample period [s].
     delay : int
-        Loop delay in samples (0 to :data:`MAX_DESIGN_DELAY`): the shorthand for both the
+        Loop delay in samples (0 to ``MAX_DESIGN_DELAY`` = 2): the shorthand for both the
         plant's delay and the delay the design models (``[plant] delay`` and
         ``[design] delay`` override it).
     """
@@ -232,7 +226,7 @@ class DesignSpec:
         CraneParams overrides of the nominal ``CraneParams()`` the design is made for
         (default none: the design does not see ``[plant] params``).
     delay : int or None
-        Samples of loop delay the design models (0 to :data:`MAX_DESIGN_DELAY`; None:
+        Samples of loop delay the design models (0 to ``MAX_DESIGN_DELAY`` = 2; None:
         ``controller.delay``).
     time_constants : tuple of float or None
         Actuator lags ``(M, F)`` the design models [s] (None: none).
@@ -306,7 +300,7 @@ class Scenario:
     design : DesignSpec
         What the design knows (default: the nominal plant, ``controller.delay``).
     plant_delay : int or None
-        The plant's loop delay in samples (0 to :data:`MAX_PLANT_DELAY`; None:
+        The plant's loop delay in samples (0 to ``MAX_LOOP_DELAY`` = 5; None:
         ``controller.delay``).
     uncertainty : Uncertainty or None
         What each run draws from its seed (plant parameters around :attr:`params`, lag,
