@@ -35,6 +35,11 @@
 * :mod:`.exact`: :func:`exact_output_controller` (the exact load point in the feedback
   and, with ``dynamics=True``, the model's nonlinear dynamics cancelled on the commands:
   :class:`DynamicsCorrection`).
+* :mod:`.robustness`: :func:`robustness_report` (a controller over an
+  :class:`~crane_lti.uncertainty.Uncertainty`: spectral radius at the nominal point, the
+  vertices, interior points and a searched worst point; disk margins at the plant input
+  and output, delay margins by phase and by a direct sweep; flags):
+  :class:`RobustnessReport`.
 * :mod:`.servo`: :func:`design_servo` (internal-model servo with anti-windup).
 * :mod:`.files`: :func:`save_controller`, :func:`load_controller`.
 
@@ -61,6 +66,7 @@ from crane_lti.controllers import (
     protocol,
     regions,
     robust,
+    robustness,
     sdp,
     servo,
     statefeedback,
@@ -81,6 +87,7 @@ from crane_lti.controllers.outputfeedback import *  # noqa: F403
 from crane_lti.controllers.protocol import *  # noqa: F403
 from crane_lti.controllers.regions import *  # noqa: F403
 from crane_lti.controllers.robust import *  # noqa: F403
+from crane_lti.controllers.robustness import *  # noqa: F403
 from crane_lti.controllers.sdp import *  # noqa: F403
 from crane_lti.controllers.servo import *  # noqa: F403
 from crane_lti.controllers.statefeedback import *  # noqa: F403
@@ -102,6 +109,7 @@ __all__ = [
     *disturbance.__all__,
     *compensator.__all__,
     *exact.__all__,
+    *robustness.__all__,
     *servo.__all__,
     *protocol.__all__,
     *files.__all__,

@@ -67,6 +67,7 @@ __all__ = [
     "compensator_closed_loop",
     "compensation_weights",
     "design_compensator",
+    "estimator_controller",
     "NOISE",
     "linear_controller",
     "linear_loop",
@@ -397,27 +398,65 @@ def linear_controller(comp: Compensator, recipe: dict | None = None) -> LinearCo
     """
     if recipe is None:
         recipe = dict(comp.controller.recipe)
-    e = comp.estimator_matrices()
-    A, B, C, L, Lu = e["A"], e["B"], e["C"], e["L"], e["Lu"]
-    F = comp.F
-    n = A.shape[0]
+    suffix = "_pred" if comp.model.delay == 0 else "_hat"
+    return estimator_controller(
+        comp.estimator_matrices(), comp.F, delay=comp.model.delay, Ts=comp.Ts,
+        measured=comp.measured, commands=comp.inputs, y_op=comp.y_op, u_op=comp.u_op,
+        state_names=tuple(s + suffix for s in comp.model.states), recipe=recipe)
+
+
+def estimator_controller(estimator: Mapping[str, np.ndarray], F: np.ndarray, *, delay: int,
+                         Ts: float, measured: Sequence[str], commands: Sequence[str],
+                         y_op, u_op, state_names: Sequence[str],
+                         recipe: dict) -> LinearController:
+    """The :class:`LinearController` of an estimator with the feedback ``du = -F x_hat``.
+
+    The formulas of :func:`linear_controller`, from the matrices alone (e.g. an
+    :class:`~crane_lti.controllers.exact.ExactOutputController`'s, whose linear form
+    this is).
+
+    Parameters
+    ----------
+    estimator : mapping
+        ``A, B, C, L, Lu`` as :meth:`Compensator.estimator_matrices` gives them.
+    F : numpy.ndarray
+        Gain on the augmented estimate.
+    delay : int
+        Computation delay of the design model (0: the state is ``x[k|k-1] - B du[k-1]``,
+        1: the prediction, the delay states driven by the controller's own command).
+    Ts : float
+        Sample period [s].
+    measured, commands : sequence of str
+        Names of the measured signals and commands.
+    y_op, u_op : array_like
+        Operating point (totals).
+    state_names : sequence of str
+        Names of the controller states.
+    recipe : dict
+        Recipe recorded on the controller.
+
+    Returns
+    -------
+    LinearController
+    """
+    A, B, C, L, Lu = (np.asarray(estimator[k], dtype=float) for k in ("A", "B", "C", "L",
+                                                                      "Lu"))
+    n, nu = A.shape[0], len(commands)
     I_LC = np.eye(n) - L @ C
     I_LuC = np.eye(n) - Lu @ C
-    names = tuple(s + "_hat" for s in comp.model.states)
-    if comp.model.delay == 0:
+    if delay == 0:
         # state s[k] = xp[k] - B du[k-1]
         Ac, By, Bu = A @ I_LC, A @ L, A @ I_LC @ B
         Cc, Dy, Du = -F @ I_LuC, -F @ Lu, -F @ I_LuC @ B
-        names = tuple(s + "_pred" for s in comp.model.states)
     else:
         # state xp[k]; the delay states are driven by the controller's own command
         Ac = A @ I_LC - B @ F @ I_LuC
         By = A @ L - B @ F @ Lu
-        Bu = np.zeros((n, len(comp.inputs)))
-        Cc, Dy, Du = -F @ I_LuC, -F @ Lu, np.zeros((len(comp.inputs),) * 2)
-    return LinearController(A=Ac, By=By, Bu=Bu, C=Cc, Dy=Dy, Du=Du, Ts=comp.Ts,
-                            measured=comp.measured, commands=comp.inputs, y_op=comp.y_op,
-                            u_op=comp.u_op, state_names=names, recipe=recipe)
+        Bu = np.zeros((n, nu))
+        Cc, Dy, Du = -F @ I_LuC, -F @ Lu, np.zeros((nu, nu))
+    return LinearController(A=Ac, By=By, Bu=Bu, C=Cc, Dy=Dy, Du=Du, Ts=Ts,
+                            measured=tuple(measured), commands=tuple(commands), y_op=y_op,
+                            u_op=u_op, state_names=tuple(state_names), recipe=recipe)
 
 
 # ----------------------------------------------------------------------------- prediction

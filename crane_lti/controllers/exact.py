@@ -35,8 +35,8 @@ import numpy as np
 
 from crane_lti.analysis.linearization import LinearModel
 from crane_lti.checks import as_array, as_bool, as_float, as_int, check_names
-from crane_lti.controllers.compensator import Compensator
-from crane_lti.controllers.protocol import LoopContext, check_context
+from crane_lti.controllers.compensator import Compensator, estimator_controller
+from crane_lti.controllers.protocol import LinearController, LoopContext, check_context
 from crane_lti.models.dependent import kernel_parameters, reduced_accelerations
 from crane_lti.models.nonlinear import CraneModel
 
@@ -443,6 +443,29 @@ class ExactOutputController:
     def state(self) -> np.ndarray:
         """Estimator state (as in the linear controller)."""
         return self._s.copy()
+
+    def linear_controller(self) -> LinearController:
+        """The controller's linear form at its operating point: the compensator's.
+
+        The exact load point ``output_map(x_op + x_hat) - z_op`` linearizes to
+        ``C_z x_hat`` (the model's kinematics at ``x_op``, or a ``"linear"`` map) and the
+        dynamics correction ``d`` is of second order in the deviations: the linearized
+        controller is the linear design's estimator with the feedback ``-F x_hat``
+        (:func:`~crane_lti.controllers.compensator.estimator_controller`). A custom
+        ``output_map`` is assumed to linearize to ``C_z`` too.
+
+        Returns
+        -------
+        LinearController
+            Equal to the compensator's ``controller`` (its recipe without the
+            ``output_map``, ``exact_output`` and ``exact_dynamics`` keys).
+        """
+        recipe = {k: v for k, v in self.recipe.items()
+                  if k not in ("output_map", "exact_output", "exact_dynamics")}
+        return estimator_controller(self.matrices, self.matrices["F"], delay=self.delay,
+                                    Ts=self.Ts, measured=self.measured,
+                                    commands=self.commands, y_op=self.y_op, u_op=self.u_op,
+                                    state_names=self.state_names, recipe=recipe)
 
 
 def wave_force_map(compensator: Compensator) -> np.ndarray:

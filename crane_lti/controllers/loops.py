@@ -577,6 +577,45 @@ class FeedbackLoop:
         """
         return loop_flags(self, thresholds, margins=margins, omega=omega)
 
+    def loop_at_a_time_output(self, signal: str, *, balanced: bool = True
+                              ) -> control.StateSpace:
+        """The SISO loop of one measured signal with the other loops closed (plant output).
+
+        The loop is broken where the measured ``signal`` enters the controller: ``L_o =
+        -P K`` (measured signals to measured signals, negative-feedback convention), the
+        other measured signals fed back unbroken. The counterpart of
+        :meth:`loop_at_a_time` at the plant output (for a SISO loop the two are the same
+        transfer function); its disk margin is the tolerance of that sensor's gain and
+        phase.
+
+        Parameters
+        ----------
+        signal : str
+            One of :attr:`measured`.
+        balanced : bool, optional
+            Balanced realization (default) or SI states, see :meth:`closed_loop`.
+
+        Returns
+        -------
+        control.StateSpace
+            ``L_o,i``, input and output named ``signal``.
+        """
+        check_names(signal, self.measured, "signal")
+        b = self._blocks()
+        n_p, nk = b["Ap"].shape[0], b["Ak"].shape[0]
+        # the controller reads e (the measured signals as broken), the plant's y = Cy xp
+        # (no feedthrough from the commands); L_o: e -> -y
+        A = np.block([[b["Ap"], b["Bv"] @ b["Ck"]], [np.zeros((nk, n_p)), b["Ak"]]])
+        B = np.vstack([b["Bv"] @ b["Dk"], b["Bk"]])
+        C = -np.hstack([b["Cy"], np.zeros((len(self.measured), nk))])
+        i = self.measured.index(signal)
+        o = [j for j in range(len(self.measured)) if j != i]
+        # the other loops closed: e_o = -(L_o output)_o = -C_o x (D = 0)
+        ps, cs = self._states()
+        return _analysis(_named(A - B[:, o] @ C[o], B[:, [i]], C[[i]], np.zeros((1, 1)),
+                                self.dt, ps + cs, [signal], [signal],
+                                f"{self.name}_Lo_{signal}"), balanced)
+
 
 # ------------------------------------------------------------------ builders
 def feedback_loop(
