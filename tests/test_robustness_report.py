@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import control
 import numpy as np
@@ -213,5 +214,8 @@ def test_design_without_delay_analysed_with_one_is_flagged(lin):
     assert rep.rho_nominal > 1.5
     what = {f.what for f in rep.flags}
     assert "closed_loop_unstable" in what and "delay_margin" in what
-    assert any(f.subject.startswith("vertex 0 (k1 -10 %") for f in rep.flags)
+    (unstable,) = [f for f in rep.flags if f.what == "closed_loop_unstable"
+                   and f.subject != "nominal"]
+    assert re.fullmatch(r"vertex [01] \(k1 [+-]10 %, delay 1\)", unstable.subject)
+    assert "2 of 2 vertex points unstable" in unstable.message
     assert rep.extra_delay_samples_min == -1 and rep.disk_alpha_min == 0.0

@@ -372,12 +372,10 @@ class _Budget(Exception):
 def _search(setting: _Setting, uncertainty: Uncertainty, start: EvaluatedPoint,
             budget: int = SEARCH_EVALUATIONS) -> EvaluatedPoint:
     """The worst point of a bounded Powell search of ``max |z|`` from ``start``."""
-    ranges = dict(uncertainty.params)
-    if "lag" in uncertainty.ranges:
-        ranges["lag"] = uncertainty.ranges["lag"]
+    ranges = {**uncertainty.params,
+              **{k: v for k, v in uncertainty.ranges.items() if k == "lag"}}
     names = [k for k, (lo, hi) in ranges.items() if hi > lo]
-    lo = np.array([ranges[k][0] for k in names])
-    hi = np.array([ranges[k][1] for k in names])
+    lo, hi = (np.array([ranges[k][i] for k in names]) for i in (0, 1))
     here = {**start.relative, "lag": start.lag}
     seen: list[EvaluatedPoint] = []
 
@@ -405,9 +403,8 @@ def _search(setting: _Setting, uncertainty: Uncertainty, start: EvaluatedPoint,
                                     options={"maxfev": budget, "xtol": 1e-3, "ftol": 1e-9})
         except _Budget:
             pass
-    if not seen:
-        seen.append(replace(start, kind="search", index=0, extra_delay_samples=None))
-    return max(seen, key=lambda e: e.rho if np.isfinite(e.rho) else np.inf)
+    return max(seen or [replace(start, kind="search", extra_delay_samples=None)],
+               key=lambda e: e.rho if np.isfinite(e.rho) else np.inf)
 
 
 # ------------------------------------------------------------------ margins
@@ -471,14 +468,13 @@ def _point_margins(ev: EvaluatedPoint, loop: FeedbackLoop, omega) -> PointMargin
     out = {y: float(control.disk_margins(loop.loop_at_a_time_output(y), w, skew=0.0)[0])
            for y in loop.measured}
     zeta = np.asarray(loop.eigen_analysis().zeta, dtype=float)
-    zeta = zeta[np.isfinite(zeta)]
     return PointMargins(
         point=ev, disk_alpha=float(m.disk_margin),
         loop_alpha_input={c: float(a) for c, a in zip(m.channels, m.loop_disk_margin,
                                                       strict=True)},
         loop_alpha_output=out, delay_margin_s=float(np.min(m.delay_margin)),
         delay_margin_samples=float(np.min(m.delay_margin_samples)),
-        zeta_min=float(zeta.min()) if zeta.size else float("nan"), margins=m,
+        zeta_min=float(np.nanmin(zeta, initial=np.inf)), margins=m,
         seconds=seconds)
 
 
@@ -619,9 +615,19 @@ class RobustnessReport:
 
 # ------------------------------------------------------------------ flags
 def _unstable_flags(points: Sequence[EvaluatedPoint]) -> list[Flag]:
-    return [Flag("closed_loop_unstable", p.label, p.rho, 1.0,
-                 f"{p.label}: closed loop unstable (max |z| = {p.rho:.6g})")
-            for p in points if not p.stable]
+    """One flag per kind of point with unstable ones: the worst, and how many."""
+    flags = []
+    for kind in POINT_KINDS:
+        of = _of_kind(points, kind)
+        bad = [p for p in of if not p.stable]
+        if not bad:
+            continue
+        worst = max(bad, key=lambda p: p.rho if np.isfinite(p.rho) else np.inf)
+        more = f"; {len(bad)} of {len(of)} {kind} points unstable" if len(of) > 1 else ""
+        flags.append(Flag("closed_loop_unstable", worst.label, worst.rho, 1.0,
+                          f"{worst.label}: closed loop unstable (max |z| = "
+                          f"{worst.rho:.6g}){more}"))
+    return flags
 
 
 def _margin_flags(pm: PointMargins, loop_name: str, thresholds: Thresholds) -> list[Flag]:
@@ -647,9 +653,10 @@ def _sweep_flag(vertices: Sequence[EvaluatedPoint], thresholds: Thresholds) -> l
         return []
     worst = min(short, key=lambda p: p.extra_delay_samples)
     k = worst.extra_delay_samples
-    what = "unstable as it is" if k < 0 else f"stable with at most {k} extra sample(s)"
+    what = ("unstable without extra delay" if k < 0
+            else f"stable with at most {k} extra sample(s) of delay")
     return [Flag("delay_margin", worst.label, float(k), limit,
-                 f"{worst.label}: {what} of delay (direct sweep; {len(short)} of "
+                 f"{worst.label}: {what} (direct sweep; {len(short)} of "
                  f"{len(vertices)} vertices tolerate fewer than {limit:g} extra sample(s))")]
 
 
