@@ -162,3 +162,21 @@ def test_the_delay_range_is_the_loop_s():
     from crane_lti.uncertainty import LIMITS
 
     assert LIMITS["delay"] == (0, MAX_LOOP_DELAY)
+
+
+def test_stable_needs_the_run_loop_rho_and_no_saturation_lock():
+    """An unmodelled sample of delay: max |z| 1.706, M saturated; the growth ratio passes."""
+    sc = _scenario(controller={"recipe": "compensator", "delay": 0}, plant={"delay": 1})
+    r = run_closed_loop(RunSpec(sc), 3)
+    assert r["delay"] == 1 and r["design_delay"] == 0
+    assert r["loop_rho"] > 1.5 and r["saturation_lock"] and not r["stable"]
+    assert r["growth_ratio"] < 1.5  # the old rule alone would have said "stable"
+    ok = run_closed_loop(RunSpec(_scenario()), 3)
+    assert ok["loop_rho"] < 1.0 and ok["stable"] and not ok["saturation_lock"]
+
+
+def test_a_design_lag_is_refused_until_modelled():
+    sc = _scenario(design={"time_constants": [0.1, 0.1]})
+    with pytest.raises(ScenarioError, match="design.time_constants"):
+        design_controller(sc)
+    design_controller(_scenario(design={"time_constants": [0.0, 0.0]}))

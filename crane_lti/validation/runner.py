@@ -47,8 +47,10 @@ import numpy as np
 from crane_lti.analysis.equilibria import trim
 from crane_lti.analysis.linearization import LinearModel, linearize
 from crane_lti.controllers.files import controller_from_dict, controller_to_dict
+from crane_lti.controllers.loops import feedback_loop
 from crane_lti.controllers.protocol import LinearController
-from crane_lti.errors import SimulationError
+from crane_lti.controllers.robustness import linear_form, spectral_radius
+from crane_lti.errors import ScenarioError, SimulationError
 from crane_lti.models.dependent import DependentModel
 from crane_lti.models.geometry import Kinematics
 from crane_lti.models.nonlinear import CraneModel
@@ -252,6 +254,11 @@ def design_context(scenario: Scenario, lin: LinearModel | None = None) -> Design
     -------
     DesignContext
     """
+    tc = scenario.design.time_constants
+    if tc is not None and any(v > 0 for v in tc):
+        raise ScenarioError("design.time_constants", "the recipes' design models have no "
+                            "actuator lag yet: give [0, 0] or leave the key out (the lag of "
+                            "the plant, [actuators] time_constants, is simulated)")
     if lin is None:
         lin = design_linearization(scenario)
     sens = scenario.sensors
@@ -531,7 +538,9 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         ``growth_ratio_open`` (the open loop's growth ratio), ``rms_rigid`` and
         ``growth_ratio_rigid`` (the rigid crane's), ``reference`` (``"open_loop"`` or
         ``"rigid"``), ``open_loop_unstable``, ``P_ref`` (the design's trim load point),
-        ``P_plant`` (the plant's), ``delay`` and ``design_delay`` [samples], ``draw``
+        ``P_plant`` (the plant's), ``delay`` and ``design_delay`` [samples], ``loop_rho``
+        (spectral radius of the linearized sampled loop of the run's plant, delay and lag;
+        None without a linear form: ``stable`` needs it < 1), ``draw``
         (the run's :class:`~crane_lti.uncertainty.UncertainPoint`, or None), ``wave_seed``,
         ``noise_seed``, ``rate_limited_fraction`` (with rate limits; samples in the
         window), ``stroke_hit`` and ``stroke_fraction`` (with stroke limits),
@@ -572,10 +581,27 @@ def run_closed_loop(spec: RunSpec, seed: int) -> dict:
         P_ref=P_ref.tolist(), P_plant=op.P_ref.tolist(), delay=sc.loop_delay,
         design_delay=sc.design_delay, wave_seed=seed, noise_seed=noise_seed(seed),
         draw=None if point is None else point.as_dict())
+    out["loop_rho"] = _loop_rho(sc, op, ctrl, act)
+    out["stable"] = bool(metrics.stable and (out["loop_rho"] is None or out["loop_rho"] < 1.0))
     out.update(_hardware_metrics(sc, res, act, ctrl, t))
     if spec.series_seed is not None and seed == spec.series_seed:
         out["series"] = _series(res, ol, waves, P_ref, applied, act, ctrl, u_trim, t)
     return out
+
+
+def _loop_rho(sc: Scenario, op: OperatingPoint, ctrl, act) -> float | None:
+    """Spectral radius of the linearized sampled loop of the run's own plant, delay and lag
+    (None for a controller without a linear form, e.g. an MPC)."""
+    try:
+        linear = linear_form(ctrl)
+    except TypeError:
+        return None
+    tc = np.asarray(act.time_constants, dtype=float)
+    if np.any(tc != tc[0]):
+        raise ValueError(f"the loop's linearization takes one lag on every command; the "
+                         f"actuators have {tc.tolist()} s")
+    loop = feedback_loop(op.lin, linear, delay=sc.loop_delay, lag=float(tc[0]) or None)
+    return spectral_radius(loop)
 
 
 def _hardware_metrics(sc: Scenario, res, act, ctrl, t: np.ndarray) -> dict:
