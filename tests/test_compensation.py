@@ -23,13 +23,14 @@ from crane_lti.cases.compensation_cases import (
     max_abs_z,
     report_design,
 )
+from crane_lti.cases.robust_study import ROBUST_KEYS
 from crane_lti.cli import main
 from crane_lti.report.control_statements import TARGETS, _get, judge, statements
 from crane_lti.report.markdown_control import control_markdown
 from crane_lti.validation import parse_scenario, spawn_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
-LEVEL = HeadlineLevel("test", 60.0, 2, (2e8, 5e7), seed=7)
+LEVEL = HeadlineLevel("test", 60.0, 2, (2e8, 5e7), seed=7, robust_runs=2, robust_interior=1)
 CASE_FIELDS = ("rms_open", "rms_closed", "attenuation_db", "peak_M", "peak_F",
                "saturated_fraction", "h_norm_max")
 
@@ -62,6 +63,16 @@ def test_every_key_of_the_issue_is_there(headline):
         assert len(mp[k]) == 2
     assert mp["solve_ms_p99"] >= mp["solve_ms_median"] > 0
     assert "trim_infeasible" not in c
+    for k in ("robust", "robust_report_waves"):
+        r = c[k]
+        assert set(r) >= set(ROBUST_KEYS) and r["runs"] == len(r["table"]) == 2
+        att = [row["attenuation_db"] for row in r["table"]]
+        assert r["attenuation_db_min"] == min(att) and r["attenuation_db_mean"] == (
+            pytest.approx(sum(att) / 2, rel=1e-12))
+        assert r["attenuation_db_min"] <= r["attenuation_db_p10"] <= r["attenuation_db_mean"]
+        assert all(row["draw"]["lag"] is not None for row in r["table"])
+    assert "Hs" in c["robust"]["uncertainty"] and "Hs" not in c["robust_report_waves"][
+        "uncertainty"]
 
 
 @pytest.mark.slow

@@ -1,7 +1,8 @@
 """The report's cases: the load cases of sections 1.7 and 2.3, Problem 2.3, and the
 compensation headline (:mod:`crane_lti.cases.compensation`, its runs and results, and
-:mod:`crane_lti.cases.compensation_cases`, its typed scenarios and designs; both
-imported on demand: they run the validation engine).
+:mod:`crane_lti.cases.compensation_cases`, its typed scenarios and designs, and
+:mod:`crane_lti.cases.robust_study`, the designs over the uncertainty set; imported on
+demand: they run the validation engine).
 """
 
 from __future__ import annotations

@@ -55,7 +55,9 @@ from crane_lti.cases.compensation_cases import (
     jonswap_design,
     max_abs_z,
     report_design,
+    robust_design,
 )
+from crane_lti.cases.robust_study import robust_scenario, robust_summary
 from crane_lti.checks import as_float, as_int
 from crane_lti.controllers.compensator import predicted_rms
 from crane_lti.controllers.loops import feedback_loop
@@ -95,6 +97,11 @@ class HeadlineLevel:
         Root of the ``SeedSequence`` of every run.
     workers : int
         Processes of the pool.
+    robust_runs : int
+        Runs of each uncertainty Monte Carlo (``control.robust``,
+        ``control.robust_report_waves``).
+    robust_interior : int
+        Seeded interior points of their robustness reports (beside every vertex).
     """
 
     name: str
@@ -103,12 +110,16 @@ class HeadlineLevel:
     mpc_limits: tuple[float, ...]
     seed: int = 2024
     workers: int = 2
+    robust_runs: int = 64
+    robust_interior: int = 16
 
     def __post_init__(self) -> None:
         as_float(self.duration, "duration", low=20.0)
         as_int(self.realizations, "realizations", low=1)
         as_int(self.seed, "seed", low=0)
         as_int(self.workers, "workers", low=1)
+        as_int(self.robust_runs, "robust_runs", low=1)
+        as_int(self.robust_interior, "robust_interior", low=0)
         if not self.mpc_limits:
             raise ValueError("mpc_limits must hold at least one torque limit [N m]")
         for v in self.mpc_limits:
@@ -120,7 +131,7 @@ TORQUE_LIMITS: tuple[float, ...] = (2.0e8, 1.0e8, 7.0e7, 5.0e7)
 
 #: The levels of ``crane-lti reproduce --control``.
 LEVELS: dict[str, HeadlineLevel] = {
-    "quick": HeadlineLevel("quick", 90.0, 2, (2.0e8, 5.0e7)),
+    "quick": HeadlineLevel("quick", 90.0, 2, (2.0e8, 5.0e7), robust_runs=4),
     "full": HeadlineLevel("full", 600.0, 50, TORQUE_LIMITS),
 }
 
@@ -155,6 +166,14 @@ CONTROL_UNITS: dict[str, str] = {
     "control.trim_infeasible.M": "N m",
     "control.trim_infeasible.F": "N",
     "control.trim_infeasible.limits": "N m, N",
+    "control.robust*.attenuation_db_*": "dB (against the open loop, or the rigid crane)",
+    "control.robust*.rms_closed_max": "m (largest RMS |P - P_ref| of the runs)",
+    "control.robust*.disk_alpha_min": "1 (MIMO balanced disk margin at M, F)",
+    "control.robust*.delay_margin_samples_min": "samples (phase-based, loop at a time)",
+    "control.robust*.extra_delay_samples_min": "samples (direct sweep at every vertex)",
+    "control.robust*.worst_rho": "1 (largest |z| of the linearized sampled loop)",
+    "control.robust*.uncertainty": "relative (CraneParams), s (lag), m, s, -, rad (sea)",
+    "control.robust*.table.*": "dB, m (per run)",
     "control.window": "s",
     "control.duration": "s",
     "control.wall_time_s": "s",
@@ -208,8 +227,9 @@ def _run_all(jobs: Sequence[tuple[RunSpec, int]], executor: Executor | None, pro
 
 
 def _run_cases(cases: Mapping[str, Case], level: HeadlineLevel, executor: Executor | None,
-               progress: bool) -> tuple[dict[str, dict], MonteCarloResult]:
-    """The run record of every case, and the Monte Carlo of the JONSWAP design."""
+               progress: bool) -> tuple[dict[str, dict], MonteCarloResult, dict]:
+    """The run record of every case, the Monte Carlo of the JONSWAP design, and the
+    uncertainty Monte Carlos ``{"robust": ..., "robust_report_waves": ...}``."""
     nominal, js = cases["seed_compensation"], cases["jonswap_compensation"]
     # compile the loop once here: forked workers inherit it (and concurrent first
     # compilations in several workers race on numba's cache)
@@ -223,10 +243,22 @@ def _run_cases(cases: Mapping[str, Case], level: HeadlineLevel, executor: Execut
         mc_spec = RunSpec(js.scenario, controller=js.design.doc)
         mc = run_monte_carlo(_run_job, mc_spec, level.realizations, level.seed, executor=pool,
                              progress=progress)
+        robust = _robust_runs(level, pool, progress)
     finally:
         if own:
             pool.shutdown()
-    return dict(zip(cases, outs, strict=True)), mc
+    return dict(zip(cases, outs, strict=True)), mc, robust
+
+
+def _robust_runs(level: HeadlineLevel, pool, progress: bool) -> dict:
+    """The uncertainty Monte Carlo of each recommended design and its summary."""
+    out = {}
+    for key, waves in (("robust", "jonswap"), ("robust_report_waves", "report")):
+        sc = robust_scenario(waves, robust_design(waves), duration=level.duration)
+        mc = run_monte_carlo(run_closed_loop, RunSpec(sc), level.robust_runs, level.seed,
+                             executor=pool, progress=progress)
+        out[key] = robust_summary(sc, mc, n_interior=level.robust_interior, seed=level.seed)
+    return out
 
 
 def _summary(out: dict, max_abs_z: float, P_ref=None) -> dict:
@@ -440,8 +472,8 @@ def control_results(params: CraneParams | None = None, level: str | HeadlineLeve
     mc_seeds = spawn_seeds(level.seed, level.realizations)
     cases = headline_cases(params, duration=level.duration, seed=level.seed,
                            jonswap_seed=mc_seeds[0], mpc_limits=level.mpc_limits)
-    runs, mc = _run_cases(cases, level, executor, progress)
-    control = _control(cases, runs, mc, level)
+    runs, mc, robust = _run_cases(cases, level, executor, progress)
+    control = {**_control(cases, runs, mc, level), **robust}
     control = {**head, **control, "wall_time_s": time.perf_counter() - t_start}
     series = {k: runs[k]["series"] for k, c in cases.items()
               if keep_series and c.group == "headline" and runs[k].get("series") is not None}

@@ -70,6 +70,7 @@ __all__ = [
     "max_abs_z",
     "mpc_design",
     "report_design",
+    "robust_design",
 ]
 
 #: The pose of the compensation scenario [rad, m].
@@ -151,6 +152,28 @@ def jonswap_design(*, Tp: float = SEA["Tp"], exact: bool = True,
     return {"wave_model": "jonswap", "jonswap_order": 4, "Hs": SEA["Hs"], "Tp": float(Tp),
             "gamma": SEA["gamma"], "tolerance": float(tolerance), "exact_output": bool(exact),
             "exact_dynamics": bool(exact if dynamics is None else dynamics)}
+
+
+def robust_design(waves: str) -> dict:
+    """Recipe parameters of the recommended robust design: the recipe's defaults.
+
+    ``recipe = "compensator"`` with no parameters is the design tuned over
+    :meth:`~crane_lti.uncertainty.Uncertainty.default` with one sample of loop delay
+    (see :mod:`crane_lti.validation.recipes`); the headline's robust study uses it.
+
+    Parameters
+    ----------
+    waves : {"report", "jonswap"}
+        The waves (the recipe picks the wave model from them).
+
+    Returns
+    -------
+    dict
+        ``controller.parameters`` (empty: the defaults).
+    """
+    if waves not in ("report", "jonswap"):
+        raise ValueError(f"waves must be 'report' or 'jonswap', got {waves!r}")
+    return {}
 
 
 def mpc_design() -> dict:

@@ -163,6 +163,46 @@ def _robustness(control: Mapping, sts: Mapping[str, Statement]) -> list[str]:
             "", f"- {sts['robustness stable'].text}", ""]
 
 
+#: The uncertainty Monte Carlos of the robustness table: key, label.
+ROBUST_SETS = (("robust", "JONSWAP, sea drawn"), ("robust_report_waves", "report's waves"))
+
+
+def _robust_sets(control: Mapping) -> list[str]:
+    """The recommended designs over the uncertainty set: runs and the loop's margins."""
+    present = [(k, label) for k, label in ROBUST_SETS if k in control]
+    if not present:
+        return []
+    rows = []
+    for k, label in present:
+        r = control[k]
+        rows.append([label, f"{r['stable_runs']} / {r['runs']}",
+                     fmt_db(r["attenuation_db_mean"]), fmt_db(r["attenuation_db_min"]),
+                     fmt_db(r["attenuation_db_p10"]), _mm_bare(r["rms_closed_max"]),
+                     fixed(r["disk_alpha_min"], 3), fixed(r["delay_margin_samples_min"], 2),
+                     str(r["extra_delay_samples_min"]), fixed(r["worst_rho"], 5)])
+    unc = control[present[0][0]]["uncertainty"]
+    ranges = ", ".join(f"{k} {v[0]:g}..{v[1]:g}" if k != "heading"
+                       else f"heading {', '.join(f'{x:.4g}' for x in v)}"
+                       for k, v in unc.items())
+    out = ["The recommended designs (the `compensator` recipe's defaults, one sample of loop "
+           "delay modelled) on plants they do not know: every run draws its plant, actuator "
+           f"lag and sea from the uncertainty set ({ranges}; relative for CraneParams "
+           "fields; the report's waves keep their forces) and is judged against the "
+           "controller's target, by the attenuation against the open loop (the rigid crane "
+           "where the open loop is unstable). The margins are the linearized sampled loop's "
+           "over the same set (vertices, interior points, a local search):",
+           "",
+           *table_lines(["design", "stable runs", "mean [dB]", "min [dB]", "p10 [dB]",
+                         "max RMS closed [mm]", "MIMO disk alpha", "delay margin [samples]",
+                         "extra samples at every vertex", "worst max \\|z\\|"], rows),
+           ""]
+    for k, label in present:
+        flags = control[k].get("flags") or []
+        text = "; ".join(f["message"] for f in flags) if flags else "none"
+        out.append(f"- Flags, {label}: {text}")
+    return out + [""]
+
+
 def _limit(control: Mapping) -> list[str]:
     """The H2 prediction of each case against the RMS achieved."""
     limit = control["limit"]
@@ -249,5 +289,6 @@ def control_markdown(control: Mapping, figs: Mapping[str, str] | None = None) ->
         return md + _trim_infeasible(control["trim_infeasible"])
     sts = {s.key: s for s in statements(control)}
     return (md + _cases(control, sts) + _exact_model(control) + _irregular_seas(control, sts)
-            + _robustness(control, sts) + _limit(control) + _mpc(control, sts)
+            + _robustness(control, sts) + _robust_sets(control) + _limit(control)
+            + _mpc(control, sts)
             + _loop_flags(control) + _figures(figs or {}))
