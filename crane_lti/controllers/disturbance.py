@@ -24,7 +24,6 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-import control
 import numpy as np
 import scipy.linalg
 import scipy.optimize
@@ -253,6 +252,15 @@ def _model(theta: np.ndarray, order: int):
     return num, den
 
 
+def _check_fit(theta: np.ndarray, resid: np.ndarray) -> None:
+    """Raise :class:`ConvergenceError` unless the fit is finite with positive w, z (stable)."""
+    with np.errstate(over="ignore", under="ignore"):
+        values = np.exp(theta)
+    if not (np.all(np.isfinite(resid)) and np.all(np.isfinite(values)) and np.all(values > 0)):
+        raise ConvergenceError("fit_spectrum: the fit is not finite or not stable "
+                               f"(log parameters {np.array2string(theta, precision=3)})")
+
+
 def fit_spectrum(omega, spectrum: np.ndarray | Callable | None = None, order: int = 2, *,
                  floor: float = 1e-3) -> ShapingFit:
     """Fit a resonator shaping filter to a one-sided spectrum by least squares on its log.
@@ -281,7 +289,7 @@ def fit_spectrum(omega, spectrum: np.ndarray | Callable | None = None, order: in
     ValueError
         Bad frequencies or spectrum, or fewer points than parameters.
     ConvergenceError
-        If the least-squares fit fails.
+        If the least-squares fit fails or ends on non-finite or unstable parameters.
     """
     om = as_array(omega, "omega", real=True).reshape(-1)
     if om.size < 3 or np.any(om <= 0) or np.any(np.diff(om) <= 0):
@@ -321,12 +329,53 @@ def fit_spectrum(omega, spectrum: np.ndarray | Callable | None = None, order: in
     sol = scipy.optimize.least_squares(resid, theta0, method="lm", xtol=1e-12, ftol=1e-12)
     if not sol.success:
         raise ConvergenceError(f"fit_spectrum: least squares failed: {sol.message}")
+    _check_fit(sol.x, sol.fun)
     num, den = _model(sol.x, order)
     params = {"k": float(np.exp(sol.x[0])),
               "omega": [float(np.exp(sol.x[1 + 2 * i])) for i in range(order // 2)],
               "zeta": [float(np.exp(sol.x[2 + 2 * i])) for i in range(order // 2)]}
     return ShapingFit(num=num, den=den, order=order, params=params,
                       log_rms_error=float(np.sqrt(np.mean(sol.fun**2))))
+
+
+def _resonator(omega: float, zeta: float) -> np.ndarray:
+    """State matrix of ``s / (s^2 + 2 z w s + w^2)`` in the states ``(w q, dq/dt)``."""
+    return np.array([[0.0, omega], [-omega, -2.0 * zeta * omega]])
+
+
+def _realization(fit: ShapingFit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A well-scaled state-space realization ``(A, B, C)`` of a fitted shaping filter.
+
+    A cascade of the resonator sections (gain ``k`` at the input of the first, each
+    section's ``dq/dt`` driving the next): its structural zeros are exact, so every
+    state but the last is absent from ``C``. A diagonal similarity then gives each state
+    the output's stationary variance under unit white noise (``C`` is one entry, 1), the
+    magnitude a state scaling by the output's size assumes.
+
+    Parameters
+    ----------
+    fit : ShapingFit
+        From :func:`fit_spectrum` (its ``params``: ``k``, ``omega``, ``zeta``).
+
+    Returns
+    -------
+    A : numpy.ndarray, shape (order, order)
+    B : numpy.ndarray, shape (order, 1)
+    C : numpy.ndarray, shape (1, order)
+    """
+    sections = list(zip(fit.params["omega"], fit.params["zeta"], strict=True))
+    A = scipy.linalg.block_diag(*(_resonator(w, z) for w, z in sections))
+    for i in range(1, len(sections)):
+        A[2 * i + 1, 2 * i - 1] = 1.0  # the section's input is the previous dq/dt
+    B = np.zeros((A.shape[0], 1))
+    B[1, 0] = fit.params["k"]
+    C = np.zeros((1, A.shape[0]))
+    C[0, -1] = 1.0
+    X = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
+    t = np.sqrt(np.diag(X) / X[-1, -1])
+    if not np.all(np.isfinite(t)) or not np.all(t > 0):
+        raise ConvergenceError(f"shaping_filter: no stationary covariance (fit {fit.params})")
+    return A * t[None, :] / t[:, None], B / t[:, None], C * t[None, :]
 
 
 def shaping_filter(fit: ShapingFit, signals: Sequence[str] | str = ("Fw1", "Fw2"),
@@ -345,16 +394,23 @@ def shaping_filter(fit: ShapingFit, signals: Sequence[str] | str = ("Fw1", "Fw2"
     Returns
     -------
     Exosystem
-        States ``<signal>_f<i>``, driven by unit-intensity white noise per signal.
+        States ``<signal>_f<i>``, driven by unit-intensity white noise per signal: a
+        cascade of the fit's resonator sections, each state scaled to the stationary
+        variance of the (unscaled) output, which is its last state.
+
+    Raises
+    ------
+    TypeError
+        If ``fit`` is not a :class:`ShapingFit`.
+    ConvergenceError
+        If the filter has no stationary covariance.
     """
     if not isinstance(fit, ShapingFit):
         raise TypeError(f"fit must be a ShapingFit (from fit_spectrum), got {type(fit).__name__}")
     signals = _signals(signals)
     sc = _sigmas(scale, signals, "scale")
 
-    tf = control.tf(fit.num, fit.den)
-    ss = control.ss(tf)
-    A1, B1, C1 = (np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C))
+    A1, B1, C1 = _realization(fit)
     m = A1.shape[0]
     ns = len(signals)
     S = scipy.linalg.block_diag(*([A1] * ns))
@@ -532,6 +588,13 @@ def jonswap_force_filter(params: CraneParams, Hs: float, Tp: float, gamma: float
     Returns
     -------
     Exosystem
+
+    Raises
+    ------
+    ValueError
+        Bad ``Hs``, ``Tp`` or ``order``.
+    ConvergenceError
+        If the fit fails (the message names ``Hs``, ``Tp``, ``gamma``).
     """
     Hs = as_float(Hs, "Hs", low=0.0, low_open=True)
     Tp = as_float(Tp, "Tp", low=0.0, low_open=True)
@@ -540,5 +603,9 @@ def jonswap_force_filter(params: CraneParams, Hs: float, Tp: float, gamma: float
     wp = 2.0 * math.pi / Tp
     omega = np.linspace(0.2 * wp, 5.0 * wp, 400)
     force = (params.kw**2 + (params.dw * omega) ** 2) * jonswap_spectrum(omega, Hs, Tp, gamma)
-    return shaping_filter(fit_spectrum(omega, force, order), tuple(names))
+    try:
+        return shaping_filter(fit_spectrum(omega, force, order), tuple(names))
+    except ConvergenceError as exc:
+        raise ConvergenceError(f"jonswap_force_filter (Hs {Hs:g} m, Tp {Tp:g} s, gamma "
+                               f"{gamma:g}, order {order}): {exc}") from exc
 
