@@ -377,8 +377,10 @@ def dare_residual(A, B, Q, R, P, N=None) -> float:
 def _solve_dare(solver, args, residual, what: str, rtol: float = 1e-8):
     """Call ``control.dlqr`` / ``control.dlqe`` with slycot, then scipy; check the residual.
 
-    A solver warning (e.g. slycot's "may be inaccurate") counts as a failure of that
-    method; the result of either method is accepted only with a small relative residual.
+    A solver warning (e.g. slycot's "may be inaccurate", or numpy's "invalid value
+    encountered in cast" inside scipy's balancing) counts as a failure of that method
+    (so both failing is a :class:`~crane_lti.errors.ConvergenceError`); the result of
+    either method is accepted only with a small relative residual.
     """
 
     failures = []
@@ -388,7 +390,7 @@ def _solve_dare(solver, args, residual, what: str, rtol: float = 1e-8):
                 warnings.simplefilter("error")
                 G, P, _ = solver(*args, method=method)
         except (ArithmeticError, RuntimeError, ValueError, np.linalg.LinAlgError, UserWarning,
-                control.ControlArgument) as exc:
+                RuntimeWarning, control.ControlArgument) as exc:
             failures.append(f"{method}: {str(exc).strip().splitlines()[0] if str(exc) else exc!r}")
             continue
         res = residual(P)
