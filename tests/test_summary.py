@@ -18,17 +18,17 @@ def _results():
                      "sensors": {"names": ["y1"], "sigma": [0.01]},
                      "actuators": {"names": ["M", "F"], "limits": [2e8, 3e7]},
                      "duration": 120.0, "window": [60.0, 120.0], "runs": 2, "seed": 7},
-        "units": {"rms_ref": "m", "attenuation_db": "dB", "peak_M": "N m", "peak_F": "N",
+        "units": {"rms_closed": "m", "attenuation_db": "dB", "peak_M": "N m", "peak_F": "N",
                   "saturated_fraction": "1", "stable": "bool"},
         "controller": {"kind": "LinearController", "Ts": 0.1, "states": 12,
                        "measured": ["y1"], "commands": ["M", "F"]},
         "n_runs": 2,
-        "runs": [{"run": 0, "seed": 11, "rms_ref": 0.005, "attenuation_db": 43.1,
+        "runs": [{"run": 0, "seed": 11, "rms_closed": 0.005, "attenuation_db": 43.1,
                   "peak_M": 8e7, "peak_F": 1.5e7, "stable": True},
-                 {"run": 1, "seed": 12, "rms_ref": 0.004, "attenuation_db": 42.6,
+                 {"run": 1, "seed": 12, "rms_closed": 0.004, "attenuation_db": 42.6,
                   "peak_M": 1e8, "peak_F": 3e7, "stable": True}],
         "aggregate": {k: {"mean": m, "min": lo, "max": hi} for k, m, lo, hi in (
-            ("rms_ref", 0.0045, 0.004, 0.005), ("attenuation_db", 42.85, 42.6, 43.1),
+            ("rms_closed", 0.0045, 0.004, 0.005), ("attenuation_db", 42.85, 42.6, 43.1),
             ("peak_M", 9e7, 8e7, 1e8), ("peak_F", 2.25e7, 1.5e7, 3e7),
             ("saturated_fraction", 0.01, 0.0, 0.02))},
         "loop": {"margins": {"channels": ["M", "F"], "gain_margin": [3.2, 1.8],
@@ -55,8 +55,9 @@ def test_summary_has_every_section_with_units():
         assert heading in md
     assert "| operating point | th2 = 0.3 rad, s = 22 m |" in md
     assert "jonswap, Hs = 2 m, Tp = 10 s, gamma = 3.3" in md
-    assert "| RMS \\|P - P_ref\\| (closed loop) | 0.0045 m | 0.004 m | 0.005 m |" in md
-    assert "| attenuation (open / closed RMS) | 42.85 dB | 42.6 dB | 43.1 dB |" in md
+    assert ("| RMS \\|P - P_ref\\| (closed loop, P_ref the controller's target) | 0.0045 m | "
+            "0.004 m | 0.005 m |") in md
+    assert "| attenuation (reference / closed RMS) | 42.85 dB | 42.6 dB | 43.1 dB |" in md
     assert "| peak \\|F\\| applied | 2.25e+07 N | 3e+07 N | 100 % of the limit |" in md
     assert "| M | 3.2 | 50.6 deg | 0.35 s | 3.5 | 0.6 |" in md
     assert "alpha = 0.2855 (+-2.5 dB, +-16 deg)" in md

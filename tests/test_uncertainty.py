@@ -180,3 +180,20 @@ def test_a_design_lag_is_refused_until_modelled():
     with pytest.raises(ScenarioError, match="design.time_constants"):
         design_controller(sc)
     design_controller(_scenario(design={"time_constants": [0.0, 0.0]}))
+
+
+def test_validate_records_each_run_draw_and_summarises_the_set(tmp_path):
+    from crane_lti.validation import validate
+
+    sc = _scenario(runs=2, plant={"params": {"mL": 0.6e6}},
+                   uncertainty={"k1": [-0.1, 0.1], "lag": [0.0, 0.1], "Hs": [1.0, 3.0]})
+    res = validate(sc, tmp_path, duration=30.0, workers=1, figures=False, progress=False)
+    draws = [r["draw"] for r in res["runs"]]
+    assert [d["seed"] for d in draws] == [r["seed"] for r in res["runs"]]
+    for r, d in zip(res["runs"], draws, strict=True):
+        assert d == sc.uncertainty.draw(r["seed"], sc.params).as_dict()
+    assert res["scenario"]["design"]["params"] == {} and res["scenario"]["plant"]["delay"] == 1
+    assert res["operating_point"]["P_ref"] != res["operating_point"]["P_plant"]
+    text = (tmp_path / "summary.md").read_text()
+    assert "## Uncertainty" in text and "design (what it knows)" in text
+    assert json.loads((tmp_path / "results.json").read_text())["runs"][0]["draw"] == draws[0]

@@ -54,7 +54,7 @@ def test_example_scenarios_run(path, tmp_path, capsys):
     for heading in ("## Scenario", "## Controller", "## Metrics", "## Warnings",
                     "![load_point](load_point.png)"):
         assert heading in summary
-    assert f"| attenuation (open / closed RMS) | {run['attenuation_db']:.4g} dB |" in summary
+    assert f"| attenuation (reference / closed RMS) | {run['attenuation_db']:.4g} dB |" in summary
 
 
 def test_several_runs_aggregate(tmp_path):

@@ -38,6 +38,8 @@ from crane_lti.validation.montecarlo import open_executor, run_monte_carlo, spaw
 from crane_lti.validation.runner import (
     RunSpec,
     design_controller,
+    design_follows_draw,
+    design_operating_point,
     operating_point,
     run_closed_loop,
     with_duration,
@@ -54,6 +56,11 @@ UNITS = {
     "saturated_fraction": "1", "max_h": "m", "growth_ratio": "1", "stable": "bool",
     "n_samples": "1", "stroke_fraction": "1", "rate_limited_fraction": "1", "time": "s",
     "operating_point.th2": "rad", "operating_point.s": "m", "mpc_failures": "1",
+    "rms_closed": "m", "rms_residual": "m", "rms_rigid": "m", "attenuation_residual_db": "dB",
+    "growth_ratio_open": "1", "growth_ratio_rigid": "1", "loop_rho": "1", "P_ref": "m",
+    "P_plant": "m", "delay": "samples", "design_delay": "samples", "saturation_lock": "bool",
+    "open_loop_unstable": "bool", "draw.params": "SI (CraneParams units)", "draw.lag": "s",
+    "draw.sea": "m, s, 1, rad",
 }
 
 
@@ -148,12 +155,14 @@ def validate(
 def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: bool) -> dict:
     """The body of :func:`validate`, in the locked folder ``out``."""
     t_start = time.perf_counter()
-    ctrl, lin = design_controller(sc)
+    ctrl, lin = design_controller(sc)  # the nominal design (its sea: the scenario's)
     doc = controller_to_dict(ctrl, plant=lin)
-    op = operating_point(sc)
+    op, target = operating_point(sc), design_operating_point(sc)
     seeds = spawn_seeds(sc.seed, sc.runs)
-    # the first run also returns its time series (for the figures)
-    spec = RunSpec(sc, doc, series_seed=seeds[0] if figures else None)
+    # the first run also returns its time series (for the figures); a design that knows
+    # each run's drawn sea is made in the run's worker (once per worker and sea)
+    spec = RunSpec(sc, None if design_follows_draw(sc) else doc,
+                   series_seed=seeds[0] if figures else None)
     n_workers = min(n_workers, sc.runs)
     # every run in a worker process, one worker too (the numbers are the same on any
     # executor): a run that raises, crashes or passes RUN_TIMEOUT_S is recorded in
@@ -172,7 +181,7 @@ def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: 
         "operating_point": {"q": dict(zip(("y1", "th1", "th2", "s"), op.q.tolist(),
                                           strict=True)),
                             "u": dict(zip(("Fw1", "Fw2", "M", "F"), op.u.tolist(), strict=True)),
-                            "P_ref": op.P_ref.tolist()},
+                            "P_ref": target.P_ref.tolist(), "P_plant": op.P_ref.tolist()},
         "executor": {"kind": sc.executor.kind, "workers": n_workers},
         **mc.to_dict(),
         **_loop_sections(sc, ctrl, lin, int(seeds[0])),

@@ -68,6 +68,7 @@ __all__ = [
     "RunSpec",
     "design_context",
     "design_controller",
+    "design_follows_draw",
     "design_key",
     "design_linearization",
     "design_operating_point",
@@ -343,6 +344,24 @@ def design_controller(scenario: Scenario):
     if c.file is not None:
         return build_controller("file", ctx, {"path": str(c.file)}), lin
     return build_controller(c.recipe, ctx, c.parameters), lin
+
+
+def design_follows_draw(scenario: Scenario) -> bool:
+    """True if the design changes from run to run: an uncertain sea and no
+    ``[design] waves`` (the design knows each run's drawn sea state).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    bool
+    """
+    unc = scenario.uncertainty
+    sea = unc is not None and any(k in unc.ranges for k in ("Hs", "Tp", "gamma"))
+    return sea and scenario.design.waves is None and scenario.controller.file is None
 
 
 def realize(scenario: Scenario, seed: int):

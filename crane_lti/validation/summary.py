@@ -6,9 +6,10 @@ from the JSON-able results to Markdown lines, and a section whose data a study d
 have is left out. :func:`validation_summary` assembles the sections of a validation run;
 :func:`write_summary` writes the file atomically.
 
-Sections of a validation run: the scenario in one table; the controller (kind, states,
-Ts, delay); the aggregate metrics with units, then the per-run table; saturation and
-stroke against the limits; the loop's margins
+Sections of a validation run: the scenario in one table (the true plant and what the
+design knows on separate rows); the controller (kind, states, Ts, delay); the
+uncertainty set and each run's draw; the aggregate metrics with units, then the per-run
+table; saturation and stroke against the limits; the loop's margins
 (loop-at-a-time gain, phase and delay margins, MIMO disk margin); the closed-loop poles
 with damping and physical labels; saturation and stroke; warnings (thin margins, low
 damping, unstable open loop, wave-model validity, failed runs); the figures inline.
@@ -21,6 +22,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from crane_lti.outputs import atomic_write_text
+from crane_lti.params import CraneParams
 
 __all__ = [
     "fmt_value",
@@ -31,11 +33,15 @@ __all__ = [
 
 #: Aggregate columns of a validation run in the order shown, with their meaning.
 METRIC_ROWS: tuple[tuple[str, str], ...] = (
-    ("rms_ref", "RMS |P - P_ref| (closed loop)"),
+    ("rms_closed", "RMS |P - P_ref| (closed loop, P_ref the controller's target)"),
+    ("rms_residual", "RMS |P - P_mean| (closed loop, the motion alone)"),
     ("peak_ref", "peak |P - P_ref| (closed loop)"),
-    ("rms_open", "RMS |P - P_ref| (open loop, M and F at trim)"),
-    ("attenuation_db", "attenuation (open / closed RMS)"),
+    ("rms_open", "RMS |P - P_mean| (open loop, M and F at trim)"),
+    ("rms_rigid", "RMS |P_rigid - P_mean| (rigid crane on the run's boat motion)"),
+    ("attenuation_db", "attenuation (reference / closed RMS)"),
+    ("attenuation_residual_db", "attenuation of the motion alone (reference / residual)"),
     ("growth_ratio", "growth ratio (closed loop)"),
+    ("loop_rho", "max |z| of the run's linearized sampled loop"),
     ("max_h", "max constraint drift |h|"),
 )
 #: Aggregate columns of the actuators: saturation and stroke.
@@ -53,8 +59,8 @@ def fmt_value(value, unit: str = "", digits: int = 4) -> str:
 
     Parameters
     ----------
-    value : float, int, bool or None
-        The value; None, NaN and infinities are written as such.
+    value : float, int, bool, str or None
+        The value; None, NaN and infinities are written as such, a string as it is.
     unit : str, optional
         Its unit (``"1"`` and ``""`` are not shown).
     digits : int, optional
@@ -66,6 +72,8 @@ def fmt_value(value, unit: str = "", digits: int = 4) -> str:
     """
     if value is None:
         return "-"
+    if isinstance(value, str):
+        return value
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, int):
@@ -125,6 +133,8 @@ def _scenario_rows(sc: Mapping) -> list[list[str]]:
         ["controller", f"{ctrl.get('recipe') or ctrl.get('file') or '-'}, "
                        f"Ts = {fmt_value(ctrl.get('Ts'), 's')}, "
                        f"delay = {ctrl.get('delay', 0)} sample(s)"],
+        ["plant (true)", _plant_text(sc.get("plant", {}))],
+        ["design (what it knows)", _design_text(sc.get("design") or {})],
         ["waves", wave_text or "-"],
         ["sensors (noise sigma, SI)", noise or "-"],
         ["actuators", limits or "-"],
@@ -132,6 +142,26 @@ def _scenario_rows(sc: Mapping) -> list[list[str]]:
                                     f"{sc.get('window', '-')} s"],
         ["runs, seed", f"{sc.get('runs', '-')}, {sc.get('seed', '-')}"],
     ]
+
+
+def _overrides_text(params: Mapping, nominal: Mapping | None) -> str:
+    """The fields that differ from the nominal ones (all of them without a nominal)."""
+    diff = {k: v for k, v in params.items() if nominal is None or nominal.get(k) != v}
+    return ", ".join(f"{k} = {fmt_value(v)}" for k, v in diff.items()) or "nominal"
+
+
+def _plant_text(plant: Mapping) -> str:
+    text = _overrides_text(plant.get("params", {}), CraneParams().as_dict())
+    return f"{text}; loop delay {plant.get('delay', 0)} sample(s)"
+
+
+def _design_text(design: Mapping) -> str:
+    params = ", ".join(f"{k} = {fmt_value(v)}" for k, v in (design.get("params") or {}).items())
+    waves = design.get("waves")
+    sea = "the run's own sea" if not waves else ", ".join(
+        f"{k} = {fmt_value(v)}" for k, v in waves.items() if k in ("kind", "Hs", "Tp", "gamma"))
+    return (f"CraneParams() with {params or 'no overrides'}; models "
+            f"{design.get('delay', 0)} sample(s) of delay; sea: {sea}")
 
 
 def scenario_section(results: Mapping) -> list[str]:
@@ -169,13 +199,39 @@ def metrics_section(results: Mapping) -> list[str]:
     out = ["## Metrics", "", f"Over {n} run(s), in the metric window.", "",
            *md_table(["metric", "mean", "min", "max"], rows), ""]
     runs = results.get("runs", [])
-    cols = [k for k in ("rms_ref", "attenuation_db", "peak_M", "peak_F", "stable")
-            if runs and k in runs[0]]
+    cols = [k for k in ("rms_closed", "attenuation_db", "reference", "loop_rho", "peak_M",
+                        "peak_F", "stable") if runs and k in runs[0]]
     if runs and cols:
         header = ["run", "seed", *[f"{k} [{units.get(k, '-')}]" for k in cols]]
         body = [[str(r.get("run", i)), str(r.get("seed", "-")),
                  *[fmt_value(r.get(k)) for k in cols]] for i, r in enumerate(runs)]
         out += ["Per run:", "", *md_table(header, body), ""]
+    return out
+
+
+def uncertainty_section(results: Mapping) -> list[str]:
+    """The uncertainty set and what each run drew (only for an uncertain scenario)."""
+    unc = results.get("scenario", {}).get("uncertainty")
+    if not unc:
+        return []
+    rows = [[k, "values " + ", ".join(fmt_value(x) for x in v) if k == "heading"
+             else f"{fmt_value(v[0])} .. {fmt_value(v[1])}",
+             "relative" if k not in ("lag", "delay", "Hs", "Tp", "gamma", "heading")
+             else {"lag": "s", "delay": "samples", "Hs": "m", "Tp": "s", "gamma": "-",
+                   "heading": "rad"}[k]] for k, v in unc.items()]
+    out = ["## Uncertainty", "", "Each run draws its plant, lag, delay and sea from its seed "
+           "(the design knows only the nominal plant and, unless [design] waves say "
+           "otherwise, the drawn sea).", "", *md_table(["key", "range", "unit"], rows), ""]
+    runs = [r for r in results.get("runs", []) if r.get("draw")]
+    if runs:
+        keys = list(runs[0]["draw"]["params"])
+        body = [[str(r.get("run", "-")),
+                 *[fmt_value(r["draw"]["params"][k]) for k in keys],
+                 fmt_value(r["draw"].get("lag"), "s"), str(r.get("delay", "-")),
+                 ", ".join(f"{k} {fmt_value(v, '', 3)}" for k, v in r["draw"]["sea"].items())
+                 or "-"] for r in runs]
+        out += ["Drawn per run (absolute values, SI):", "",
+                *md_table(["run", *keys, "lag", "delay", "sea"], body), ""]
     return out
 
 
@@ -244,8 +300,30 @@ def warnings_section(results: Mapping) -> list[str]:
               f"{f.get('error_type', '')}: {' '.join(str(f.get('message', '')).split())}"
               for f in results.get("failures", [])]
     items += [f"column {k} not aggregated over every run: {why}"
-              for k, why in (results.get("not_aggregated") or {}).items()]
+              for k, why in (results.get("not_aggregated") or {}).items()
+              if k not in ("reference", "draw", "P_ref", "P_plant")]
+    items += _run_warnings(results.get("runs", []))
     return ["## Warnings", "", *([f"- {w}" for w in items] or ["None."]), ""]
+
+
+def _run_warnings(runs: Sequence[Mapping]) -> list[str]:
+    """Runs judged against the rigid crane, runs not stable and why."""
+    out = []
+    rigid = [str(r.get("run")) for r in runs if r.get("reference") == "rigid"]
+    if rigid:
+        out.append(f"runs {', '.join(rigid)}: the held-trim open loop is unstable at the pose "
+                   "or diverged; their attenuation is against the rigid crane")
+    for r in runs:
+        if r.get("stable", True):
+            continue
+        why = [w for w, bad in (
+            (f"linearized loop max |z| {fmt_value(r.get('loop_rho'))} >= 1",
+             (r.get("loop_rho") or 0.0) >= 1.0),
+            ("saturation lock (10 s with a command saturated in >= 90 % of samples)",
+             bool(r.get("saturation_lock"))),
+            (f"growth ratio {fmt_value(r.get('growth_ratio'))}", True)) if bad]
+        out.append(f"run {r.get('run')} (seed {r.get('seed')}) not stable: {'; '.join(why)}")
+    return out
 
 
 def figures_section(results: Mapping) -> list[str]:
@@ -271,8 +349,9 @@ def validation_summary(results: Mapping) -> str:
     """
     name = results.get("scenario", {}).get("name", "validation")
     lines = [f"# Validation summary: {name}", ""]
-    for section in (scenario_section, controller_section, metrics_section, hardware_section,
-                    loop_section, warnings_section, figures_section):
+    for section in (scenario_section, controller_section, uncertainty_section,
+                    metrics_section, hardware_section, loop_section, warnings_section,
+                    figures_section):
         lines += section(results)
     return "\n".join(lines).rstrip() + "\n"
 
