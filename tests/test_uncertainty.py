@@ -108,8 +108,10 @@ def test_a_plant_only_change_leaves_the_controller_identical():
     assert design_key(base) == design_key(plant)
     a, _ = design_controller(base)
     b, _ = design_controller(plant)
-    for k in ("A", "By", "C", "Dy"):
-        np.testing.assert_array_equal(getattr(a, k), getattr(b, k))  # the same computation
+    assert set(a.matrices) == set(b.matrices)
+    for k, v in a.matrices.items():
+        np.testing.assert_array_equal(v, b.matrices[k])  # the same computation
+    np.testing.assert_array_equal(a.x_op, b.x_op)
     assert plant.loop_delay == 2 and plant.design_delay == 1
     design = _scenario(design={"params": {"mL": 0.6e6}})
     assert design_key(design) != design_key(base)

@@ -25,6 +25,10 @@ from crane_lti.validation.recipes import RECIPES, build_controller
 from crane_lti.validation.runner import design_context, design_controller, operating_point
 from crane_lti.validation.scenario_file import parse_scenario
 
+#: The recipe's earlier defaults (the recommended ones are recipes.RECOMMENDED).
+PLAIN = {"tolerance": 0.01, "drift": 1e5, "bias_drift": [1e5, 1e4], "input_omegas": [],
+         "exact_output": False, "exact_dynamics": False}
+
 
 def scenario(recipe="compensator", parameters=None, waves=None, **extra):
     data = {"controller": {"recipe": recipe, "parameters": parameters or {}, **extra.pop(
@@ -56,7 +60,7 @@ def test_registry_names():
 
 
 def test_compensator_recipe_is_design_compensator_with_the_named_wave_model():
-    sc = scenario(parameters={"wave_model": "harmonics", "omegas": [0.2, 0.4]},
+    sc = scenario(parameters={**PLAIN, "wave_model": "harmonics", "omegas": [0.2, 0.4]},
                   waves={"kind": "report"})
     ctrl, lin = design_controller(sc)
     exo = combine(bias(("Fw1", "Fw2"), drift=1e5), harmonics(("Fw1", "Fw2"), (0.2, 0.4),
@@ -66,9 +70,30 @@ def test_compensator_recipe_is_design_compensator_with_the_named_wave_model():
     for k in ("A", "By", "Bu", "C", "Dy", "Du"):
         np.testing.assert_array_equal(getattr(ctrl, k), getattr(ref, k))
     # the report waves' default is the same model: sin^2(0.1 t) at 0.2 rad/s, + 0.4 rad/s
-    auto, _ = design_controller(scenario(waves={"kind": "report"}))
+    auto, _ = design_controller(scenario(parameters=PLAIN, waves={"kind": "report"}))
     np.testing.assert_array_equal(auto.A, ctrl.A)
     assert auto.recipe["exosystem"][1]["omegas"] == [0.2, 0.4]
+
+
+def test_no_parameters_is_the_recommended_design_and_parameters_adjust_it():
+    """recipe = "compensator" alone: RECOMMENDED by wave model; a key given wins."""
+    from crane_lti.validation.recipes import RECOMMENDED
+
+    js, _ = design_controller(scenario())
+    assert isinstance(js, ExactOutputController) and js.dynamics is not None
+    exo = js.recipe["exosystem"]
+    assert [r["kind"] for r in exo] == ["bias", "shaping_filter", "bias"]
+    assert exo[2]["drift"] == list(RECOMMENDED["jonswap"]["bias_drift"])
+    assert len(exo[1]["den"]) == 5  # order 4
+    rep, _ = design_controller(scenario(waves={"kind": "report"}))
+    exo = rep.recipe["exosystem"]
+    assert exo[1]["omegas"] == [0.2, 0.4] and exo[1]["drift"] == [3e5, 3e5]
+    assert exo[3] == {"kind": "harmonics", "signals": ["M", "F"], "omegas": [0.4],
+                      "drift": [1e5, 1e4]}
+    assert rep.recipe["Q"]["xP"] == pytest.approx(1 / 0.02**2)
+    plain, _ = design_controller(scenario(parameters={**PLAIN, "jonswap_order": 2}))
+    assert isinstance(plain, LinearController)
+    assert len(plain.recipe["exosystem"]) == 3 and plain.recipe["Q"]["xP"] == 1e4
 
 
 def test_report_waves_scenario_is_the_headline_design_of_the_example():
@@ -175,7 +200,7 @@ def test_loading_checks_the_plant(tmp_path):
 
 
 def test_file_recipe_checks_Ts_and_sensors(tmp_path):
-    ctrl, lin = design_controller(scenario())
+    ctrl, lin = design_controller(scenario(parameters=PLAIN))
     path = save_controller(ctrl, tmp_path / "c.json", plant=lin)
     sc = scenario(controller={"Ts": 0.2}, parameters={"path": str(path)})
     with pytest.raises(ScenarioError, match="controller.Ts"):
@@ -192,7 +217,7 @@ def test_a_file_scenario_carries_the_load_warnings_of_its_controller(tmp_path):
     carries the message for results.json (``load_warnings``)."""
     from crane_lti.errors import UnstableControllerWarning
 
-    ctrl, lin = design_controller(scenario())
+    ctrl, lin = design_controller(scenario(parameters=PLAIN))
     doc = json.loads(json.dumps(controller_to_dict(ctrl, plant=lin)))
     rho = np.abs(np.linalg.eigvals(ctrl.A)).max()
     doc["matrices"]["A"]["data"] = [v * 3.37 / rho for v in doc["matrices"]["A"]["data"]]
@@ -250,7 +275,7 @@ def test_mpc_recipe_is_compensator_mpc_of_the_recipe_compensator():
                   actuators={"limits": [1e8, 3e7], "rate_limits": [5e8, 1e8]})
     mpc, lin = design_controller(sc)
     ctx = design_context(sc)
-    comp = compensator_for(ctx, {"tolerance": 0.02})
+    comp = compensator_for(ctx, {"tolerance": 0.02}, "mpc")
     direct = compensator_mpc(comp, lin, {"M": 1e8, "F": 3e7}, Ts=0.1, tolerance=0.02,
                              horizon=8, rate_limits={"M": 5e8, "F": 1e8})
     assert_same_commands(_drive(direct), _drive(mpc), what="recipe vs compensator_mpc")

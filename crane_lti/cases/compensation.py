@@ -52,7 +52,6 @@ from crane_lti.cases.compensation_cases import (
     TS,
     Case,
     headline_cases,
-    jonswap_design,
     max_abs_z,
     report_design,
     robust_design,
@@ -66,6 +65,7 @@ from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 from crane_lti.validation.metrics import STABLE_RATIO, compute_metrics
 from crane_lti.validation.montecarlo import MonteCarloResult, run_monte_carlo, spawn_seeds
+from crane_lti.validation.recipes import RECOMMENDED
 from crane_lti.validation.runner import RunSpec, run_closed_loop, with_duration
 from crane_lti.validation.workers import WorkerPool
 
@@ -501,10 +501,13 @@ def _control(cases: Mapping[str, Case], runs: Mapping[str, dict], mc: MonteCarlo
     control["mpc"] = _mpc(summaries, level.mpc_limits)
     control["seeds"] = {"root": int(level.seed), "report_waves": int(level.seed),
                         "jonswap": int(js.seed), "irregular_waves": [int(s) for s in mc.seeds]}
-    control["jonswap_delay_max_abs_z"] = max_abs_z(js.design, js.scenario, 1, 0.0)
+    # one sample more than the design models
+    control["jonswap_delay_max_abs_z"] = max_abs_z(js.design, js.scenario,
+                                                   js.scenario.loop_delay + 1, 0.0)
     control["design"] = {"Ts": TS, "report_waves": report_design(),
-                         "jonswap": jonswap_design(), "mpc_tolerance": TOLERANCE_MPC,
-                         "mpc_horizon": MPC_HORIZON}
+                         "jonswap": {**RECOMMENDED["jonswap"], **robust_design("jonswap")},
+                         "jonswap_delay": js.scenario.loop_delay,
+                         "mpc_tolerance": TOLERANCE_MPC, "mpc_horizon": MPC_HORIZON}
     return control
 
 

@@ -34,7 +34,7 @@ from crane_lti.controllers.protocol import LinearController
 from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import Actuators
 from crane_lti.simulation.sensors import compensation_sensors
-from crane_lti.validation.recipes import build_controller, compensator_for
+from crane_lti.validation.recipes import compensator_for
 from crane_lti.validation.runner import (
     RunSpec,
     design_context,
@@ -52,6 +52,7 @@ from crane_lti.validation.specs import (
 )
 
 __all__ = [
+    "JONSWAP_DELAY",
     "LIMITS",
     "MPC_HORIZON",
     "POSE",
@@ -92,6 +93,8 @@ TOLERANCE_MPC: float = 0.01
 MPC_HORIZON: int = 20
 #: Sample period of the headline [s].
 TS: float = 0.1
+#: Loop delay of the JONSWAP headline [samples]: a real 10 Hz loop's, modelled by the design.
+JONSWAP_DELAY: int = 1
 #: The JONSWAP sea of the scenario.
 SEA: dict[str, float] = {"Hs": 2.0, "Tp": 10.0, "gamma": 3.3}
 
@@ -99,7 +102,8 @@ SEA: dict[str, float] = {"Hs": 2.0, "Tp": 10.0, "gamma": 3.3}
 # ----------------------------------------------------------------------------- designs
 def report_design(*, exact: bool = True, tolerance: float = TOLERANCE,
                   dynamics: bool | None = None) -> dict:
-    """Recipe parameters of the headline compensator for the report's waves.
+    """Recipe parameters of the headline compensator for the report's waves (every
+    parameter explicit, so the recipe's recommended defaults do not change it).
 
     Bias and 0.2 + 0.4 rad/s harmonics of Fw1, Fw2, input biases and a 0.4 rad/s
     harmonic on M, F (the second-order kinematics and dynamics act at twice the wave
@@ -124,13 +128,15 @@ def report_design(*, exact: bool = True, tolerance: float = TOLERANCE,
         ``controller.parameters`` of the ``compensator`` recipe.
     """
     return {"wave_model": "harmonics", "omegas": [0.2, 0.4], "input_omegas": [0.4],
-            "tolerance": float(tolerance), "exact_output": bool(exact),
+            "tolerance": float(tolerance), "drift": 1e5, "bias_drift": [1e5, 1e4],
+            "exact_output": bool(exact),
             "exact_dynamics": bool(exact if dynamics is None else dynamics)}
 
 
 def jonswap_design(*, Tp: float = SEA["Tp"], exact: bool = True,
                    tolerance: float = TOLERANCE_JONSWAP, dynamics: bool | None = None) -> dict:
-    """Recipe parameters of the JONSWAP compensator (order-4 shaping filter of the forces).
+    """Recipe parameters of the earlier JONSWAP compensator (order-4 shaping filter of the
+    forces; every parameter explicit: the recommended design is :func:`robust_design`).
 
     Parameters
     ----------
@@ -150,7 +156,8 @@ def jonswap_design(*, Tp: float = SEA["Tp"], exact: bool = True,
         ``controller.parameters`` of the ``compensator`` recipe.
     """
     return {"wave_model": "jonswap", "jonswap_order": 4, "Hs": SEA["Hs"], "Tp": float(Tp),
-            "gamma": SEA["gamma"], "tolerance": float(tolerance), "exact_output": bool(exact),
+            "gamma": SEA["gamma"], "tolerance": float(tolerance), "drift": 1e5,
+            "bias_drift": [1e5, 1e4], "exact_output": bool(exact),
             "exact_dynamics": bool(exact if dynamics is None else dynamics)}
 
 
@@ -297,7 +304,8 @@ def headline_design(scenario: Scenario) -> Design:
     Design
     """
     ctrl, lin = design_controller(scenario)
-    comp = compensator_for(design_context(scenario, lin), _compensator_parameters(scenario))
+    comp = compensator_for(design_context(scenario, lin), _compensator_parameters(scenario),
+                           scenario.controller.recipe)
     if scenario.controller.recipe == "mpc":
         # the MPC's unconstrained first move with the compensator's estimator
         K = ctrl.unconstrained_gain()
@@ -319,11 +327,11 @@ def clipped_design(scenario: Scenario) -> Design:
     -------
     Design
     """
-    par = {**_compensator_parameters(scenario), "exact_output": False}
+    par = _compensator_parameters(scenario)
     lin = design_linearization(scenario)
     ctx = design_context(scenario, lin)
-    ctrl = build_controller("compensator", ctx, par)
-    comp = compensator_for(ctx, par)
+    comp = compensator_for(ctx, par, "mpc")  # the MPC's compensator, linear C_P x
+    ctrl = comp.controller
     return Design(ctrl, comp, comp.controller, controller_to_dict(ctrl, plant=lin), lin)
 
 
@@ -435,10 +443,12 @@ def headline_cases(params: CraneParams, *, duration: float, seed: int, jonswap_s
 def _headline(sc: Callable[..., Scenario], seed: int, js_seed: int) -> dict[str, Case]:
     """The report's waves (exact, linear), JONSWAP, and what each exact part gains."""
     s_exact = sc(waves="report", parameters=report_design(exact=True))
-    s_js = sc(waves="jonswap", parameters=jonswap_design())
+    # the JONSWAP headline: the recommended design, one sample of loop delay (10 Hz I/O)
+    s_js = sc(waves="jonswap", parameters=robust_design("jonswap"), delay=JONSWAP_DELAY)
 
     def variant(waves: str, parameters: dict) -> Design:
-        return headline_design(sc(waves=waves, parameters=parameters))
+        delay = JONSWAP_DELAY if waves == "jonswap" else 0
+        return headline_design(sc(waves=waves, parameters=parameters, delay=delay))
 
     return {  # designed in this order
         "seed_compensation": Case(s_exact, headline_design(s_exact), seed, "headline"),
@@ -449,11 +459,11 @@ def _headline(sc: Callable[..., Scenario], seed: int, js_seed: int) -> dict[str,
             s_exact, variant("report", report_design(dynamics=False)), seed, "exact_model",
             series=False),
         "jonswap_compensation_output_only": Case(
-            s_js, variant("jonswap", jonswap_design(dynamics=False)), js_seed, "exact_model",
+            s_js, variant("jonswap", {"exact_dynamics": False}), js_seed, "exact_model",
             series=False),
         "jonswap_compensation_linear": Case(
-            s_js, variant("jonswap", jonswap_design(exact=False)), js_seed, "exact_model",
-            series=False),
+            s_js, variant("jonswap", {"exact_output": False, "exact_dynamics": False}),
+            js_seed, "exact_model", series=False),
     }
 
 
@@ -476,9 +486,9 @@ def _robustness(sc: Callable[..., Scenario], params: CraneParams,
                                                 "robustness")
     for Tp in (8.0, 12.0):
         cases[f"sea Tp {Tp:g} s"] = Case(
-            sc(waves="jonswap", parameters=jonswap_design(), Tp=Tp), js.design, js_seed,
-            "robustness")
-    # the JONSWAP design is not robust to an unmodelled delay: redesigned with it
+            sc(waves="jonswap", parameters=robust_design("jonswap"), Tp=Tp,
+               delay=JONSWAP_DELAY), js.design, js_seed, "robustness")
+    # the earlier JONSWAP design is not robust to an unmodelled delay: redesigned with it
     s_js_del = sc(waves="jonswap", parameters=jonswap_design(), delay=1)
     cases["sea, delay 1 sample (redesigned)"] = Case(s_js_del, headline_design(s_js_del),
                                                      js_seed, "robustness")

@@ -16,8 +16,10 @@ from crane_lti.report.claims import fixed, fmt, fmt_db
 __all__ = ["MPC_SLACK_DB", "TARGETS", "Statement", "judge", "statements"]
 
 #: Targets of issue 9 [dB]: (required, aim).
-TARGETS: dict[str, tuple[float, float]] = {"report_waves": (40.0, 50.0),
-                                           "jonswap": (30.0, 35.0)}
+TARGETS: dict[str, tuple[float, float]] = {
+    "report_waves": (40.0, 50.0), "jonswap": (30.0, 35.0),
+    # issue 18, over the uncertainty set with one sample of delay: (required, aim)
+    "robust_mean": (35.0, 40.0), "robust_min": (25.0, 30.0), "robust_report_min": (45.0, 50.0)}
 #: MPC may be worse than the clipped linear design by at most this [dB].
 MPC_SLACK_DB = 0.5
 
@@ -99,6 +101,31 @@ def _target(control, key, source, target, what) -> list[Statement]:
     return out
 
 
+def _robust(control: Mapping) -> list[Statement]:
+    """The targets of the designs over the uncertainty set (if computed)."""
+    if "robust" not in control:
+        return []
+    r, rr = control["robust"], control["robust_report_waves"]
+    st = _target(control, "robust mean", "robust.attenuation_db_mean", "robust_mean",
+                 f"JONSWAP over the uncertainty set, mean over {r['runs']} runs")
+    st += _target(control, "robust min", "robust.attenuation_db_min", "robust_min",
+                  "JONSWAP over the uncertainty set, the worst run")
+    st += _target(control, "robust report min", "robust_report_waves.attenuation_db_min",
+                  "robust_report_min", "Report's waves over the uncertainty set, the worst run")
+    for key, res in (("robust", r), ("robust_report_waves", rr)):
+        ok = res["stable_runs"] >= res["runs"]
+        st.append(Statement(f"{key} stable", f"{key}.stable_runs", res["stable_runs"],
+                            res["runs"], ">=", ok, f"{key.replace('_', ' ')}: "
+                            f"{res['stable_runs']} of {res['runs']} runs stable."))
+        dm = res["extra_delay_samples_min"]
+        ok = judge(dm, ">=", 1)
+        st.append(Statement(f"{key} delay margin", f"{key}.extra_delay_samples_min", dm, 1,
+                            ">=", ok, f"{key.replace('_', ' ')}: the linearized loop "
+                            f"{'stays' if ok else 'does NOT stay'} stable with one more "
+                            f"sample of delay at every vertex ({dm} extra at the worst)."))
+    return st
+
+
 def statements(control: Mapping) -> list[Statement]:
     """The judged sentences of the control section.
 
@@ -140,6 +167,7 @@ def statements(control: Mapping) -> list[Statement]:
                         "growth ratio is judged against the open loop's on the same waves "
                         "(closed <= 1.5 max(1, open): the sea itself grows in some "
                         "windows)."))
+    st += _robust(control)
     rob = control["robustness"]
     n_ok = sum(bool(r["stable"]) for r in rob)
     st.append(Statement("robustness stable", "robustness", n_ok, len(rob), ">=",

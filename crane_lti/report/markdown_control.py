@@ -117,13 +117,15 @@ def _unstable_seas(iw: Mapping) -> list[str]:
 
 
 def _delay(control: Mapping) -> list[str]:
-    """The JONSWAP design with an unmodelled one-sample delay (if computed)."""
+    """The JONSWAP design with one unmodelled sample of delay more (if computed)."""
     if "jonswap_delay_max_abs_z" not in control:
         return []
     z = control["jonswap_delay_max_abs_z"]
+    d = control["design"].get("jonswap_delay", 0)
     return [f"- The JONSWAP design (load-point tolerance "
-            f"{fmt(control['design']['jonswap']['tolerance'], 3)} m) with an unmodelled "
-            f"one-sample delay: max |z| {fixed(z, 4)} of the linearized loop, "
+            f"{fmt(control['design']['jonswap']['tolerance'], 3)} m, {d} sample(s) of delay "
+            f"modelled) with one unmodelled sample more: max |z| {fixed(z, 4)} of the "
+            "linearized loop, "
             + ("stable." if z < 1 else "NOT stable (the delay cases below: the "
                "report's-waves design, and the JONSWAP design redesigned with the "
                "delay in its model).")]
@@ -167,7 +169,7 @@ def _robustness(control: Mapping, sts: Mapping[str, Statement]) -> list[str]:
 ROBUST_SETS = (("robust", "JONSWAP, sea drawn"), ("robust_report_waves", "report's waves"))
 
 
-def _robust_sets(control: Mapping) -> list[str]:
+def _robust_sets(control: Mapping, sts: Mapping[str, Statement]) -> list[str]:
     """The recommended designs over the uncertainty set: runs and the loop's margins."""
     present = [(k, label) for k, label in ROBUST_SETS if k in control]
     if not present:
@@ -196,6 +198,7 @@ def _robust_sets(control: Mapping) -> list[str]:
                          "max RMS closed [mm]", "MIMO disk alpha", "delay margin [samples]",
                          "extra samples at every vertex", "worst max \\|z\\|"], rows),
            ""]
+    out += [f"- {st.text}" for k, st in sts.items() if k.startswith("robust")]
     for k, label in present:
         flags = control[k].get("flags") or []
         text = "; ".join(f["message"] for f in flags) if flags else "none"
@@ -289,6 +292,6 @@ def control_markdown(control: Mapping, figs: Mapping[str, str] | None = None) ->
         return md + _trim_infeasible(control["trim_infeasible"])
     sts = {s.key: s for s in statements(control)}
     return (md + _cases(control, sts) + _exact_model(control) + _irregular_seas(control, sts)
-            + _robustness(control, sts) + _robust_sets(control) + _limit(control)
+            + _robustness(control, sts) + _robust_sets(control, sts) + _limit(control)
             + _mpc(control, sts)
             + _loop_flags(control) + _figures(figs or {}))

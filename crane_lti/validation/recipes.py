@@ -60,7 +60,8 @@ from crane_lti.controllers.mpc import compensator_mpc
 from crane_lti.errors import ScenarioError
 from crane_lti.validation.specs import WaveSpec
 
-__all__ = ["RECIPES", "DesignContext", "build_controller", "compensator_for"]
+__all__ = ["RECIPES", "RECOMMENDED", "DesignContext", "build_controller", "compensator_for",
+           "recommended"]
 
 #: Wave models of the compensator recipes.
 WAVE_MODELS = ("auto", "harmonics", "jonswap", "bias")
@@ -306,8 +307,56 @@ def _exact(comp, params: Mapping):
                             str(exc)) from None
 
 
-def compensator_for(ctx: DesignContext, params: Mapping):
-    """The :class:`~crane_lti.controllers.Compensator` of the ``compensator`` recipe.
+#: The recommended robust designs, the ``compensator`` recipe's defaults by wave model:
+#: tuned over ``Uncertainty.default()`` with one sample of loop delay in the plant and the
+#: design (benchmarks/robust_design_study.py; docs/validation_engine.md has the table).
+#: Explicit parameters adjust them; the earlier defaults are reachable by theirs
+#: (``tolerance = 0.01``, ``drift = 1e5``, ``bias_drift = [1e5, 1e4]``,
+#: ``jonswap_order = 2``, ``input_omegas = []``, ``exact_output = exact_dynamics = false``).
+RECOMMENDED: dict[str, dict] = {
+    # input-bias random walks x5: the bias states follow what the plant error and the
+    # lag put on M, F (worst case 25.4 -> 32.6 dB over 31 draws of 600 s)
+    "jonswap": {"jonswap_order": 4, "tolerance": 0.01, "bias_drift": (5e5, 5e4),
+                "exact_output": True, "exact_dynamics": True},
+    # the harmonics' random walk x3 and 0.02 m: the report's design no longer goes
+    # unstable at d -30 % with a 0.1 s lag (worst case 2.7 -> 44.0 dB)
+    "harmonics": {"tolerance": 0.02, "drift": 3e5, "input_omegas": "second harmonic",
+                  "exact_output": True, "exact_dynamics": True},
+    "bias": {},
+}
+
+
+def recommended(ctx: DesignContext, params: Mapping) -> dict:
+    """The ``compensator`` recipe's parameters: :data:`RECOMMENDED` under ``params``.
+
+    Parameters
+    ----------
+    ctx : DesignContext
+        What to design for (its waves pick the wave model of ``wave_model = "auto"``; the
+        second harmonic of the input harmonics is that of its waves).
+    params : mapping
+        The given parameters (they win).
+
+    Returns
+    -------
+    dict
+    """
+    kind = _choice(params, "wave_model", WAVE_MODELS, "auto")
+    if kind == "auto":
+        kind = "jonswap" if ctx.waves.kind == "jonswap" else "harmonics"
+    out = dict(RECOMMENDED[kind])
+    if "bias_drift" in out:
+        out["bias_drift"] = list(out["bias_drift"][: len(ctx.commands)])
+    if out.get("input_omegas") == "second harmonic":
+        given = params.get("omegas")
+        base = (_numbers(params, "omegas", None)[0] if given is not None
+                else _default_omegas(ctx.waves)[0])
+        out["input_omegas"] = [2.0 * base]
+    return {**out, **params}
+
+
+def compensator_for(ctx: DesignContext, params: Mapping, recipe: str = "compensator"):
+    """The :class:`~crane_lti.controllers.Compensator` behind a recipe's controller.
 
     (The recipes return its controller; this is the whole design, e.g. for
     :func:`~crane_lti.controllers.predicted_rms`.)
@@ -317,18 +366,25 @@ def compensator_for(ctx: DesignContext, params: Mapping):
     ctx : DesignContext
         What to design for.
     params : mapping
-        The recipe's parameters (``exact_output`` and ``exact_dynamics`` are ignored here).
+        The recipe's parameters (``exact_output`` and ``exact_dynamics`` are ignored here;
+        an MPC's ``horizon`` and ``on_failure`` must be left out).
+    recipe : {"compensator", "mpc"}, optional
+        Whose compensator: the ``compensator`` recipe's (under :data:`RECOMMENDED`) or
+        the one an ``mpc`` recipe predicts with (the plain defaults).
 
     Returns
     -------
     Compensator
     """
-    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + _EXACT_KEYS, "compensator")
-    return _compensator(ctx, params)
+    if recipe not in ("compensator", "mpc"):
+        raise ValueError(f"recipe must be 'compensator' or 'mpc', got {recipe!r}")
+    _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + _EXACT_KEYS, recipe)
+    return _compensator(ctx, recommended(ctx, params) if recipe == "compensator" else params)
 
 
 def _recipe_compensator(ctx: DesignContext, params: Mapping):
     _check_keys(params, _WAVE_KEYS + _DESIGN_KEYS + _EXACT_KEYS, "compensator")
+    params = recommended(ctx, params)
     return _exact(_compensator(ctx, params), params)
 
 
