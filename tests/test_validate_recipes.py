@@ -84,13 +84,17 @@ def test_no_parameters_is_the_recommended_design_and_parameters_adjust_it():
     exo = js.recipe["exosystem"]
     assert [r["kind"] for r in exo] == ["bias", "shaping_filter", "bias"]
     assert exo[2]["drift"] == list(RECOMMENDED["jonswap"]["bias_drift"])
-    assert len(exo[1]["den"]) == 5  # order 4
+    assert len(exo[1]["den"]) == 3  # order 2
     rep, _ = design_controller(scenario(waves={"kind": "report"}))
     exo = rep.recipe["exosystem"]
     assert exo[1]["omegas"] == [0.2, 0.4] and exo[1]["drift"] == [3e5, 3e5]
-    assert exo[3] == {"kind": "harmonics", "signals": ["M", "F"], "omegas": [0.4],
+    assert exo[3] == {"kind": "harmonics", "signals": ["M", "F"], "omegas": [0.2, 0.4],
                       "drift": [1e5, 1e4]}
-    assert rep.recipe["Q"]["xP"] == pytest.approx(1 / 0.02**2)
+    assert rep.recipe["Q"]["xP"] == pytest.approx(1 / 0.01**2)
+    adjusted, _ = design_controller(scenario(parameters={"tolerance": 0.05},
+                                             waves={"kind": "report"}))
+    assert adjusted.recipe["Q"]["xP"] == pytest.approx(1 / 0.05**2)
+    assert adjusted.recipe["exosystem"][1]["drift"] == [3e5, 3e5]
     plain, _ = design_controller(scenario(parameters={**PLAIN, "jonswap_order": 2}))
     assert isinstance(plain, LinearController)
     assert len(plain.recipe["exosystem"]) == 3 and plain.recipe["Q"]["xP"] == 1e4

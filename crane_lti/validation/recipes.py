@@ -315,12 +315,13 @@ def _exact(comp, params: Mapping):
 #: ``jonswap_order = 2``, ``input_omegas = []``, ``exact_output = exact_dynamics = false``).
 RECOMMENDED: dict[str, dict] = {
     # input-bias random walks x5: the bias states follow what the plant error and the
-    # lag put on M, F (worst case 25.4 -> 32.6 dB over 31 draws of 600 s)
-    "jonswap": {"jonswap_order": 4, "tolerance": 0.01, "bias_drift": (5e5, 5e4),
+    # lag put on M, F (worst case 25.4 -> 32.5 dB, mean 34.0 -> 38.2 dB over 31 runs of
+    # 600 s); order 2 does as well as 4 with half the filter states
+    "jonswap": {"jonswap_order": 2, "tolerance": 0.01, "bias_drift": (5e5, 5e4),
                 "exact_output": True, "exact_dynamics": True},
-    # the harmonics' random walk x3 and 0.02 m: the report's design no longer goes
-    # unstable at d -30 % with a 0.1 s lag (worst case 2.7 -> 44.0 dB)
-    "harmonics": {"tolerance": 0.02, "drift": 3e5, "input_omegas": "second harmonic",
+    # the harmonics' random walk x3, the same harmonics on M, F and 0.01 m: the report's
+    # design no longer saturates at d -30 % with a 0.1 s lag (worst 2.7 -> 45.1 dB)
+    "harmonics": {"tolerance": 0.01, "drift": 3e5, "input_omegas": "the wave harmonics",
                   "exact_output": True, "exact_dynamics": True},
     "bias": {},
 }
@@ -333,7 +334,7 @@ def recommended(ctx: DesignContext, params: Mapping) -> dict:
     ----------
     ctx : DesignContext
         What to design for (its waves pick the wave model of ``wave_model = "auto"``; the
-        second harmonic of the input harmonics is that of its waves).
+        input harmonics are the wave harmonics, ``omegas`` or their default).
     params : mapping
         The given parameters (they win).
 
@@ -347,11 +348,9 @@ def recommended(ctx: DesignContext, params: Mapping) -> dict:
     out = dict(RECOMMENDED[kind])
     if "bias_drift" in out:
         out["bias_drift"] = list(out["bias_drift"][: len(ctx.commands)])
-    if out.get("input_omegas") == "second harmonic":
-        given = params.get("omegas")
-        base = (_numbers(params, "omegas", None)[0] if given is not None
-                else _default_omegas(ctx.waves)[0])
-        out["input_omegas"] = [2.0 * base]
+    if out.get("input_omegas") == "the wave harmonics":
+        out["input_omegas"] = list(_numbers(params, "omegas", None) if "omegas" in params
+                                   else _default_omegas(ctx.waves))
     return {**out, **params}
 
 
