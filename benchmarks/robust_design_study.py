@@ -25,7 +25,8 @@ recorded per draw.
 Findings (seed 2026, 24 draws + 7 corners, 600 s; a fresh seed 7 set of 16 confirms):
 the JONSWAP design gains most from faster input-bias states (``bias_drift`` x5: mean
 38.2, min 32.5 dB against 34.0 / 25.4; x10 saturates in long-period seas) with the
-order-2 shaping filter (the order-4 fit fails in the design for some seas); the
+order-2 shaping filter (as good as order 4, whose design failed for some seas before the
+shaping filter's realization was made exact; measured before that fix); the
 report's-waves design from ``drift`` x3, ``tolerance`` 0.01 and input harmonics at 0.2
 and 0.4 rad/s (mean 55.0, min 45.1 dB against 49.3 / 2.7: the baseline saturates with
 d -30 % and lag 0.1 s). The option ``rec`` of each design is that recommendation; the
