@@ -27,7 +27,7 @@ from crane_lti.validation.scenario_file import parse_scenario
 
 #: The recipe's earlier defaults (the recommended ones are recipes.RECOMMENDED).
 PLAIN = {"tolerance": 0.01, "drift": 1e5, "bias_drift": [1e5, 1e4], "input_omegas": [],
-         "exact_output": False, "exact_dynamics": False}
+         "noise_factor": 1.0, "exact_output": False, "exact_dynamics": False}
 
 
 def scenario(recipe="compensator", parameters=None, waves=None, **extra):
@@ -95,6 +95,13 @@ def test_no_parameters_is_the_recommended_design_and_parameters_adjust_it():
                                              waves={"kind": "report"}))
     assert adjusted.recipe["Q"]["xP"] == pytest.approx(1 / 0.05**2)
     assert adjusted.recipe["exosystem"][1]["drift"] == [3e5, 3e5]
+    # the design's noise: 10 x the sensors' for the report's waves, 2 x for a sea; an
+    # explicit table is taken as it is
+    assert rep.recipe["noise"] == pytest.approx([0.1, 3e-3, 1e-3, 1e-2], rel=1e-12)
+    assert js.recipe["noise"] == pytest.approx([0.02, 6e-4, 2e-4, 2e-3], rel=1e-12)
+    given = {"y1": 0.05, "th1": 1e-3, "th2": 1e-3, "s": 1e-3}
+    own, _ = design_controller(scenario(parameters={"noise": given}))
+    assert own.recipe["noise"] == [0.05, 1e-3, 1e-3, 1e-3]
     plain, _ = design_controller(scenario(parameters={**PLAIN, "jonswap_order": 2}))
     assert isinstance(plain, LinearController)
     assert len(plain.recipe["exosystem"]) == 3 and plain.recipe["Q"]["xP"] == 1e4

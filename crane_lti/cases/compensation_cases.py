@@ -129,7 +129,7 @@ def report_design(*, exact: bool = True, tolerance: float = TOLERANCE,
     """
     return {"wave_model": "harmonics", "omegas": [0.2, 0.4], "input_omegas": [0.4],
             "tolerance": float(tolerance), "drift": 1e5, "bias_drift": [1e5, 1e4],
-            "exact_output": bool(exact),
+            "noise_factor": 1.0, "exact_output": bool(exact),
             "exact_dynamics": bool(exact if dynamics is None else dynamics)}
 
 
@@ -157,7 +157,7 @@ def jonswap_design(*, Tp: float = SEA["Tp"], exact: bool = True,
     """
     return {"wave_model": "jonswap", "jonswap_order": 4, "Hs": SEA["Hs"], "Tp": float(Tp),
             "gamma": SEA["gamma"], "tolerance": float(tolerance), "drift": 1e5,
-            "bias_drift": [1e5, 1e4], "exact_output": bool(exact),
+            "bias_drift": [1e5, 1e4], "noise_factor": 1.0, "exact_output": bool(exact),
             "exact_dynamics": bool(exact if dynamics is None else dynamics)}
 
 

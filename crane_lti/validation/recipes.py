@@ -39,8 +39,9 @@ naming ``controller.parameters.<key>`` and the accepted values) and returns the 
 
 Common parameters: ``tolerance`` (load-point deviation weighted as one, 0.01 m),
 ``regulated`` (default ``xP, yP``; ``yP`` with the rod locked), ``noise`` (measurement
-sigmas of the design, default the sensors'). The design model's parameters are the
-scenario's ``[design] params`` (not a recipe parameter).
+sigmas of the design, default the sensors'), ``noise_factor`` (the design's sigmas are
+``noise`` times this, default 1: a slower, more delay-tolerant estimator). The design
+model's parameters are the scenario's ``[design] params`` (not a recipe parameter).
 """
 
 from __future__ import annotations
@@ -182,6 +183,12 @@ def _names(params: Mapping, key: str, default: tuple[str, ...], accepted) -> tup
 
 
 def _noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
+    """The design's measurement sigmas: ``noise`` (default the sensors') x ``noise_factor``."""
+    factor = _num(params, "noise_factor", 1.0, low=0.0, low_open=True, high=1e3)
+    return {k: factor * v for k, v in _base_noise(ctx, params).items()}
+
+
+def _base_noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
     given = params.get("noise")
     if given is not None:
         if not isinstance(given, Mapping) or set(given) != set(ctx.measured):
@@ -203,7 +210,7 @@ def _noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
 # ----------------------------------------------------------------------------- wave models
 _WAVE_KEYS = ("wave_model", "omegas", "jonswap_order", "Hs", "Tp", "gamma", "drift",
               "input_bias", "bias_drift", "input_omegas")
-_DESIGN_KEYS = ("tolerance", "regulated", "noise", "form")
+_DESIGN_KEYS = ("tolerance", "regulated", "noise", "noise_factor", "form")
 _EXACT_KEYS = ("exact_output", "exact_dynamics")
 
 
@@ -312,17 +319,20 @@ def _exact(comp, params: Mapping):
 #: design (benchmarks/robust_design_study.py; docs/validation_engine.md has the table).
 #: Explicit parameters adjust them; the earlier defaults are reachable by theirs
 #: (``tolerance = 0.01``, ``drift = 1e5``, ``bias_drift = [1e5, 1e4]``,
-#: ``jonswap_order = 2``, ``input_omegas = []``, ``exact_output = exact_dynamics = false``).
+#: ``jonswap_order = 2``, ``input_omegas = []``, ``noise_factor = 1``,
+#: ``exact_output = exact_dynamics = false``).
 RECOMMENDED: dict[str, dict] = {
     # input-bias random walks x5: the bias states follow what the plant error and the
-    # lag put on M, F (worst case 25.4 -> 32.5 dB, mean 34.0 -> 38.2 dB over 31 runs of
-    # 600 s); order 2 does as well as 4 with half the filter states
+    # lag put on M, F (worst case 25.4 -> 32.5 dB over 31 runs of 600 s); order 2 does as
+    # well as 4 with half the filter states; the design's noise x2: one more sample of
+    # delay at every vertex of the set (0 at the 128 with a 0.1 s lag without it)
     "jonswap": {"jonswap_order": 2, "tolerance": 0.01, "bias_drift": (5e5, 5e4),
-                "exact_output": True, "exact_dynamics": True},
-    # the harmonics' random walk x3, the same harmonics on M, F and 0.01 m: the report's
-    # design no longer saturates at d -30 % with a 0.1 s lag (worst 2.7 -> 45.1 dB)
+                "noise_factor": 2.0, "exact_output": True, "exact_dynamics": True},
+    # the harmonics' random walk x3, the same harmonics on M, F, 0.01 m and the design's
+    # noise x10: no saturation at d -30 % with a 0.1 s lag (worst 2.7 -> 46.6 dB), one
+    # more sample of delay at every vertex, MIMO disk margin 0.90
     "harmonics": {"tolerance": 0.01, "drift": 3e5, "input_omegas": "the wave harmonics",
-                  "exact_output": True, "exact_dynamics": True},
+                  "noise_factor": 10.0, "exact_output": True, "exact_dynamics": True},
     "bias": {},
 }
 
@@ -348,6 +358,8 @@ def recommended(ctx: DesignContext, params: Mapping) -> dict:
     out = dict(RECOMMENDED[kind])
     if "bias_drift" in out:
         out["bias_drift"] = list(out["bias_drift"][: len(ctx.commands)])
+    if "noise" in params:  # sigmas given: as given unless a factor is given too
+        out.pop("noise_factor", None)
     if out.get("input_omegas") == "the wave harmonics":
         out["input_omegas"] = list(_numbers(params, "omegas", None) if "omegas" in params
                                    else _default_omegas(ctx.waves))
@@ -406,8 +418,8 @@ def _mpc_options(ctx: DesignContext, params: Mapping) -> tuple[int, str]:
 
 
 def _recipe_mpc(ctx: DesignContext, params: Mapping):
-    _check_keys(params, _WAVE_KEYS + ("tolerance", "regulated", "noise", "horizon",
-                                      "on_failure"), "mpc")
+    _check_keys(params, _WAVE_KEYS + ("tolerance", "regulated", "noise", "noise_factor",
+                                      "horizon", "on_failure"), "mpc")
     N, on_failure = _mpc_options(ctx, params)
     comp = _compensator(ctx, params)
     mpc = compensator_mpc(comp, ctx.lin, {c: ctx.limits[c] for c in ctx.commands}, Ts=ctx.Ts,
