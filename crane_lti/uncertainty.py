@@ -180,6 +180,8 @@ class Uncertainty:
     ------
     ValueError
         Naming the key and the accepted range.
+    TypeError
+        For an unknown key (naming it and the accepted ones) or a non-integer delay.
     """
 
     __slots__ = ("_ranges",)
@@ -187,8 +189,8 @@ class Uncertainty:
     def __init__(self, **ranges) -> None:
         bad = [k for k in ranges if k not in KEYS]
         if bad:
-            raise ValueError(f"unknown uncertainty key {bad[0]!r}; accepted: CraneParams "
-                             f"fields, {', '.join(LOOP_KEYS + SEA_KEYS)}")
+            raise TypeError(f"unknown uncertainty key {bad[0]!r}; accepted: CraneParams "
+                            f"fields, {', '.join(LOOP_KEYS + SEA_KEYS)}")
         self._ranges = {k: _check(k, ranges[k]) for k in KEYS if k in ranges}
 
     @classmethod

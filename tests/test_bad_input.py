@@ -780,6 +780,21 @@ CASES: tuple[Case, ...] = (
     C("design_delay_compensator", "design_compensator", "delay=3 (more than "
       "MAX_DESIGN_DELAY = 2)", "error ValueError", "delay must be >= 0 and <= 2, got 3",
       lambda: ct.design_compensator(loop_lin(), ct.bias(("Fw1", "Fw2"), drift=1e5), delay=3)),
+    # ---- issue 18: the uncertainty set
+    C("uncertainty_key", "Uncertainty", "an unknown key (not a CraneParams field, lag, "
+      "delay, Hs, Tp, gamma, heading)", "error TypeError", "unknown uncertainty key 'mX'",
+      lambda: cl.Uncertainty(mX=(0.0, 0.1))),
+    C("uncertainty_relative", "Uncertainty", "k1=(-1.5, 0.1): a parameter below zero",
+      "error ValueError", "k1 is a relative range [low, high] with low > -1",
+      lambda: cl.Uncertainty(k1=(-1.5, 0.1))),
+    C("uncertainty_order", "Uncertainty", "lag=(0.1, 0.0)", "error ValueError",
+      "lag must be [low, high] with low <= high", lambda: cl.Uncertainty(lag=(0.1, 0.0))),
+    C("uncertainty_delay", "Uncertainty", "delay=(0, 9): more than MAX_LOOP_DELAY",
+      "error ValueError", "delay must lie in [0, 5]", lambda: cl.Uncertainty(delay=(0, 9))),
+    C("uncertainty_heading", "Uncertainty", "heading=() (no value to draw)", "error ValueError",
+      "heading must be a non-empty list", lambda: cl.Uncertainty(heading=())),
+    C("uncertainty_seed", "Uncertainty.draw", "seed=-1", "error ValueError",
+      "seed must be >= 0", lambda: cl.Uncertainty.default().draw(-1)),
     # ---- issue 16: monte carlo
     C("mc_run_raises", "run_monte_carlo", "run 3 of 6 raises (was: every finished run lost)",
       "result", "run 3 recorded (index, seed, error), the 5 others kept, RunFailureWarning",

@@ -184,7 +184,7 @@ def test_recipe_flag():
         design_controller(parse_scenario({"controller": {"recipe": "compensator",
                                                          "parameters": {"exact_dynamics": "yes"}}}))
     sc = parse_scenario({"controller": {"recipe": "compensator", "parameters": {
-        "wave_model": "jonswap", "exact_dynamics": True}}})
+        "wave_model": "jonswap", "exact_output": False, "exact_dynamics": True}}})
     ctrl, lin = design_controller(sc)
     assert isinstance(ctrl, ExactOutputController) and ctrl.dynamics is not None
     assert ctrl.recipe["output_map"] == "linear"  # the correction alone

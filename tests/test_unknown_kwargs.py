@@ -38,6 +38,7 @@ CALLS = {
     "CraneModel": lambda: cl.CraneModel(bogus=1),
     "CraneModel.replace": lambda: MODEL.replace(bogus=1.0),
     "CraneParams.replace": lambda: cl.CraneParams().replace(bogus=1.0),
+    "Uncertainty": lambda: cl.Uncertainty(bogus=(0.0, 1.0)),
     "DependentModel.replace": lambda: DM.replace(bogus=1.0),
     "find_equilibria": lambda: cl.find_equilibria(MODEL, bogus=1),
     "trim": lambda: cl.trim(cl.CraneModel(), fixed={"th2": 0.3}, bogus=1),
