@@ -1,12 +1,16 @@
 """Runs per second of the uncertainty Monte Carlo on 1 and 2 workers.
 
-The JONSWAP compensation scenario over ``Uncertainty.default()`` (every run draws its
+The recommended JONSWAP design over ``Uncertainty.default()`` (every run draws its
 plant, lag and sea; the design knows the drawn sea and is redesigned in the worker),
 one sample of loop delay, the dependent-coordinate model, ``DURATION`` s per run (both
 loops: closed and held-trim open). Measured in one process, the same runs (same seeds)
 on a :class:`~crane_lti.validation.WorkerPool` of 1 and of 2 workers, after each pool
 has run one warm-up run (the cold start is paid once per worker); the ratio is
 ``runs/s (2 workers) / runs/s (1 worker)``. The last line printed is one JSON object.
+
+Measured (2026-12-24, the 2-core development machine, 8 runs of 600 s): 0.84 runs/s on
+1 worker, 1.46 on 2 (ratio 1.73); the redesign per run is a small part (with the sea
+fixed in the design: 0.81 and 1.30 runs/s in another run of the same machine).
 
 Run: ``python benchmarks/uncertainty_montecarlo.py [--runs N] [--duration S]``.
 """
@@ -20,7 +24,7 @@ import time
 
 os.environ.setdefault("CRANE_LTI_QUIET", "1")
 
-from crane_lti.cases.compensation_cases import jonswap_design  # noqa: E402
+from crane_lti.cases.compensation_cases import robust_design  # noqa: E402
 from crane_lti.cases.robust_study import robust_scenario  # noqa: E402
 from crane_lti.validation import WorkerPool, run_monte_carlo  # noqa: E402
 from crane_lti.validation.runner import RunSpec, run_closed_loop, with_duration  # noqa: E402
@@ -43,7 +47,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--duration", type=float, default=600.0)
     a = ap.parse_args()
-    sc = robust_scenario("jonswap", jonswap_design(), duration=a.duration)
+    sc = robust_scenario("jonswap", robust_design("jonswap"), duration=a.duration)
     spec = RunSpec(sc)
     r1, f1 = rate(spec, a.runs, 1)
     r2, f2 = rate(spec, a.runs, 2)
