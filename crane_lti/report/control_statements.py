@@ -112,15 +112,16 @@ def _robust(control: Mapping) -> list[Statement]:
                   "JONSWAP over the uncertainty set, the worst run")
     st += _target(control, "robust report min", "robust_report_waves.attenuation_db_min",
                   "robust_report_min", "Report's waves over the uncertainty set, the worst run")
-    for key, res in (("robust", r), ("robust_report_waves", rr)):
+    for key, res, label in (("robust", r, "JONSWAP"),
+                            ("robust_report_waves", rr, "Report's waves")):
         ok = res["stable_runs"] >= res["runs"]
         st.append(Statement(f"{key} stable", f"{key}.stable_runs", res["stable_runs"],
-                            res["runs"], ">=", ok, f"{key.replace('_', ' ')}: "
+                            res["runs"], ">=", ok, f"{label} over the uncertainty set: "
                             f"{res['stable_runs']} of {res['runs']} runs stable."))
         dm = res["extra_delay_samples_min"]
         ok = judge(dm, ">=", 1)
         st.append(Statement(f"{key} delay margin", f"{key}.extra_delay_samples_min", dm, 1,
-                            ">=", ok, f"{key.replace('_', ' ')}: the linearized loop "
+                            ">=", ok, f"{label} over the uncertainty set: the linearized loop "
                             f"{'stays' if ok else 'does NOT stay'} stable with one more "
                             f"sample of delay at every vertex ({dm} extra at the worst)."))
     return st

@@ -178,8 +178,8 @@ def _robust_sets(control: Mapping, sts: Mapping[str, Statement]) -> list[str]:
     for k, label in present:
         r = control[k]
         rows.append([label, f"{r['stable_runs']} / {r['runs']}",
-                     fmt_db(r["attenuation_db_mean"]), fmt_db(r["attenuation_db_min"]),
-                     fmt_db(r["attenuation_db_p10"]), _mm_bare(r["rms_closed_max"]),
+                     fixed(r["attenuation_db_mean"], 1), fixed(r["attenuation_db_min"], 1),
+                     fixed(r["attenuation_db_p10"], 1), _mm_bare(r["rms_closed_max"]),
                      fixed(r["disk_alpha_min"], 3), fixed(r["delay_margin_samples_min"], 2),
                      str(r["extra_delay_samples_min"]), fixed(r["worst_rho"], 5)])
     unc = control[present[0][0]]["uncertainty"]
