@@ -795,6 +795,8 @@ CASES: tuple[Case, ...] = (
       "heading must be a non-empty list", lambda: cl.Uncertainty(heading=())),
     C("uncertainty_seed", "Uncertainty.draw", "seed=-1", "error ValueError",
       "seed must be >= 0", lambda: cl.Uncertainty.default().draw(-1)),
+    C("mpc_delay", "MPCSettings", "delay=3 (more than MAX_DESIGN_DELAY = 2)", "error ValueError",
+      "delay must be >= 0 and <= 2, got 3", lambda: ct.MPCSettings(delay=3)),
     # ---- issue 16: monte carlo
     C("mc_run_raises", "run_monte_carlo", "run 3 of 6 raises (was: every finished run lost)",
       "result", "run 3 recorded (index, seed, error), the 5 others kept, RunFailureWarning",

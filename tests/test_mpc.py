@@ -315,7 +315,8 @@ def test_a_moved_keyword_names_its_new_place(design, old):
 
 
 def test_every_option_is_a_setting_and_the_new_names_are_refused_too(design):
-    assert SETTINGS == set(OLD_KEYWORDS.values()) | {"horizon"}
+    # delay (issue 18) is new: never a keyword of MPC
+    assert SETTINGS == set(OLD_KEYWORDS.values()) | {"horizon", "delay"}
     d = design
     with pytest.raises(TypeError, match=r"keyword horizon: pass settings=MPCSettings\(horizon"):
         MPC(d["A"], d["B"], d["Q"], d["R"], Ts=TS, measured=MEASURED, commands=["M", "F"],

@@ -264,7 +264,6 @@ def test_a_file_scenario_carries_the_load_warnings_of_its_controller(tmp_path):
         ("mpc", {"horizon": 0}, {}, "controller.parameters.horizon", ">= 1"),
         ("mpc", {"on_failure": "ignore"}, {}, "controller.parameters.on_failure",
          "raise, fallback"),
-        ("mpc", {}, {"controller": {"delay": 1}}, "controller.delay", "0"),
         ("compensator", {"Hs": 2.0, "wave_model": "jonswap"}, {"waves": {"kind": "report"}},
          "controller.parameters.Tp", "required"),
     ],

@@ -30,6 +30,7 @@ import numpy as np
 from crane_lti.controllers.compensator import Compensator, linear_controller
 from crane_lti.controllers.files import controller_to_dict
 from crane_lti.controllers.loops import feedback_loop
+from crane_lti.controllers.mpc import mpc_state_order
 from crane_lti.controllers.protocol import LinearController
 from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import Actuators
@@ -307,9 +308,11 @@ def headline_design(scenario: Scenario) -> Design:
     comp = compensator_for(design_context(scenario, lin), _compensator_parameters(scenario),
                            scenario.controller.recipe)
     if scenario.controller.recipe == "mpc":
-        # the MPC's unconstrained first move with the compensator's estimator
-        K = ctrl.unconstrained_gain()
-        linear = linear_controller(replace(comp, F=K), {"name": "mpc_unconstrained"})
+        # the MPC's unconstrained first move with the compensator's estimator (the MPC's
+        # states in mpc_state_order: back to the compensator's)
+        F = np.zeros_like(comp.F)
+        F[:, mpc_state_order(comp)] = ctrl.unconstrained_gain()
+        linear = linear_controller(replace(comp, F=F), {"name": "mpc_unconstrained"})
     else:
         linear = comp.controller
     return Design(ctrl, comp, linear, controller_to_dict(ctrl, plant=lin), lin)

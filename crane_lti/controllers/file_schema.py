@@ -477,7 +477,7 @@ def check_mpc_table(data, path="controller", prefix: str = "mpc") -> None:
 
 
 def _check_mpc_table(r: _Reader, data, prefix: str) -> None:
-    d = r.table(data, prefix, _MPC_KEYS)
+    d = r.table(data, prefix, _MPC_KEYS, ("delay",))  # delay: absent in older files (0)
 
     def k(name):
         return _join(prefix, name)
@@ -489,6 +489,8 @@ def _check_mpc_table(r: _Reader, data, prefix: str) -> None:
     r.integer(d["N"], k("N"), low=1)
     r.integer(d["n_regulated"], k("n_regulated"), low=0)
     r.integer(d["max_iter"], k("max_iter"), low=1)
+    if "delay" in d:
+        r.integer(d["delay"], k("delay"), 0, 2)
     for name in ("soft_l1", "soft_l2", "eps"):
         r.number(d[name], k(name))
     r.boolean(d["soft"], k("soft"))

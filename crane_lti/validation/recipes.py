@@ -31,8 +31,8 @@ naming ``controller.parameters.<key>`` and the accepted values) and returns the 
     (``exact_output``, ``exact_dynamics`` as there).
 ``mpc``
     :class:`~crane_lti.controllers.MPC` on the compensator's sampled model (plant plus
-    wave model, its filter-form Kalman gain), bounds = the actuator limits, rate limits
-    from the actuators; ``horizon``, ``on_failure``.
+    wave model, with the design's delay, its filter-form Kalman gain), bounds = the
+    actuator limits, rate limits from the actuators; ``horizon``, ``on_failure``.
 ``file``
     :func:`~crane_lti.controllers.load_controller` of ``path`` with the plant checks
     (a scenario's ``controller.file`` uses it).
@@ -406,10 +406,8 @@ def _recipe_dlqr(ctx: DesignContext, params: Mapping):
 
 
 def _mpc_options(ctx: DesignContext, params: Mapping) -> tuple[int, str]:
-    """``horizon`` and ``on_failure`` of the mpc recipe (checked; the loop has no delay)."""
-    if ctx.delay != 0:
-        raise ScenarioError("controller.delay", "must be 0 for the mpc recipe (its prediction "
-                            "model has no computation delay)")
+    """``horizon`` and ``on_failure`` of the mpc recipe (checked; the prediction model
+    carries the design's delay, ``ctx.delay``)."""
     try:
         N = as_int(params.get("horizon", 20), _key("horizon"), low=1, high=200)
     except (TypeError, ValueError) as exc:

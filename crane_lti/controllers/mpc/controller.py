@@ -306,10 +306,10 @@ class MPC:
         if context is None:
             return
         check_context(self, context)
-        if context.delay != 0:
+        if context.delay != self.settings.delay:
             raise ValueError(f"the loop has a computation delay of {context.delay} sample(s); "
-                             "this MPC's prediction model has none (augment the model with "
-                             "the delayed command to use one)")
+                             f"this MPC's prediction model has {self.settings.delay} "
+                             "(MPCSettings.delay: design it with the loop's delay)")
         ui = np.asarray(context.u_initial, dtype=float).reshape(-1)
         self._u_prev = np.array([ui[list(context.commands).index(c)] for c in self.commands])
 
@@ -330,8 +330,12 @@ class MPC:
         numpy.ndarray, shape (m,)
         """
         u_applied = np.asarray(u_applied, dtype=float).reshape(-1)
-        x = self.estimator.step(y, u_applied)
-        return self.solve(x, u_applied).u
+        # with a delay in the model its delay states take the MPC's own last command
+        u_model = self._u_prev if self.settings.delay else u_applied
+        x = self.estimator.step(y, u_model)
+        u = self.solve(x, u_model).u
+        self._u_prev = u.copy()
+        return u
 
     @property
     def state(self) -> np.ndarray:
@@ -364,7 +368,8 @@ class MPC:
         return ClippedLinearController(self.unconstrained_gain(), self.estimator_copy(),
                                        Ts=self.Ts, measured=self.measured,
                                        commands=self.commands, u_min=c.u_min,
-                                       u_max=c.u_max, state_names=self.state_names)
+                                       u_max=c.u_max, state_names=self.state_names,
+                                       delay=self.settings.delay)
 
     def estimator_copy(self) -> FilterEstimator:
         """A fresh estimator with the same matrices."""
@@ -386,7 +391,7 @@ class MPC:
         def bound(a):
             return [None if not np.isfinite(v) else float(v) for v in a]
 
-        return {
+        out = {
             "type": "mpc", "version": 1, "Ts": self.Ts, "N": s.horizon,
             "measured": list(self.measured), "commands": list(self.commands),
             "state_names": list(self.state_names),
@@ -401,6 +406,9 @@ class MPC:
             "soft": s.soft, "soft_l1": s.soft_l1, "soft_l2": s.soft_l2,
             "on_failure": s.on_failure, "eps": s.eps, "max_iter": s.max_iter,
         }
+        if s.delay:  # absent for none: files of an undelayed MPC keep their old form
+            out["delay"] = s.delay
+        return out
 
     @classmethod
     def from_dict(cls, data: Mapping) -> MPC:
@@ -429,6 +437,7 @@ class MPC:
             z_max=bound(data["z_max"], 1) if nz else None, soft=data["soft"],
             soft_l1=data["soft_l1"], soft_l2=data["soft_l2"],
             on_failure=data["on_failure"], eps=data["eps"], max_iter=data["max_iter"],
+            delay=data.get("delay", 0),
         )
         return cls(
             data["A"], data["B"], data["Q"], data["R"], Ts=data["Ts"],
@@ -458,10 +467,13 @@ class ClippedLinearController:
         Bounds on the total command (+-inf for none).
     state_names : sequence of str
         Names of the estimator's states.
+    delay : int, optional
+        Samples of loop delay in the estimator's model (its delay states take the
+        controller's own previous command; default 0).
     """
 
     def __init__(self, K, estimator: FilterEstimator, *, Ts: float, measured, commands,
-                 u_min, u_max, state_names) -> None:
+                 u_min, u_max, state_names, delay: int = 0) -> None:
         self.estimator = estimator
         n = estimator.A.shape[0]
         m = estimator.B.shape[1]
@@ -472,6 +484,8 @@ class ClippedLinearController:
         self.state_names = tuple(state_names)
         self.u_min = vector(u_min, "u_min", m, -np.inf, allow_inf=True)
         self.u_max = vector(u_max, "u_max", m, np.inf, allow_inf=True)
+        self.delay = as_int(delay, "delay", low=0, high=2)
+        self._u_last = self.estimator.u_op.copy()
 
     def reset(self, context: LoopContext | None = None) -> None:
         """Reset the estimator; check the loop's sample period and names.
@@ -482,12 +496,13 @@ class ClippedLinearController:
             The run.
         """
         self.estimator.reset()
+        self._u_last = self.estimator.u_op.copy()
         if context is None:
             return
         check_context(self, context)
-        if context.delay != 0:
+        if context.delay != self.delay:
             raise ValueError(f"the loop has a computation delay of {context.delay} sample(s); "
-                             "this controller's estimator assumes none")
+                             f"this controller's estimator assumes {self.delay}")
 
     def update(self, k: int, y, u_applied) -> np.ndarray:
         """One sample: estimate and return the clipped command (totals).
@@ -501,8 +516,9 @@ class ClippedLinearController:
         u_applied : array_like, shape (m,)
             Command applied over the previous sample (totals).
         """
-        x = self.estimator.step(y, u_applied)
-        return np.clip(self.estimator.u_op - self.K @ x, self.u_min, self.u_max)
+        x = self.estimator.step(y, self._u_last if self.delay else u_applied)
+        self._u_last = np.clip(self.estimator.u_op - self.K @ x, self.u_min, self.u_max)
+        return self._u_last.copy()
 
     @property
     def state(self) -> np.ndarray:

@@ -75,6 +75,10 @@ class MPCSettings:
         polished on its active set (an exact KKT solve).
     max_iter : int, optional
         OSQP iteration limit, >= 1 (default 20000).
+    delay : int, optional
+        Samples of loop delay the model carries (0 to 2, default 0): its delay states are
+        driven by the MPC's own command, so its estimator is fed the MPC's previous
+        command, not the one applied; the loop's delay must equal it.
 
     Examples
     --------
@@ -102,6 +106,7 @@ class MPCSettings:
     on_failure: str = "raise"
     eps: float = 1e-6
     max_iter: int = 20000
+    delay: int = 0
 
     def __post_init__(self) -> None:
         def put(name, value):
@@ -131,3 +136,4 @@ class MPCSettings:
                 raise ValueError("soft constraints need soft_l1 > 0 or soft_l2 > 0")
         put("eps", as_float(self.eps, "eps", low=0.0, low_open=True))
         put("max_iter", as_int(self.max_iter, "max_iter", low=1))
+        put("delay", as_int(self.delay, "delay", low=0, high=2))
