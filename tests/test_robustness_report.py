@@ -19,7 +19,6 @@ from crane_lti.controllers.robustness import (
     extra_delay_samples,
     linear_form,
     loop_with_extra_delay,
-    point_loop,
     robustness_report,
     spectral_radius,
 )
@@ -127,7 +126,7 @@ def test_extra_delay_is_feedback_loops_delay_for_a_memoryless_controller():
     eig = [np.sort_complex(np.linalg.eigvals(np.asarray(lp.closed_loop(balanced=False).A)))
            for lp in (one, appended)]
     np.testing.assert_allclose(eig[0], eig[1], atol=1e-12)  # same loop, other state order
-    three = point_loop(plant, ctrl, delay=3)
+    three = feedback_loop(plant, ctrl, delay=3)
     # three samples on the controller's side, or one there and two on the plant's: the
     # same characteristic polynomial, other realizations (eigenvalues to rounding)
     assert three.delay == 3

@@ -26,10 +26,8 @@ takes about 3 s). At every vertex the delay margin is also swept directly
 
 Extra delays (:func:`loop_with_extra_delay`) are sample delays at the actuator inputs
 appended to the plant side; the controller and its memory of the applied command are
-left as they are, as the margins break the loop. ``feedback_loop`` takes a computation
-delay of 0 or 1 samples; a longer one is its one-sample loop with the others appended
-(:func:`point_loop`: the same loop for a controller without that memory, ``Bu = Du =
-0``, e.g. a compensator designed with a delay).
+left as they are, as the margins break the loop. A point's own loop delay (0 to
+``MAX_LOOP_DELAY`` samples) is ``feedback_loop``'s, on the controller's side.
 """
 
 from __future__ import annotations
@@ -60,11 +58,9 @@ from crane_lti.params import CraneParams
 from crane_lti.uncertainty import UncertainPoint, Uncertainty
 
 __all__ = ["EvaluatedPoint", "PointMargins", "RobustnessReport", "extra_delay_samples",
-           "linear_form", "loop_with_extra_delay", "point_loop", "robustness_report",
+           "linear_form", "loop_with_extra_delay", "robustness_report",
            "spectral_radius"]
 
-#: Most samples of loop delay analysed (the loop's limit, also an uncertainty set's).
-MAX_DELAY: int = MAX_LOOP_DELAY
 #: Loops the local search may evaluate.
 SEARCH_EVALUATIONS: int = 60
 #: What an evaluated point can be.
@@ -173,33 +169,7 @@ def loop_with_extra_delay(loop: FeedbackLoop, k: int) -> FeedbackLoop:
     return replace(loop, plant=plant, delay=loop.delay + k)
 
 
-def point_loop(plant, controller, *, delay: int = 0, lag: float | None = None
-               ) -> FeedbackLoop:
-    """The sampled loop of a plant and a controller with ``delay`` samples (0 to 5).
-
-    ``feedback_loop(plant, controller, delay=delay, lag=lag)`` (the delay states on the
-    controller's side, where the computation delay sits).
-
-    Parameters
-    ----------
-    plant : LinearModel or control.StateSpace
-        The plant.
-    controller : LinearController or control.StateSpace
-        A discrete controller.
-    delay : int, optional
-        Loop delay [samples], 0 to :data:`MAX_DELAY`.
-    lag : float, optional
-        Actuator time constant [s] (> 0).
-
-    Returns
-    -------
-    FeedbackLoop
-    """
-    delay = as_int(delay, "delay", low=0, high=MAX_DELAY)
-    return feedback_loop(plant, controller, delay=delay, lag=lag)
-
-
-def extra_delay_samples(loop: FeedbackLoop, max_extra: int = MAX_DELAY) -> int:
+def extra_delay_samples(loop: FeedbackLoop, max_extra: int = MAX_LOOP_DELAY) -> int:
     """The largest ``k <= max_extra`` with the loop stable for every ``0..k`` extra samples.
 
     Parameters
@@ -334,7 +304,7 @@ class _Setting:
         params = self.nominal.replace(**{k: base[k] * (1.0 + u) for k, u in relative.items()})
         lin = trimmed_linearization(params, th2=self.th2, s=self.s,
                                     wave_force=self.wave_force)
-        return point_loop(lin, self.controller, delay=delay, lag=lag or None)
+        return feedback_loop(lin, self.controller, delay=delay, lag=lag or None)
 
     def relative(self, point: UncertainPoint) -> dict:
         base = self.nominal.as_dict()
@@ -351,7 +321,7 @@ class _Setting:
                          f"delay {delay}")
             raise
         rho = spectral_radius(loop)
-        extra = extra_delay_samples(loop, MAX_DELAY - delay) if sweep else None
+        extra = extra_delay_samples(loop, MAX_LOOP_DELAY - delay) if sweep else None
         return EvaluatedPoint(kind, index, relative, point.lag, delay, rho, extra,
                               point), loop
 
@@ -570,7 +540,7 @@ class RobustnessReport:
             worst = min(vertices, key=lambda p: p.extra_delay_samples)
             lines.append(f"Vertex delay sweep: the fewest extra samples of delay a vertex "
                          f"tolerates: {self.extra_delay_samples_min} (at {worst.label}; "
-                         f"-1: unstable as it is; at most {MAX_DELAY} samples in all).")
+                         f"-1: unstable as it is; at most {MAX_LOOP_DELAY} samples in all).")
         lines += ["", "Flags:"] + ([f"- {f.message}" for f in self.flags] or ["- none"])
         return "\n".join(lines)
 
@@ -667,7 +637,7 @@ def _check_args(controller, uncertainty, delay, thresholds, nominal):
                               ("nominal", nominal, CraneParams | None)):
         if not isinstance(value, kind):
             raise TypeError(f"{name} must be a {kind}, got {type(value).__name__}")
-    delay = 0 if delay is None else as_int(delay, "delay", low=0, high=MAX_DELAY)
+    delay = 0 if delay is None else as_int(delay, "delay", low=0, high=MAX_LOOP_DELAY)
     return ctrl, delay, CraneParams() if nominal is None else nominal
 
 

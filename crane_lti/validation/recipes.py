@@ -248,6 +248,14 @@ def _jonswap_filter(ctx: DesignContext, params: Mapping):
     return jonswap_force_filter(ctx.lin.model.params, Hs, Tp, gamma, order)
 
 
+def _wave_kind(ctx: DesignContext, params: Mapping) -> str:
+    """``wave_model`` resolved: ``auto`` is ``jonswap`` for JONSWAP waves, else ``harmonics``."""
+    kind = _choice(params, "wave_model", WAVE_MODELS, "auto")
+    if kind == "auto":
+        kind = "jonswap" if ctx.waves.kind == "jonswap" else "harmonics"
+    return kind
+
+
 def wave_model(ctx: DesignContext, params: Mapping):
     """The exosystem of a compensator recipe (wave forces and command biases).
 
@@ -263,9 +271,7 @@ def wave_model(ctx: DesignContext, params: Mapping):
     -------
     Exosystem
     """
-    kind = _choice(params, "wave_model", WAVE_MODELS, "auto")
-    if kind == "auto":
-        kind = "jonswap" if ctx.waves.kind == "jonswap" else "harmonics"
+    kind = _wave_kind(ctx, params)
     drift = _num(params, "drift", 1e5, low=0.0, low_open=True)
     parts = [bias(("Fw1", "Fw2"), drift=drift)]
     if kind == "harmonics":
@@ -352,9 +358,7 @@ def recommended(ctx: DesignContext, params: Mapping) -> dict:
     -------
     dict
     """
-    kind = _choice(params, "wave_model", WAVE_MODELS, "auto")
-    if kind == "auto":
-        kind = "jonswap" if ctx.waves.kind == "jonswap" else "harmonics"
+    kind = _wave_kind(ctx, params)
     out = dict(RECOMMENDED[kind])
     if "bias_drift" in out:
         out["bias_drift"] = list(out["bias_drift"][: len(ctx.commands)])
