@@ -177,13 +177,6 @@ def test_stable_needs_the_run_loop_rho_and_no_saturation_lock():
     assert ok["loop_rho"] < 1.0 and ok["stable"] and not ok["saturation_lock"]
 
 
-def test_a_design_lag_is_refused_until_modelled():
-    sc = _scenario(design={"time_constants": [0.1, 0.1]})
-    with pytest.raises(ScenarioError, match="design.time_constants"):
-        design_controller(sc)
-    design_controller(_scenario(design={"time_constants": [0.0, 0.0]}))
-
-
 def test_validate_records_each_run_draw_and_summarises_the_set(tmp_path):
     from crane_lti.validation import validate
 

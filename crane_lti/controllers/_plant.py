@@ -21,7 +21,7 @@ import numpy as np
 from crane_lti.analysis.linearization import LinearModel
 from crane_lti.checks import check_names
 
-__all__ = ["MAX_DEVIATION", "Plant", "WAVE_FORCES", "as_plant"]
+__all__ = ["LAG_SUFFIX", "MAX_DEVIATION", "Plant", "WAVE_FORCES", "as_plant", "lagged_plant"]
 
 #: Inputs that are disturbances (wave forces at H1, H2), never actuators of a design.
 WAVE_FORCES: tuple[str, ...] = ("Fw1", "Fw2")
@@ -45,6 +45,8 @@ MAX_DEVIATION: dict[str, float] = {
     "F": 1.0e6,  # N: telescope actuator force
 }
 POINT_DEVIATION = 0.5  # m, for outputs x<point>, y<point>
+#: Suffix of an actuator-lag state: ``M_act`` is the torque the motor applies.
+LAG_SUFFIX = "_act"
 
 
 def max_deviation(name: str, overrides: Mapping[str, float] | None = None) -> float:
@@ -104,7 +106,8 @@ class Plant:
     states, inputs : tuple of str
         Names.
     output_names : tuple of str
-        Outputs that :meth:`C` and :meth:`D` accept.
+        Outputs that :meth:`C` and :meth:`D` accept (functions of the source's states;
+        the actuator-lag states of :func:`lagged_plant` come after them).
     x0 : numpy.ndarray, shape (n,)
         Operating state (zero for a StateSpace).
     u0 : numpy.ndarray, shape (m,)
@@ -152,9 +155,12 @@ class Plant:
         """
         outputs = check_names(outputs, self.output_names, "output")
         if isinstance(self.source, LinearModel):
-            return self.source.output_matrix(outputs)
-        rows = [self.source.output_labels.index(o) for o in outputs]
-        return np.asarray(self.source.C, dtype=float)[rows, :]
+            C = self.source.output_matrix(outputs)
+        else:
+            rows = [self.source.output_labels.index(o) for o in outputs]
+            C = np.asarray(self.source.C, dtype=float)[rows, :]
+        # states added to the source's (actuator lags) do not reach the outputs directly
+        return np.hstack([C, np.zeros((C.shape[0], self.n - C.shape[1]))])
 
     def D(self, outputs: Sequence[str] | str) -> np.ndarray:
         """Feedthrough of named outputs from all inputs, (p, m).
@@ -259,6 +265,66 @@ def as_plant(lin) -> Plant:
     raise TypeError(
         f"expected a LinearModel or a control.StateSpace, got {type(lin).__name__}"
     )
+
+
+def lagged_plant(lin, time_constants: Mapping[str, float]) -> Plant:
+    """The plant behind first-order actuator lags ``tau du_act/dt = du - du_act``.
+
+    Each lagged input ``u`` gets a state ``u_act`` (:data:`LAG_SUFFIX`: the torque or
+    force the actuator applies) after the plant's states; the input ``u`` drives that
+    state (column ``1/tau``) and the state drives the plant through ``u``'s former column.
+    A time constant of 0 leaves the input direct. The outputs do not see the lag states
+    (:meth:`Plant.C` pads them with zeros); at the operating point ``u_act = u0``.
+
+    Parameters
+    ----------
+    lin : LinearModel, control.StateSpace or Plant
+        The plant without lags.
+    time_constants : mapping
+        ``{input: tau}`` in s, >= 0 and finite (inputs not named are direct).
+
+    Returns
+    -------
+    Plant
+        ``source`` is that of ``lin`` (its outputs and operating point).
+
+    Examples
+    --------
+    >>> import crane_lti as cl
+    >>> m = cl.CraneModel()
+    >>> lin = cl.linearize(m, cl.trim(m, fixed={"th2": 0.3, "s": 22.0}))
+    >>> lagged_plant(lin, {"M": 0.05, "F": 0.05}).states[-2:]
+    ('M_act', 'F_act')
+    """
+    plant = as_plant(lin)
+    if not isinstance(time_constants, Mapping):
+        raise TypeError(f"time_constants must be a mapping {{input: tau in s}}, got "
+                        f"{time_constants!r}")
+    names = check_names(list(time_constants), plant.inputs, "time_constants input")
+    taus = {}
+    for k in names:
+        v = time_constants[k]
+        if isinstance(v, bool) or not isinstance(v, int | float | np.floating | np.integer) \
+                or not (np.isfinite(v) and v >= 0):
+            raise ValueError(f"time_constants[{k!r}] must be a finite time >= 0 s, got {v!r}")
+        if v > 0:
+            taus[k] = float(v)
+    if not taus:
+        return plant
+    cols = plant.input_columns(list(taus))
+    n, nl = plant.n, len(cols)
+    tau = np.array(list(taus.values()))
+    A = np.zeros((n + nl, n + nl))
+    A[:n, :n] = plant.A
+    A[:n, n:] = plant.B[:, cols]
+    A[n:, n:] = np.diag(-1.0 / tau)
+    B = np.vstack([plant.B, np.zeros((nl, plant.B.shape[1]))])
+    B[:n, cols] = 0.0
+    B[n + np.arange(nl), cols] = 1.0 / tau
+    return Plant(A=A, B=B, states=tuple(plant.states) + tuple(k + LAG_SUFFIX for k in taus),
+                 inputs=plant.inputs, output_names=plant.output_names,
+                 x0=np.concatenate([plant.x0, plant.u0[cols]]), u0=plant.u0,
+                 source=plant.source)
 
 
 def weight(W, n: int, name: str, definite: bool, labels: Sequence[str] = ()) -> np.ndarray:

@@ -48,7 +48,7 @@ import scipy.linalg
 
 from crane_lti.analysis.linearization import LinearModel
 from crane_lti.checks import as_float, as_int, check_names
-from crane_lti.controllers._plant import as_plant, max_deviation
+from crane_lti.controllers._plant import as_plant, lagged_plant, max_deviation
 from crane_lti.controllers.discrete import (
     DEFAULT_TS,
     FORMS,
@@ -269,6 +269,7 @@ def design_compensator(
     form: str = "filter",
     delay: int = 0,
     force_noise: Mapping[str, float] | None = None,
+    time_constants: Mapping[str, float] | None = None,
 ) -> Compensator:
     """Discrete LQG with a disturbance model and regulator-equation feedforward.
 
@@ -301,6 +302,11 @@ def design_compensator(
     force_noise : mapping, optional
         ``{input: sqrt intensity}`` of white forces on the plant (N sqrt(s)), a model
         of what the exosystem misses (default none).
+    time_constants : mapping, optional
+        ``{command: tau}`` [s] of first-order actuator lags ``tau du_act/dt = du -
+        du_act`` in the design model (:func:`~crane_lti.controllers.lagged_plant`: states
+        ``M_act``, ``F_act`` after the plant's, sampled exactly with it; input biases and
+        ``force_noise`` on a lagged command enter through its lag). Default none.
 
     Returns
     -------
@@ -321,6 +327,9 @@ def design_compensator(
         raise ValueError(f"form must be one of {FORMS}, got {form!r}")
     plant = as_plant(lin)
     inputs = check_names(inputs, plant.inputs, "input")
+    if time_constants:
+        check_names(list(time_constants), inputs, "time_constants command")
+        plant = lagged_plant(plant, time_constants)
     regulated = check_names(regulated, plant.output_names, "regulated output")
     measured = check_names(measured, plant.output_names, "measured output")
     clash = set(inputs) & set(exosystem.signals) - {"M", "F"}
@@ -377,6 +386,8 @@ def design_compensator(
         "exosystem": list(exosystem.recipe),
         "force_noise": None if not force_noise else {k: float(v) for k, v in
                                                       force_noise.items()},
+        "time_constants": None if not time_constants else {
+            k: float(v) for k, v in time_constants.items()},
         "operating_point": {"q0": np.asarray(getattr(src, "q0", [])).tolist(),
                             "u0": np.asarray(plant.u0).tolist()},
     }

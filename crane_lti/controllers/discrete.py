@@ -66,8 +66,9 @@ DEFAULT_TS = 0.1
 #: ``design_compensator``); a loop may have more
 #: (:data:`~crane_lti.controllers.protocol.MAX_LOOP_DELAY`).
 MAX_DESIGN_DELAY = 2
-#: A delay state of a design model: ``<input>_prev`` (``u[k-1]``) or ``<input>_prev<j>``.
-_DELAY_STATE = re.compile(r"^(?P<signal>.+)_prev(?P<age>[2-9]|[1-9]\d+)?$")
+#: A delay state of a design model: ``<input>_prev`` (``u[k-1]``) or ``<input>_prev<j>``;
+#: or an actuator-lag state ``<input>_act`` (the lagged input).
+_DELAY_STATE = re.compile(r"^(?P<signal>.+)(_prev(?P<age>[2-9]|[1-9]\d+)?|_act)$")
 #: Kalman forms.
 FORMS = ("filter", "predictor")
 
@@ -188,23 +189,26 @@ class SampledPlant:
 
 
 def delayed_signal(name: str) -> str:
-    """The signal of a design model's delay state, or ``name`` itself for another state.
+    """The signal of a design model's delay or lag state, or ``name`` for another state.
 
     Parameters
     ----------
     name : str
         A state name of a :class:`SampledPlant` (``<input>_prev``, ``<input>_prev2``,
-        or a plant or exosystem state).
+        an actuator-lag state ``<input>_act``, or a plant or exosystem state).
 
     Returns
     -------
     str
-        The input the delay state holds (``"M_prev2"`` -> ``"M"``), else ``name``.
+        The input the delay or lag state holds (``"M_prev2"``, ``"M_act"`` -> ``"M"``),
+        else ``name``.
 
     Examples
     --------
-    >>> delayed_signal("F_prev"), delayed_signal("M_prev2"), delayed_signal("th2")
-    ('F', 'M', 'th2')
+    >>> delayed_signal("F_prev"), delayed_signal("M_prev2"), delayed_signal("F_act")
+    ('F', 'M', 'F')
+    >>> delayed_signal("th2")
+    'th2'
     """
     m = _DELAY_STATE.match(name)
     return name if m is None else m["signal"]

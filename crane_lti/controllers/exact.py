@@ -25,7 +25,10 @@ load point P when the boat moves by metres:
   a design delay of ``d`` samples: the model run ``d - 1`` samples past ``x[k+1|k]``,
   the commands already in its delay states included). ``d`` is of
   second order in the deviations, so the linearized loop (its eigenvalues, margins and
-  the H2 prediction) is that of the linear design.
+  the H2 prediction) is that of the linear design. With actuator lags in the design
+  (states ``M_act``, ``F_act`` after the plant's) the load point and the correction are
+  evaluated on the crane's states, the correction at the command (it varies at the wave
+  frequencies, slowly against lags of 0.1 s) and goes through the lag with the command.
 
 :func:`exact_output_controller` builds the controller from a compensator;
 :class:`DynamicsCorrection` is the equivalent-input map.
@@ -38,7 +41,7 @@ import numpy as np
 from crane_lti.analysis.linearization import LinearModel
 from crane_lti.checks import as_array, as_bool, as_float, as_int, check_names
 from crane_lti.controllers.compensator import Compensator, estimator_controller
-from crane_lti.controllers.discrete import MAX_DESIGN_DELAY
+from crane_lti.controllers.discrete import MAX_DESIGN_DELAY, delayed_signal
 from crane_lti.controllers.protocol import LinearController, LoopContext, check_context
 from crane_lti.models.dependent import kernel_parameters, reduced_accelerations
 from crane_lti.models.nonlinear import CraneModel
@@ -271,7 +274,10 @@ class ExactOutputController:
         ``output_map(x_total) -> z_total`` for the plant state (totals), e.g.
         ``lambda x: model.outputs(x, ("xP", "yP"))``.
     x_op, z_op, y_op, u_op : array_like
-        Operating plant state, regulated outputs, measurements and commands (totals).
+        Operating plant state, regulated outputs, measurements and commands (totals);
+        ``x_op`` is the state ``output_map`` and ``dynamics`` read: the first states of
+        the estimate (a design's actuator-lag states ``M_act``, ``F_act`` follow them,
+        inside ``Cz``'s columns).
     Ts : float
         Sample period [s].
     measured, commands, regulated, state_names : sequence of str
@@ -326,13 +332,13 @@ class ExactOutputController:
         self.y_op = np.asarray(y_op, dtype=float).reshape(-1)
         self.u_op = np.asarray(u_op, dtype=float).reshape(-1)
         self.delay = as_int(delay, "delay", low=0, high=MAX_DESIGN_DELAY)
-        n = self.x_op.size
-        if matrices["A"].shape[0] < n:
-            raise ValueError(f"x_op has {n} states, more than the estimator's "
-                             f"{matrices['A'].shape[0]}")
+        nm = self.x_op.size
         Cz = m["Cz"]
-        if Cz.shape != (self.z_op.size, n):
-            raise ValueError(f"Cz must have shape ({self.z_op.size}, {n}), got {Cz.shape}")
+        n = Cz.shape[1] if Cz.ndim == 2 else -1  # the plant states, actuator lags included
+        if Cz.ndim != 2 or Cz.shape[0] != self.z_op.size or not nm <= n <= m["A"].shape[0]:
+            raise ValueError(f"Cz must have shape ({self.z_op.size}, n) with x_op's {nm} "
+                             f"states <= n <= the estimator's {m['A'].shape[0]}, got "
+                             f"{Cz.shape}")
         if dynamics is not None:
             if tuple(dynamics.commands) != self.commands:
                 raise ValueError(f"dynamics corrects {dynamics.commands}, the controller "
@@ -341,15 +347,15 @@ class ExactOutputController:
                 raise ValueError(f"Hw must have shape ({len(WAVE_INPUTS)}, "
                                  f"{m['A'].shape[0]}), got {m['Hw'].shape}")
             lin = dynamics.lin
-            if lin.x0().size != n or not np.allclose(lin.x0(), self.x_op, rtol=1e-9,
-                                                     atol=1e-12):
+            if lin.x0().size != nm or not np.allclose(lin.x0(), self.x_op, rtol=1e-9,
+                                                      atol=1e-12):
                 raise ValueError("dynamics is linearized at another operating state than "
                                  "x_op")
             self._u_full = np.asarray(lin.u0, dtype=float).copy()
             self._wcols = [lin.inputs.index(c) for c in WAVE_INPUTS]
             self._ucols = [lin.inputs.index(c) for c in self.commands]
         T, _ = _complement_transform(Cz, n)
-        self._n, self._p = n, Cz.shape[0]
+        self._n, self._nm, self._p = n, nm, Cz.shape[0]
         self._T = T
         self._Knew = m["F"][:, :n] @ np.linalg.inv(T)
         self._Frest = m["F"].copy()
@@ -383,7 +389,7 @@ class ExactOutputController:
         """
         n, p = self._n, self._p
         x = xh[:n]
-        z = np.asarray(self.output_map(self.x_op + x), dtype=float) - self.z_op
+        z = np.asarray(self.output_map(self.x_op + x[:self._nm]), dtype=float) - self.z_op
         coords = self._T @ x
         coords[:p] = z
         return -self._Knew @ coords - self._Frest @ xh
@@ -403,7 +409,7 @@ class ExactOutputController:
         u = self._u_full.copy()
         u[self._wcols] += self.matrices["Hw"] @ xh
         u[self._ucols] = self.u_op + du
-        return self.dynamics.command_part(self.dynamics(self.x_op + xh[:self._n], u))
+        return self.dynamics.command_part(self.dynamics(self.x_op + xh[:self._nm], u))
 
     def update(self, k: int, y: np.ndarray, u_applied: np.ndarray) -> np.ndarray:
         """One sample (see :class:`~crane_lti.controllers.protocol.DiscreteController`).
@@ -547,16 +553,17 @@ def exact_output_controller(compensator: Compensator, output_map=None, x_op=None
     c = compensator
     src = c.source
     names = list(c.regulated)
-    n = c.plant.plant.n
+    n = c.plant.plant.n  # with the actuator-lag states, if any (they come last)
+    nm = n - sum(delayed_signal(s) != s for s in c.plant.plant.states)
     if x_op is None:
-        x_op = src.x0() if isinstance(src, LinearModel) else np.zeros(n)
+        x_op = src.x0() if isinstance(src, LinearModel) else np.zeros(nm)
     kind = "custom"
     if isinstance(output_map, str):
         if output_map != "linear":
             raise ValueError(f"output_map must be a callable, 'linear' or None, got "
                              f"{output_map!r}")
         kind = "linear"
-        output_map = linear_output_map(c.model.C(c.regulated)[:, :n], x_op, c.z_op)
+        output_map = linear_output_map(c.model.C(c.regulated)[:, :nm], x_op, c.z_op)
     elif output_map is None:
         kind = "exact"
         if not isinstance(src, LinearModel):

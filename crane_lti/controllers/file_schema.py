@@ -441,12 +441,14 @@ def _check_exact(r: _Reader, doc: Mapping, ny: int, nu: int) -> dict[str, np.nda
     n = r.vector(doc["x_op"], "x_op").size
     if n > na:
         r.fail("x_op", f"has {n} states, more than the estimator's {na}")
+    # Cz spans the plant states: x_op's, then a design's actuator-lag states, if any
+    ncz = m["Cz"].shape[1] if m["Cz"].ndim == 2 and n <= m["Cz"].shape[1] <= na else n
     expect = {"A": ((na, na), "square"), "B": ((na, nu), "estimator states x commands"),
               "C": ((ny, na), "measured x estimator states"),
               "L": ((na, ny), "estimator states x measured"),
               "Lu": ((na, ny), "estimator states x measured"),
               "F": ((nu, na), "commands x estimator states"),
-              "Cz": ((nz, n), "regulated x plant states (x_op)"),
+              "Cz": ((nz, ncz), "regulated x plant states (x_op's, then any lag states)"),
               "Hw": ((2, na), "wave forces Fw1, Fw2 x estimator states")}
     for k, arr in m.items():
         r.shape(arr, f"matrices.{k}", *expect[k])

@@ -94,6 +94,9 @@ class DesignContext:
         The scenario's waves.
     base_dir : pathlib.Path or None
         Directory of the scenario file (for relative paths).
+    time_constants : dict or None
+        ``{command: tau}`` [s] of the actuator lags the design models (``[design]
+        time_constants``; default none).
     """
 
     lin: LinearModel
@@ -105,6 +108,7 @@ class DesignContext:
     rate_limits: dict
     waves: WaveSpec
     base_dir: object = None
+    time_constants: dict | None = None
 
     @property
     def locked(self) -> bool:
@@ -304,7 +308,7 @@ def _compensator(ctx: DesignContext, params: Mapping, wave: str | None = None):
     return design_compensator(
         ctx.lin, wave_model(ctx, params), Ts=ctx.Ts, measured=ctx.measured,
         noise=_noise(ctx, params), inputs=ctx.commands, regulated=regulated, Q=Q, R=R,
-        form=form, delay=ctx.delay)
+        form=form, delay=ctx.delay, time_constants=ctx.time_constants)
 
 
 def _exact(comp, params: Mapping):

@@ -50,7 +50,7 @@ from crane_lti.controllers.files import controller_from_dict, controller_to_dict
 from crane_lti.controllers.loops import feedback_loop
 from crane_lti.controllers.protocol import LinearController
 from crane_lti.controllers.robustness import linear_form, spectral_radius
-from crane_lti.errors import ScenarioError, SimulationError
+from crane_lti.errors import SimulationError
 from crane_lti.models.dependent import DependentModel
 from crane_lti.models.geometry import Kinematics
 from crane_lti.models.nonlinear import CraneModel
@@ -255,11 +255,6 @@ def design_context(scenario: Scenario, lin: LinearModel | None = None) -> Design
     -------
     DesignContext
     """
-    tc = scenario.design.time_constants
-    if tc is not None and any(v > 0 for v in tc):
-        raise ScenarioError("design.time_constants", "the recipes' design models have no "
-                            "actuator lag yet: give [0, 0] or leave the key out (the lag of "
-                            "the plant, [actuators] time_constants, is simulated)")
     if lin is None:
         lin = design_linearization(scenario)
     sens = scenario.sensors
@@ -272,7 +267,31 @@ def design_context(scenario: Scenario, lin: LinearModel | None = None) -> Design
         rate_limits={n: float(v) for n, v in zip(act.names, act.rate_limits, strict=True)},
         waves=design_scenario(scenario).waves,
         base_dir=None if scenario.source is None else scenario.source.parent,
+        time_constants=_design_lags(scenario, act.names),
     )
+
+
+def _design_lags(scenario: Scenario, commands) -> dict | None:
+    """``{command: tau}`` of ``[design] time_constants`` (``[M, F]``), nonzero ones only.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    commands : sequence of str
+        The actuators' commands (``M`` alone with the rod locked: F's lag is dropped).
+
+    Returns
+    -------
+    dict or None
+        None when the design models no lag.
+    """
+    tc = scenario.design.time_constants
+    if tc is None:
+        return None
+    lags = {c: float(v) for c, v in zip(("M", "F"), tc, strict=True)
+            if c in commands and v > 0}
+    return lags or None
 
 
 def design_linearization(scenario: Scenario) -> LinearModel:
