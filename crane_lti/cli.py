@@ -1,5 +1,5 @@
 """Command line: ``crane-lti reproduce --out DIR``, ``crane-lti validate SCENARIO.toml
---out DIR`` and small analysis commands.
+--out DIR``, ``crane-lti operability STUDY.toml --out DIR`` and small analysis commands.
 
 Every error ends the command with one line on stderr (``crane-lti: error: ...``) and
 exit status 1; ``--debug`` shows the Python traceback instead. The output folder of
@@ -24,9 +24,11 @@ from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 from crane_lti.report.run import reproduce
 from crane_lti.validation.isolation import MonteCarloError
+from crane_lti.validation.operability import rerun_cell, run_operability
 from crane_lti.validation.run import validate
 from crane_lti.validation.scenario_file import load_scenario
 from crane_lti.validation.specs import MAX_RUNS
+from crane_lti.validation.study_file import load_study
 
 __all__ = ["main"]
 
@@ -133,9 +135,52 @@ def _validate(args) -> int:
     return 0
 
 
+def _cell(study, args, out: Path) -> int:
+    """``--cell INDEX``: write that run's scenario file and rerun it."""
+    try:
+        index = int(args.cell)
+    except ValueError:
+        raise _CliError(f"--cell: {args.cell!r} is not an integer") from None
+    if not 0 <= index < study.n_runs:
+        raise _CliError(f"--cell: must be in [0, {study.n_runs - 1}] (the study's runs), "
+                        f"got {args.cell}")
+    res = rerun_cell(study, index, out, progress=not args.no_progress)
+    rms = res["results"]["runs"][0]["rms_closed"] if res["results"]["runs"] else None
+    row = res["row"]
+    was = "" if row is None or row["result"] is None else \
+        f" (the study's row: {row['result']['rms_closed']:.6g} m)"
+    print(f"wrote {res['file']} and reran it into {out}/run_{index}: rms_closed "
+          f"{'failed' if rms is None else f'{rms:.6g} m'}{was}")
+    return 0
+
+
+def _operability(args) -> int:
+    path = Path(args.study)
+    if not path.is_file():
+        raise _CliError(f"{args.study}: no such study file")
+    workers = None if args.workers is None else _positive(args.workers, "--workers")
+    if args.address is not None and not args.address.strip():
+        raise _CliError("--address: must be a scheduler address, e.g. tcp://host:8786")
+    out = _check_out(args.out)
+    study = load_study(path)
+    if args.cell is not None:
+        return _cell(study, args, out)
+    res = run_operability(study, out, workers=workers, address=args.address,
+                          resume=args.resume, progress=not args.no_progress,
+                          figures=not args.no_figures)
+    ops = ", ".join(f"{p['operability_percent']:.1f} %" for p in res["operability"])
+    failed = f", {res['n_failed']} failed (runs.csv: error)" if res["n_failed"] else ""
+    print(f"wrote {out}/runs.csv and {out}/summary.json: {res['n_runs']} run(s) "
+          f"({res['computed']} computed){failed}; operability per pose: {ops}; "
+          f"in {res['wall_time_s']:.1f} s")
+    return 0
+
+
 def _run(args) -> int:
     if args.command == "validate":
         return _validate(args)
+    if args.command == "operability":
+        return _operability(args)
     params = _params(args.set)
     if args.command == "reproduce":
         _check_out(args.out)
@@ -193,6 +238,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     val.add_argument("--duration", help="length of each run [s] (window: its second half)")
     val.add_argument("--no-figures", action="store_true", help="skip the figures")
     val.add_argument("--no-progress", action="store_true", help="no progress bar")
+    op = sub.add_parser("operability", help="run an operability (workability) study over "
+                        "poses and a scatter diagram of sea states (TOML) into a folder")
+    op.add_argument("study", help="study file (TOML), e.g. scenarios/operability_example.toml")
+    op.add_argument("--out", required=True, help="output folder (created if missing)")
+    op.add_argument("--workers", help="workers (default: the study's, else the cores)")
+    op.add_argument("--address", help="scheduler of a running dask cluster, e.g. "
+                    "tcp://host:8786 (implies the dask executor)")
+    op.add_argument("--resume", action="store_true",
+                    help="finish the study in --out: compute only the runs without a record")
+    op.add_argument("--cell", metavar="INDEX", help="write run INDEX's one-run scenario "
+                    "file into --out and rerun it (crane-lti validate of it)")
+    op.add_argument("--no-figures", action="store_true", help="skip the figures")
+    op.add_argument("--no-progress", action="store_true", help="no progress bar")
     for p in (rep, eq):
         p.add_argument(
             "--set", action="append", default=[], metavar="NAME=VALUE",

@@ -92,7 +92,7 @@ from crane_lti.validation.specs import (
     check_duration,
 )
 
-__all__ = ["load_scenario", "parse_scenario"]
+__all__ = ["load_scenario", "parse_scenario", "read_toml"]
 
 _TOP = (
     "name", "description", "duration", "window", "runs", "seed", "plant",
@@ -483,6 +483,19 @@ def parse_scenario(
     )
 
 
+def read_toml(path: str | Path) -> dict:
+    """The dictionary of a TOML file (``path``), ``name`` defaulting to the file's stem;
+    a file that is not valid TOML is a :class:`~crane_lti.errors.ScenarioError`."""
+    path = Path(path)
+    with path.open("rb") as fh:
+        try:
+            data = tomllib.load(fh)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError("", f"{path} is not valid TOML: {exc}") from None
+    data.setdefault("name", path.stem)
+    return data
+
+
 def load_scenario(path: str | Path, *, check_files: bool = True) -> Scenario:
     """Read and check a TOML scenario file.
 
@@ -506,12 +519,7 @@ def load_scenario(path: str | Path, *, check_files: bool = True) -> Scenario:
         If the file does not exist.
     """
     path = Path(path)
-    with path.open("rb") as fh:
-        try:
-            data = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError("", f"{path} is not valid TOML: {exc}") from None
-    data.setdefault("name", path.stem)
+    data = read_toml(path)
     scenario = parse_scenario(data, base_dir=path.parent, check_files=check_files)
     object.__setattr__(scenario, "source", path.resolve())
     return scenario

@@ -18,15 +18,17 @@ damping, unstable open loop, wave-model validity, failed runs); the figures inli
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from crane_lti.outputs import atomic_write_text
 from crane_lti.params import CraneParams
 
 __all__ = [
+    "figures_section",
     "fmt_value",
     "md_table",
+    "scenario_section",
     "validation_summary",
     "write_summary",
 ]
@@ -356,6 +358,25 @@ def validation_summary(results: Mapping) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def write_summary(results: Mapping, out: str | Path, name: str = "summary.md") -> Path:
-    """Write :func:`validation_summary` of ``results`` to ``out/name`` atomically."""
-    return atomic_write_text(Path(out) / name, validation_summary(results))
+def write_summary(results: Mapping, out: str | Path, name: str = "summary.md", *,
+                  compose: Callable[[Mapping], str] | None = None) -> Path:
+    """Write the summary of ``results`` to ``out/name`` atomically.
+
+    Parameters
+    ----------
+    results : mapping
+        A study's results dictionary.
+    out : str or pathlib.Path
+        The output folder.
+    name : str, optional
+        The file name (default ``summary.md``).
+    compose : callable, optional
+        ``compose(results) -> str``, the study's assembly of the sections (default
+        :func:`validation_summary`; e.g. an operability study's).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    text = (validation_summary if compose is None else compose)(results)
+    return atomic_write_text(Path(out) / name, text)
