@@ -38,6 +38,7 @@ DEFERRED_IMPORTS: dict[str, str] = {
     "distributed": "optional extra [cluster] (dask.distributed)",
     "matplotlib.animation": "only animations need it",
     "PIL": "only GIF animations need it (Pillow)",
+    "pyarrow": "optional extra [parquet]: only an operability study's runs.parquet needs it",
 }
 
 MAX_FUNCTION_LINES = 80

@@ -1,5 +1,6 @@
 """The closed-loop validation engine: scenario files, controller recipes, the runner,
-Monte Carlo over seas, metrics, and the run behind ``crane-lti validate``.
+Monte Carlo over seas, metrics, the run behind ``crane-lti validate``, and operability
+studies over poses and scatter diagrams (``crane-lti operability``).
 
 The loop itself and its hardware (sensors, actuators) live in
 :mod:`crane_lti.simulation`; the designs in :mod:`crane_lti.controllers`.
@@ -11,21 +12,29 @@ from crane_lti.validation import (
     isolation,
     metrics,
     montecarlo,
+    operability,
+    operability_results,
     recipes,
     run,
     runner,
+    scatter,
     scenario_file,
     specs,
+    study_file,
     workers,
 )
 from crane_lti.validation.isolation import *  # noqa: F403
 from crane_lti.validation.metrics import *  # noqa: F403
 from crane_lti.validation.montecarlo import *  # noqa: F403
+from crane_lti.validation.operability import *  # noqa: F403
+from crane_lti.validation.operability_results import *  # noqa: F403
 from crane_lti.validation.recipes import *  # noqa: F403
 from crane_lti.validation.run import *  # noqa: F403
 from crane_lti.validation.runner import *  # noqa: F403
+from crane_lti.validation.scatter import *  # noqa: F403
 from crane_lti.validation.scenario_file import *  # noqa: F403
 from crane_lti.validation.specs import *  # noqa: F403
+from crane_lti.validation.study_file import *  # noqa: F403
 from crane_lti.validation.workers import *  # noqa: F403
 
 __all__ = [
@@ -38,4 +47,8 @@ __all__ = [
     *run.__all__,
     *workers.__all__,
     *isolation.__all__,
+    *operability.__all__,
+    *operability_results.__all__,
+    *scatter.__all__,
+    *study_file.__all__,
 ]

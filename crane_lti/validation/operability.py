@@ -233,6 +233,7 @@ def run_operability(
     out: str | Path,
     *,
     workers: int | None = None,
+    executor: str | None = None,
     address: str | None = None,
     resume: bool = False,
     progress: bool = True,
@@ -249,6 +250,8 @@ def run_operability(
         Output folder (created if needed), locked for the run.
     workers : int, optional
         Workers (default the study's ``[executor] workers``, else the machine's cores).
+    executor : {"process", "dask"}, optional
+        Where the runs go (default the study's ``[executor] kind``).
     address : str, optional
         Scheduler of a running dask cluster (``kind = "dask"`` implied).
     resume : bool, optional
@@ -274,7 +277,9 @@ def run_operability(
     """
     study = study if isinstance(study, Study) else load_study(study)
     ex = study.executor
-    kind = "dask" if address is not None else ex.kind
+    kind = "dask" if address is not None else (executor or ex.kind)
+    if kind not in ("process", "dask"):
+        raise ValueError(f"executor must be 'process' or 'dask', got {executor!r}")
     address = address if address is not None else ex.address
     n_workers = ex.workers if workers is None else int(workers)
     if n_workers < 1:

@@ -2,7 +2,7 @@
 
 From the records of the runs (:func:`~crane_lti.validation.operability.study_records`):
 
-* :func:`study_table`: one row per run, sorted by grid index, with :data:`COLUMNS`
+* :func:`study_table`: one row per run, sorted by grid index, with :data:`RUN_COLUMNS`
   (``meets_criterion`` evaluated here from the study's criterion, so a new criterion
   needs no new runs);
 * :func:`pose_operability`: per pose, the operability (the probability-weighted share of
@@ -28,7 +28,7 @@ from crane_lti.validation.operability_summary import operability_summary
 from crane_lti.validation.study_file import Study
 from crane_lti.validation.summary import write_summary
 
-__all__ = ["COLUMNS", "IDENTITY", "RESULT_KEYS", "pose_operability", "study_table",
+__all__ = ["RUN_COLUMNS", "pose_operability", "study_table",
            "write_results"]
 
 #: The identity columns of a run (what it is), in table order.
@@ -38,9 +38,9 @@ RESULT_KEYS = ("rms_closed", "reference", "rms_reference", "attenuation_db", "pe
                "peak_F", "saturated_fraction", "stable", "peak_closed", "stroke_hit",
                "wall_s")
 #: The columns of runs.csv, in order (``index``: the run's grid index, ``--cell INDEX``).
-COLUMNS = ("index", *IDENTITY, "rms_closed", "reference", "rms_reference", "attenuation_db",
-           "peak_M", "peak_F", "saturated_fraction", "stable", "meets_criterion", "wall_s",
-           "error", "peak_closed", "stroke_hit")
+RUN_COLUMNS = ("index", *IDENTITY, "rms_closed", "reference", "rms_reference",
+               "attenuation_db", "peak_M", "peak_F", "saturated_fraction", "stable",
+               "meets_criterion", "wall_s", "error", "peak_closed", "stroke_hit")
 #: Units of the columns (summary.json ``units``).
 UNITS = {"th2": "rad", "s": "m", "mL": "kg", "Hs": "m", "Tp": "s", "gamma": "1",
          "heading": "rad", "rms_closed": "m", "rms_reference": "m", "attenuation_db": "dB",
@@ -49,7 +49,7 @@ UNITS = {"th2": "rad", "s": "m", "mL": "kg", "Hs": "m", "Tp": "s", "gamma": "1",
 
 
 def study_table(study: Study, records: dict[int, dict]) -> list[dict]:
-    """The table of the finished runs: one dict per run with :data:`COLUMNS`, by index.
+    """The table of the finished runs: one dict per run with :data:`RUN_COLUMNS`, by index.
 
     Parameters
     ----------
@@ -68,7 +68,7 @@ def study_table(study: Study, records: dict[int, dict]) -> list[dict]:
         row = {"index": i, **rec["identity"], **dict.fromkeys(RESULT_KEYS),
                **(rec["result"] or {}), "error": rec["error"]}
         row["meets_criterion"] = study.criterion.meets(row)
-        rows.append({k: row.get(k) for k in COLUMNS})
+        rows.append({k: row.get(k) for k in RUN_COLUMNS})
     return rows
 
 
@@ -131,8 +131,8 @@ def _write_tables(rows: list[dict], out: Path) -> list[str]:
     """runs.csv, and runs.parquet when pyarrow is installed; the names written."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(COLUMNS)
-    w.writerows([[_csv_cell(r[k]) for k in COLUMNS] for r in rows])
+    w.writerow(RUN_COLUMNS)
+    w.writerows([[_csv_cell(r[k]) for k in RUN_COLUMNS] for r in rows])
     atomic_write_text(out / "runs.csv", buf.getvalue())
     try:
         import pyarrow as pa
