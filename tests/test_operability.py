@@ -281,19 +281,20 @@ def test_bad_study_keys_are_named(tmp_path, change, key):
     assert err.value.key == key
 
 
-def test_scatter_csv_checks(tmp_path):
-    p = tmp_path / "s.csv"
-    p.write_text("Hs,8,10\n1,1,x\n")
-    with pytest.raises(ScenarioError, match="not a number"):
-        read_scatter_csv(p)
-    p.write_text("Tp,8,10\n1,1,1\n")
-    with pytest.raises(ScenarioError, match="first row must be Hs"):
-        read_scatter_csv(p)
-    p.write_text("Hs,8,10\n1,1\n")
-    with pytest.raises(ScenarioError, match="2 cells"):
-        read_scatter_csv(p)
-    p.write_text("Hs,8.0000000001,10\n1,1,3\n")  # within 1e-9 of the grid's 8
-    assert scatter_on_grid(read_scatter_csv(p), [1.0], [8.0, 10.0]).tolist() == [[0.25, 0.75]]
+@pytest.mark.parametrize(("text", "match"), [
+    ("Hs,8,10\n1,1,x\n", "not a number"), ("Tp,8,10\n1,1,1\n", "first row must be Hs"),
+    ("Hs,8,10\n1,1\n", "2 cells"), ("Hs,8,10\n1,1,-1\n", ">= 0"),
+    ("Hs,8,8\n1,1,1\n", "repeated")])
+def test_bad_scatter_csv_is_refused(tmp_path, text, match):
+    (tmp_path / "s.csv").write_text(text)
+    with pytest.raises(ScenarioError, match=match):
+        read_scatter_csv(tmp_path / "s.csv")
+
+
+def test_scatter_headers_match_within_tolerance(tmp_path):
+    (tmp_path / "s.csv").write_text("Hs,8.0000000001,10\n1,1,3\n")  # within 1e-9 of 8
+    table = read_scatter_csv(tmp_path / "s.csv")
+    assert scatter_on_grid(table, [1.0], [8.0, 10.0]).tolist() == [[0.25, 0.75]]
 
 
 def test_toml_text_round_trips():

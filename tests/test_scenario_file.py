@@ -15,7 +15,9 @@ from crane_lti.params import CraneParams
 from crane_lti.validation.scenario_file import Scenario, load_scenario, parse_scenario
 from crane_lti.validation.specs import WaveSpec
 
-SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml"))
+#: The scenario files (an operability study, with [poses], is not one: tests/test_operability.py)
+SCENARIOS = sorted(p for p in (Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml")
+                   if "poses" not in tomllib.loads(p.read_text()))
 MINIMAL = {"controller": {"recipe": "compensator"}}
 
 

@@ -12,7 +12,9 @@ from crane_lti.cli import main
 from crane_lti.validation import spawn_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
+#: The scenario files (an operability study, with [poses], is not one: tests/test_operability.py)
+SCENARIOS = sorted(p for p in (ROOT / "scenarios").glob("*.toml")
+                   if "poses" not in tomllib.loads(p.read_text()))
 COLUMNS = ("rms_ref", "peak_ref", "rms_mean", "rms_open", "attenuation_db", "peak_M",
            "saturated_fraction", "growth_ratio", "stable")
 

@@ -484,8 +484,13 @@ def parse_scenario(
 
 
 def read_toml(path: str | Path) -> dict:
-    """The dictionary of a TOML file (``path``), ``name`` defaulting to the file's stem;
-    a file that is not valid TOML is a :class:`~crane_lti.errors.ScenarioError`."""
+    """The dictionary of a TOML file, ``name`` defaulting to the file's stem.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file (not valid TOML: a :class:`~crane_lti.errors.ScenarioError`).
+    """
     path = Path(path)
     with path.open("rb") as fh:
         try:

@@ -144,8 +144,17 @@ class Criterion:
     stroke: bool = True
 
     def meets(self, row: Mapping) -> bool:
-        """True if a run's row (``rms_closed``, ``peak_closed``, ``saturated_fraction``,
-        ``stable``, ``stroke_hit``, ``error``) meets the criterion; a failed run does not.
+        """Whether a run meets the criterion (a failed run does not).
+
+        Parameters
+        ----------
+        row : mapping
+            The run's ``rms_closed``, ``peak_closed``, ``saturated_fraction``, ``stable``,
+            ``stroke_hit`` and ``error``.
+
+        Returns
+        -------
+        bool
         """
         def number(k):
             v = row.get(k)
@@ -284,6 +293,9 @@ class Study:
     scenario : dict
         The scenario tables shared by every run (plant, controller, design, sensors,
         actuators, duration, window; paths absolute).
+    sea_options : dict
+        The other JONSWAP keys of ``[sea_states]`` (``n_components``, ``validity``, ...)
+        passed on to every run's ``[waves]``.
     source : pathlib.Path or None
         The file read.
     """
@@ -321,9 +333,20 @@ class Study:
         return spawn_seeds(self.seed, self.seeds)
 
     def identity(self, index: int) -> dict:
-        """What run ``index`` is: ``index``, ``pose``, ``th2``, ``s``, ``mL``, ``Hs``,
-        ``Tp``, ``gamma``, ``heading``, ``seed`` (and the grid indices ``i_Hs``, ``i_Tp``,
-        ``i_heading``, ``k``)."""
+        """What run ``index`` is.
+
+        Parameters
+        ----------
+        index : int
+            The run's grid index (C order over :attr:`shape`).
+
+        Returns
+        -------
+        dict
+            ``index``, ``pose``, ``th2``, ``s``, ``mL``, ``Hs``, ``Tp``, ``gamma``,
+            ``heading``, ``seed`` and the grid indices ``i_Hs``, ``i_Tp``, ``i_heading``,
+            ``k``.
+        """
         if not 0 <= int(index) < self.n_runs:
             raise ValueError(f"index must be in [0, {self.n_runs - 1}] (the study's runs), "
                              f"got {index}")
@@ -344,7 +367,17 @@ class Study:
                 "Tp": 0.5 * (self.Tp[0] + self.Tp[-1]), "gamma": self.gamma}
 
     def cell_data(self, index: int) -> dict:
-        """The one-run scenario of run ``index`` as a scenario-file dictionary."""
+        """The one-run scenario of a run as a scenario-file dictionary.
+
+        Parameters
+        ----------
+        index : int
+            The run's grid index.
+
+        Returns
+        -------
+        dict
+        """
         row = self.identity(index)
         pose = self.poses[row["pose"]]
         sc = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in self.scenario.items()}
@@ -365,7 +398,19 @@ class Study:
                 "executor": {"kind": "process", "workers": 1}}
 
     def cell_scenario(self, index: int, check_files: bool = True) -> Scenario:
-        """The checked one-run :class:`Scenario` of run ``index``."""
+        """The checked one-run :class:`Scenario` of a run.
+
+        Parameters
+        ----------
+        index : int
+            The run's grid index.
+        check_files : bool, optional
+            Require a controller file to exist (default True).
+
+        Returns
+        -------
+        Scenario
+        """
         return _parsed(self.cell_data(index), None, check_files)
 
     def runs_key(self) -> dict:
@@ -450,11 +495,18 @@ def parse_study(data: Mapping, *, base_dir: str | Path | None = None,
 
 
 def load_study(path: str | Path, *, check_files: bool = True) -> Study:
-    """Read and check a TOML study file (``check_files``: a controller file must exist).
+    """Read and check a TOML study file.
 
-    Returns a :class:`Study` whose ``name`` defaults to the file's stem and whose
-    ``source`` is the file; raises :class:`~crane_lti.errors.ScenarioError` for a file
-    that is not valid TOML or an invalid key, FileNotFoundError for a missing file.
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file (its ``name`` defaults to the file's stem).
+    check_files : bool, optional
+        Require a controller file to exist (default True).
+
+    Returns a :class:`Study` whose ``source`` is the file; raises
+    :class:`~crane_lti.errors.ScenarioError` for a file that is not valid TOML or an
+    invalid key, FileNotFoundError for a missing file.
     """
     path = Path(path)
     study = parse_study(read_toml(path), base_dir=path.parent, check_files=check_files)
