@@ -40,7 +40,12 @@ from crane_lti.validation.isolation import RunFailure, drive_executor, drive_wor
 from crane_lti.validation.montecarlo import RUN_TIMEOUT_S, open_executor, spawn_seeds
 from crane_lti.validation.operability_results import IDENTITY, RESULT_KEYS, write_results
 from crane_lti.validation.run import validate
-from crane_lti.validation.runner import RunSpec, design_controller, run_closed_loop
+from crane_lti.validation.runner import (
+    RunSpec,
+    design_controller,
+    run_closed_loop,
+    with_duration,
+)
 from crane_lti.validation.study_file import Study, load_study
 from crane_lti.validation.toml_text import toml_text
 
@@ -159,7 +164,8 @@ def study_records(study: Study, out: str | Path) -> dict[int, dict]:
         ``{index: {"index", "identity", "result", "error"}}``.
     """
     found: dict[int, dict] = {}
-    folder = Path(out) / "runs"
+    out = Path(out)
+    folder = out / "runs"
     for path in sorted(folder.glob("[0-9]*.json")) if folder.is_dir() else ():
         try:
             doc = json.loads(path.read_text())
@@ -210,10 +216,25 @@ def _execute(spec: CellSpec, todo: list[int], ex, n_workers: int, limit, done) -
         drive_worker_pool(ex, run_cell, spec, pairs[start:start + step], limit, done)
 
 
+def _warm_up(spec: CellSpec, index: int) -> None:
+    """A 1 s run in this process before a process pool forks its workers: they inherit
+    the loaded compiled code instead of each loading it (a failure is left to the run)."""
+    doc = spec.controllers[spec.study.identity(index)["pose"]]
+    if isinstance(doc, str):
+        return
+    try:
+        sc = with_duration(spec.study.cell_scenario(index, check_files=False), 1.0)
+        run_closed_loop(RunSpec(sc, doc), 0)
+    except Exception:  # noqa: S110 - the real run records its own error
+        return
+
+
 def _compute(study: Study, out: Path, todo: list[int], kind: str, n_workers: int,
              address: str | None, limit, progress: bool) -> None:
     """Design the poses and run ``todo``, storing each run as it finishes."""
     spec = CellSpec(study, _designs(study))
+    if kind == "process" and min(n_workers, len(todo)) > 1:
+        _warm_up(spec, todo[0])
     bar = tqdm(total=study.n_runs, initial=study.n_runs - len(todo), desc="operability",
                unit="run", disable=not progress)
 
