@@ -15,11 +15,11 @@ masses ``mL`` too) and reports, per pose:
 
   - ``ctrb_margin``: the PBH test of ``(A, B_MF)``,
     ``min_i sigma_min([A - lambda_i I, B]) / max(|A|, |B|)`` over the eigenvalues;
-    controllable when it exceeds :data:`RANK_TOL`;
+    controllable when it exceeds :data:`WORKSPACE_RANK_TOL`;
   - ``obsv_margin``: the same of ``(A, C_meas)`` with the sensors' signals;
   - ``load_point_controllable``: the output controllability of ``(xP, yP)`` from
     ``(M, F)``, rank 2 of ``C_P [B, A B, ..., A^(n-1) B]`` (each block scaled by
-    ``|A|^-k``; singular values over the largest above :data:`RANK_TOL`);
+    ``|A|^-k``; singular values over the largest above :data:`WORKSPACE_RANK_TOL`);
   - ``load_point_observable``: the rows of ``C_P`` lie in the row space of the
     observability matrix of the sensors (same tolerance).
 
@@ -40,13 +40,13 @@ from crane_lti.errors import ConvergenceError
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 
-__all__ = ["RANK_TOL", "MAX_POSES", "WorkspaceAnalysis", "pose_structure",
+__all__ = ["WORKSPACE_RANK_TOL", "WORKSPACE_MAX_POSES", "WorkspaceAnalysis", "pose_structure",
            "workspace_analysis"]
 
 #: Relative singular-value tolerance of the rank tests (the PBH margins and ranks).
-RANK_TOL: float = 1e-9
+WORKSPACE_RANK_TOL: float = 1e-9
 #: Most poses of one map (trims are about 3 ms each; a design per pose costs more).
-MAX_POSES: int = 10_000
+WORKSPACE_MAX_POSES: int = 10_000
 #: The commands the map trims for, with the units of their headroom.
 COMMANDS: tuple[str, ...] = ("M", "F")
 _UNITS = {"th2": "rad", "s": "m", "mL": "kg", "M": "N m", "F": "N", "headroom_M": "N m",
@@ -151,7 +151,7 @@ class WorkspaceAnalysis:
         """JSON-able: the axes, limits, units, tolerance and one record per pose."""
         return {"th2": self.th2.tolist(), "s": self.s.tolist(), "mL": self.mL.tolist(),
                 "limits": dict(self.limits), "measured": list(self.measured),
-                "rank_tol": RANK_TOL, "units": dict(_UNITS),
+                "rank_tol": WORKSPACE_RANK_TOL, "units": dict(_UNITS),
                 "n_feasible": int(self.feasible.sum()),
                 "n_unstable": int(self.unstable.sum()),
                 "poses": [self.pose(k, i, j) for k, i, j, *_ in self.poses()]}
@@ -214,7 +214,7 @@ def _pbh_margin(A: np.ndarray, X: np.ndarray, rows: bool) -> float:
 
 def _rank(T: np.ndarray) -> int:
     sv = np.linalg.svd(T, compute_uv=False)
-    return int(np.sum(sv > RANK_TOL * sv[0])) if sv.size and sv[0] > 0 else 0
+    return int(np.sum(sv > WORKSPACE_RANK_TOL * sv[0])) if sv.size and sv[0] > 0 else 0
 
 
 def pose_structure(lin, measured: Sequence[str], limits: Mapping[str, float]) -> dict:
@@ -309,7 +309,7 @@ def workspace_analysis(th2: Sequence[float], s: Sequence[float], *,
     ------
     ValueError
         Bad axes (the message names the argument and index), limits or names; more than
-        :data:`MAX_POSES` poses.
+        :data:`WORKSPACE_MAX_POSES` poses.
     """
     params = CraneParams() if params is None else params
     if not isinstance(params, CraneParams):
@@ -317,9 +317,10 @@ def workspace_analysis(th2: Sequence[float], s: Sequence[float], *,
     th2_ax, s_ax = _axis(th2, "th2"), _axis(s, "s", low=0.0, low_open=True)
     m_ax = _axis([params.mL] if mL is None else mL, "mL", low=0.0, low_open=True)
     shape = (m_ax.size, th2_ax.size, s_ax.size)
-    if np.prod(shape) > MAX_POSES:
-        raise ValueError(f"the grid has {int(np.prod(shape))} poses, more than MAX_POSES = "
-                         f"{MAX_POSES}: give coarser th2, s or mL")
+    if np.prod(shape) > WORKSPACE_MAX_POSES:
+        raise ValueError(f"the grid has {int(np.prod(shape))} poses, more than "
+                         f"WORKSPACE_MAX_POSES = {WORKSPACE_MAX_POSES}: give coarser th2, s "
+                         "or mL")
     limits = _limits(limits)
     coords = CraneModel(params).coords
     measured = tuple(check_names(list(coords if measured is None else measured),

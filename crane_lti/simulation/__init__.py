@@ -33,6 +33,8 @@ module              job
                     state, choice of stepper), ``steppers`` (compiled and scipy
                     per-period steppers), ``waves`` (the run's wave-force grid),
                     ``loop`` (the per-sample loop), ``records`` (records, result)
+``maneuver``        :class:`Maneuver`: waypoint rules and the pose profiles of a
+                    load-transfer maneuver (jerk-limited quintic or cubic; pure)
 ``result``          :class:`SimulationResult`, :class:`SolverStats`,
                     :class:`SignalGroup` (results/IO)
 ==================  =================================================================
@@ -79,6 +81,7 @@ from crane_lti.simulation import (
     inputs,
     integrator,
     loop_spec,
+    maneuver,
     options,
     result,
     rhs,
@@ -90,6 +93,7 @@ from crane_lti.simulation.front import *  # noqa: F403
 from crane_lti.simulation.inputs import *  # noqa: F403
 from crane_lti.simulation.integrator import *  # noqa: F403
 from crane_lti.simulation.loop_spec import *  # noqa: F403
+from crane_lti.simulation.maneuver import *  # noqa: F403
 from crane_lti.simulation.options import *  # noqa: F403
 from crane_lti.simulation.result import *  # noqa: F403
 from crane_lti.simulation.rhs import *  # noqa: F403
@@ -106,4 +110,5 @@ __all__ = [
     *sensors.__all__,
     *actuators.__all__,
     *continuous.__all__,
+    *maneuver.__all__,
 ]
