@@ -10,6 +10,7 @@ and the eigenvalues of ``M^-1 K``, ``M^-1 D`` assembled by hand from
 """
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ import crane_lti as cl
 from crane_lti.analysis.workspace import workspace_analysis
 from crane_lti.simulation.actuators import DEFAULT_LIMITS
 
+ROOT = Path(__file__).resolve().parents[1]
 TH2 = (0.0, 0.3, 0.6)
 S = (18.0, 23.0, 28.0)
 
@@ -103,3 +105,19 @@ def test_bad_input_names_the_argument(kwargs, match):
     th2, s = args.pop("th2"), args.pop("s")
     with pytest.raises(ValueError, match=match):
         workspace_analysis(th2, s, **args)
+
+
+def test_a_scenario_at_an_infeasible_pose_fails_with_one_line(tmp_path):
+    from crane_lti.cli import main
+
+    text = (ROOT / "scenarios" / "compensation_jonswap.toml").read_text()
+    text = text.replace("th2 = 0.3\ns = 22.0", "th2 = 0.5\ns = 30.0")
+    assert "th2 = 0.5\ns = 30.0" in text
+    path = tmp_path / "far.toml"
+    path.write_text(text)
+    with pytest.raises(SystemExit) as err:
+        main(["validate", str(path), "--out", str(tmp_path / "out"), "--no-progress"])
+    msg = str(err.value)
+    assert "\n" not in msg
+    assert msg.endswith("operating_point': th2=0.5 rad, s=30 m: trim F = 5.48e+07 N exceeds "
+                        "the actuator limit 3e+07 N (headroom needed 2.48e+07 N)")

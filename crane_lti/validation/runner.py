@@ -66,6 +66,7 @@ from crane_lti.validation.specs import WaveSpec
 __all__ = [
     "OperatingPoint",
     "RunSpec",
+    "check_trim_limits",
     "design_context",
     "design_controller",
     "design_follows_draw",
@@ -237,8 +238,44 @@ def design_operating_point(scenario: Scenario) -> OperatingPoint:
     Returns
     -------
     OperatingPoint
+
+    Raises
+    ------
+    ScenarioError
+        If the trim exceeds an actuator limit (one line: the trim, the limit and the
+        headroom needed).
     """
-    return operating_point(design_scenario(scenario), scenario.design.crane_params())
+    op = operating_point(design_scenario(scenario), scenario.design.crane_params())
+    check_trim_limits(scenario, op)
+    return op
+
+
+def check_trim_limits(scenario: Scenario, op: OperatingPoint) -> None:
+    """Refuse a pose whose trim alone exceeds an actuator limit of the scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its operating point and ``[actuators] limits``).
+    op : OperatingPoint
+        Its trim.
+
+    Raises
+    ------
+    ScenarioError
+        ``operating_point th2=0.5 rad, s=30 m: trim F = 5.48e7 N exceeds the actuator
+        limit 3e7 N (headroom needed 2.48e7 N)``.
+    """
+    act = scenario.actuators.actuators
+    units = {"M": "N m", "F": "N"}
+    for name, lim in zip(act.names, act.limits, strict=True):
+        u = float(op.u[("Fw1", "Fw2", "M", "F").index(name)])
+        if abs(u) > lim:
+            pose = scenario.operating_point
+            raise ScenarioError("operating_point", (
+                f"th2={pose['th2']:g} rad, s={pose['s']:g} m: trim {name} = {u:.3g} "
+                f"{units[name]} exceeds the actuator limit {lim:.3g} {units[name]} "
+                f"(headroom needed {abs(u) - lim:.3g} {units[name]})"))
 
 
 def design_context(scenario: Scenario, lin: LinearModel | None = None) -> DesignContext:
