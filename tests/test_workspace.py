@@ -121,3 +121,61 @@ def test_a_scenario_at_an_infeasible_pose_fails_with_one_line(tmp_path):
     assert "\n" not in msg
     assert msg.endswith("operating_point': th2=0.5 rad, s=30 m: trim F = 5.48e+07 N exceeds "
                         "the actuator limit 3e+07 N (headroom needed 2.48e+07 N)")
+
+
+@pytest.fixture(scope="module")
+def wmap():
+    from crane_lti.validation.workspace import workspace_map
+
+    return workspace_map([0.3, 0.6], [22.0, 28.0])
+
+
+def test_the_map_designs_at_feasible_poses_and_records_why_not(wmap):
+    a = wmap.analysis
+    assert a.feasible[0].tolist() == [[True, False], [True, False]]
+    assert wmap.designed[0].tolist() == [[True, False], [True, False]]
+    for j in (0, 1):
+        msg = wmap.reason[0, j, 1]
+        assert "trim F =" in msg and "exceeds the actuator limit 3e+07 N" in msg
+        assert np.isnan(wmap.attenuation_db[0, j, 1])
+    # designed poses: a stable nominal loop with margins; the unstable open loop at
+    # (0.6, 22) is stabilized
+    assert a.unstable[0, 1, 0]
+    ok = wmap.designed
+    assert (wmap.rho[ok] < 1).all() and (wmap.disk_alpha[ok] > 0.3).all()
+    assert (wmap.delay_margin_s[ok] > 0.1).all() and (wmap.attenuation_db[ok] > 20).all()
+    d = json.loads(json.dumps(wmap.as_dict()))
+    assert d["n_designed"] == 2 and d["units"]["attenuation_db"] == "dB"
+    assert d["poses"][0]["design_reason"] == "" and d["poses"][1]["attenuation_db"] is None
+    assert "exceeds" in wmap.table()
+
+
+def test_the_map_design_is_the_scenario_design_at_that_pose(wmap):
+    """The recipe at (0.6, 22) through the runner (design_controller of the scenario at
+    that pose) gives the same loop: the same spectral radius to rounding."""
+    from dataclasses import replace
+
+    from crane_lti.controllers.loops import feedback_loop
+    from crane_lti.controllers.robustness import linear_form, spectral_radius
+    from crane_lti.validation.runner import design_controller
+    from crane_lti.validation.scenario_file import parse_scenario
+    from crane_lti.validation.workspace import WORKSPACE_SCENARIO
+
+    sc = replace(parse_scenario(WORKSPACE_SCENARIO), operating_point={"th2": 0.6, "s": 22.0})
+    ctrl, lin = design_controller(sc)
+    loop = feedback_loop(lin, linear_form(ctrl), delay=sc.loop_delay)
+    assert spectral_radius(loop) == pytest.approx(wmap.rho[0, 1, 0], abs=1e-12)
+
+
+def test_map_bad_input():
+    from crane_lti.validation.workspace import WORKSPACE_SCENARIO, workspace_map
+
+    locked = {**WORKSPACE_SCENARIO, "plant": {"model": "reduced_locked"}}
+    with pytest.raises(ValueError, match="not 'reduced_locked'"):
+        workspace_map([0.3], [22.0], scenario=locked)
+    with pytest.raises(ValueError, match=r"n_omega must be an integer in \[50, 10000\]"):
+        workspace_map([0.3], [22.0], n_omega=10)
+    with pytest.raises(TypeError, match="scenario must be"):
+        workspace_map([0.3], [22.0], scenario=3)
+    m = workspace_map([0.3], [22.0], design=False)
+    assert not m.designed.any() and m.reason[0, 0, 0].startswith("not designed")

@@ -17,6 +17,7 @@ from crane_lti.validation import (
     scenario_file,
     specs,
     workers,
+    workspace,
 )
 from crane_lti.validation.isolation import *  # noqa: F403
 from crane_lti.validation.metrics import *  # noqa: F403
@@ -27,6 +28,7 @@ from crane_lti.validation.runner import *  # noqa: F403
 from crane_lti.validation.scenario_file import *  # noqa: F403
 from crane_lti.validation.specs import *  # noqa: F403
 from crane_lti.validation.workers import *  # noqa: F403
+from crane_lti.validation.workspace import *  # noqa: F403
 
 __all__ = [
     *metrics.__all__,
@@ -38,4 +40,5 @@ __all__ = [
     *run.__all__,
     *workers.__all__,
     *isolation.__all__,
+    *workspace.__all__,
 ]
