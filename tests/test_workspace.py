@@ -179,3 +179,23 @@ def test_map_bad_input():
         workspace_map([0.3], [22.0], scenario=3)
     m = workspace_map([0.3], [22.0], design=False)
     assert not m.designed.any() and m.reason[0, 0, 0].startswith("not designed")
+
+
+def test_the_figure_draws_the_map_and_the_analysis(wmap, ws, tmp_path):
+    import matplotlib.pyplot as plt
+
+    from crane_lti.plotting.workspace import plot_workspace
+
+    for data in (wmap.as_dict(), ws.as_dict(), json.loads(json.dumps(wmap.as_dict()))):
+        fig = plot_workspace(data)
+        ax1, ax2 = fig.axes[:2]
+        assert ax1.get_xlabel() == "s [m]" and ax1.get_ylabel() == "th2 [rad]"
+        fig.savefig(tmp_path / "w.png", dpi=40)
+        plt.close(fig)
+    # the hatched cells are the unstable poses of the analysis
+    fig = plot_workspace(ws.as_dict())
+    hatched = [p for p in fig.axes[0].patches if p.get_hatch()]
+    assert len(hatched) == int(ws.unstable.sum())
+    plt.close(fig)
+    with pytest.raises(ValueError, match="mL_index must be in"):
+        plot_workspace(ws.as_dict(), mL_index=1)
