@@ -35,6 +35,7 @@ from crane_lti.report.markdown_problem2 import problem2_markdown
 from crane_lti.report.markdown_summary import differences_markdown, header_markdown
 from crane_lti.report.results import problem1_results, problem2_results
 from crane_lti.report.units import UNITS
+from crane_lti.report.workspace_section import workspace_section
 
 __all__ = ["SECTIONS", "control_section", "reproduce"]
 
@@ -42,8 +43,9 @@ __all__ = ["SECTIONS", "control_section", "reproduce"]
 ANIMATION = ("seed_scenario.gif", 10, 10.0)
 
 #: The sections of a run, in the order computed (``animation`` with ``animate=True``,
-#: ``control`` unless ``control="off"``); ``missing`` in results.json names them.
-SECTIONS = ("problem1", "problem2", "animation", "control")
+#: ``control`` and ``workspace`` unless ``control="off"``); ``missing`` in results.json
+#: names them.
+SECTIONS = ("problem1", "problem2", "animation", "control", "workspace")
 
 
 def _json_clean(value):
@@ -137,6 +139,7 @@ class _Run:
         self.figs: dict[str, str] = {}
         self.md_animation: list[str] = []
         self.md_control: list[str] = []
+        self.md_workspace: list[str] = []
         self.units: dict[str, str] = UNITS
 
     def missing(self) -> list[str]:
@@ -160,6 +163,8 @@ class _Run:
                    *differences_markdown(res["problem1"], res["problem2"], ctx), ""]
         if "control" in res:
             md += ["", *self.md_control, ""]
+        if "workspace" in res:
+            md += ["", *self.md_workspace, ""]
         return md
 
     def write(self, failed: dict | None = None) -> dict:
@@ -189,6 +194,8 @@ class _Run:
             self.md_animation = []
         elif section == "control":
             self.md_control, self.units = [], UNITS
+        elif section == "workspace":
+            self.md_workspace = []
         try:
             self.write({"section": section, "error": _error_text(err)})
         except Exception as werr:  # noqa: BLE001 - reported on the original error
@@ -210,8 +217,11 @@ def _section(run: _Run, name: str, *, figures: bool, t_final: float, control: st
     elif name == "animation":
         if run.obj1["seed"] is not None:
             run.results["animation"], run.md_animation = _animation(run.obj1["seed"], out)
-    else:
+    elif name == "control":
         run.results["control"], run.md_control, run.units = control_section(
+            params, control, out, figures)
+    else:  # the workspace map on the grid of the control level
+        run.results["workspace"], run.md_workspace = workspace_section(
             params, control, out, figures)
 
 
@@ -252,7 +262,9 @@ def reproduce(
     control : str, optional
         The load-motion compensation headline (``results["control"]``, a section of
         report.md): ``"off"`` (default here), ``"quick"`` or ``"full"`` (see
-        :func:`control_section`; the command line runs ``"full"`` by default).
+        :func:`control_section`; the command line runs ``"full"`` by default); with it
+        the workspace map (``results["workspace"]``, on the level's grid of
+        :data:`crane_lti.report.workspace_section.GRIDS`).
     progress : bool, optional
         A progress bar over the sections on stderr, naming the one running (default
         True; the control section adds its own bars for its cases and sea realizations).
@@ -277,7 +289,7 @@ def reproduce(
     out = Path(out_dir)
     params = CraneParams() if params is None else params
     sections = [s for s in SECTIONS if (s != "animation" or animate)
-                and (s != "control" or control != "off")]
+                and (s not in ("control", "workspace") or control != "off")]
     with OutputLock(out, "crane-lti reproduce"):
         run = _Run(out, params, sections)
         results: dict = {}
