@@ -101,8 +101,23 @@ class WorkspaceMap:
         return np.asarray(self.reason == "", dtype=bool)
 
     def pose(self, k: int, i: int, j: int) -> dict:
-        """One pose (indices as in :meth:`WorkspaceAnalysis.pose`): the analysis'
-        fields, then the design's and ``design_reason`` (a JSON-able dict)."""
+        """One pose as a JSON-able dict: the analysis' fields, the design's, the reason.
+
+        Parameters
+        ----------
+        k : int
+            Index along ``mL``.
+        i : int
+            Index along ``th2``.
+        j : int
+            Index along ``s``.
+
+        Returns
+        -------
+        dict
+            :meth:`WorkspaceAnalysis.pose` with ``attenuation_db``, ``rho``,
+            ``disk_alpha``, ``delay_margin_s`` and ``design_reason``.
+        """
         out = self.analysis.pose(k, i, j)
         for name in _DESIGN_FIELDS:
             v = float(getattr(self, name)[k, i, j])
