@@ -22,6 +22,7 @@ from crane_lti.validation import (
     specs,
     study_file,
     workers,
+    workspace,
 )
 from crane_lti.validation.isolation import *  # noqa: F403
 from crane_lti.validation.metrics import *  # noqa: F403
@@ -36,6 +37,7 @@ from crane_lti.validation.scenario_file import *  # noqa: F403
 from crane_lti.validation.specs import *  # noqa: F403
 from crane_lti.validation.study_file import *  # noqa: F403
 from crane_lti.validation.workers import *  # noqa: F403
+from crane_lti.validation.workspace import *  # noqa: F403
 
 __all__ = [
     *metrics.__all__,
@@ -51,4 +53,5 @@ __all__ = [
     *operability_results.__all__,
     *scatter.__all__,
     *study_file.__all__,
+    *workspace.__all__,
 ]
