@@ -50,7 +50,7 @@ from crane_lti.controllers.files import controller_from_dict, controller_to_dict
 from crane_lti.controllers.loops import feedback_loop
 from crane_lti.controllers.protocol import LinearController
 from crane_lti.controllers.robustness import linear_form, spectral_radius
-from crane_lti.errors import SimulationError
+from crane_lti.errors import ScenarioError, SimulationError
 from crane_lti.models.dependent import DependentModel
 from crane_lti.models.geometry import Kinematics
 from crane_lti.models.nonlinear import CraneModel
