@@ -88,11 +88,14 @@ NOISE: dict[str, float] = {"y1": 0.01, "th1": 3e-4, "th2": 1e-4, "s": 1e-3}
 
 def compensation_weights(lin, *, limits: Mapping[str, float] | None = None,
                          tolerance: float = 0.01,
-                         regulated: Sequence[str] = ("xP", "yP")) -> tuple[dict, dict]:
+                         regulated: Sequence[str] = ("xP", "yP"),
+                         trims: Sequence[Mapping[str, float]] = ()) -> tuple[dict, dict]:
     """The compensation preset: the load point against the actuator headroom at the trim.
 
     ``Q = {z: 1 / tolerance^2}`` for the regulated outputs, ``R = {u: 1 / h_u^2}`` with
-    the headroom ``h_u = min(limit - u0, limit + u0)`` left by the trim ``u0``.
+    the headroom ``h_u = min(limit - u0, limit + u0)`` left by the trim ``u0``, or the
+    least headroom over ``u0`` and the other ``trims`` given (e.g. the same pose with a
+    heavier and a lighter load: the weights then leave room for the trim of either).
 
     Parameters
     ----------
@@ -104,6 +107,9 @@ def compensation_weights(lin, *, limits: Mapping[str, float] | None = None,
         Regulated-output deviation weighted as one (default 0.01 m).
     regulated : sequence of str, optional
         Regulated outputs (default ``xP, yP``).
+    trims : sequence of mapping, optional
+        Other trims ``{input: value}`` [N m, N] the headroom must also hold at (inputs a
+        trim does not name keep the headroom at ``u0``).
 
     Returns
     -------
@@ -123,9 +129,12 @@ def compensation_weights(lin, *, limits: Mapping[str, float] | None = None,
     R = {}
     for name, lim in limits.items():
         lim = as_float(lim, f"limits[{name!r}]", low=0.0, low_open=True)
-        u0 = float(plant.u0[plant.inputs.index(name)])
-        head = min(lim - u0, lim + u0)
+        u0s = [float(plant.u0[plant.inputs.index(name)])]
+        u0s += [as_float(tr[name], f"trims[{i}][{name!r}]") for i, tr in enumerate(trims)
+                if name in tr]
+        head = min(lim - abs(u0) for u0 in u0s)
         if not head > 0:
+            u0 = max(u0s, key=abs)
             raise ValueError(f"the trim {name} = {u0:.4g} is outside the limit +/-{lim:.4g}: "
                              "no headroom")
         R[name] = 1.0 / head**2

@@ -97,6 +97,10 @@ class DesignContext:
     time_constants : dict or None
         ``{command: tau}`` [s] of the actuator lags the design models (``[design]
         time_constants``; default none).
+    trim : callable or None
+        ``trim({field: factor})`` -> ``{input: value}``: the trim inputs [N m, N] of the
+        design's crane at the same pose with those ``CraneParams`` fields scaled (e.g.
+        ``{"mL": 1.2}``), for ``payload_margin``; None where no trim can be computed.
     """
 
     lin: LinearModel
@@ -109,6 +113,7 @@ class DesignContext:
     waves: WaveSpec
     base_dir: object = None
     time_constants: dict | None = None
+    trim: Callable[[Mapping[str, float]], Mapping[str, float]] | None = None
 
     @property
     def locked(self) -> bool:
@@ -214,7 +219,8 @@ def _base_noise(ctx: DesignContext, params: Mapping) -> dict[str, float]:
 # ----------------------------------------------------------------------------- wave models
 _WAVE_KEYS = ("wave_model", "omegas", "jonswap_order", "Hs", "Tp", "gamma", "drift",
               "input_bias", "bias_drift", "input_omegas")
-_DESIGN_KEYS = ("tolerance", "regulated", "noise", "noise_factor", "form")
+_DESIGN_KEYS = ("tolerance", "regulated", "noise", "noise_factor", "form",
+                "payload_margin")
 _EXACT_KEYS = ("exact_output", "exact_dynamics")
 
 
@@ -303,12 +309,24 @@ def _compensator(ctx: DesignContext, params: Mapping, wave: str | None = None):
         raise ScenarioError(_key("regulated"), f"must name {len(ctx.commands)} output(s), as "
                             f"many as the commands {', '.join(ctx.commands)}; got {regulated}")
     Q, R = compensation_weights(ctx.lin, limits={c: ctx.limits[c] for c in ctx.commands},
-                                tolerance=tolerance, regulated=regulated)
+                                tolerance=tolerance, regulated=regulated,
+                                trims=_payload_trims(ctx, params))
     form = _choice(params, "form", FORMS, "filter")
     return design_compensator(
         ctx.lin, wave_model(ctx, params), Ts=ctx.Ts, measured=ctx.measured,
         noise=_noise(ctx, params), inputs=ctx.commands, regulated=regulated, Q=Q, R=R,
         form=form, delay=ctx.delay, time_constants=ctx.time_constants)
+
+
+def _payload_trims(ctx: DesignContext, params: Mapping) -> list:
+    """The trims at a load ``payload_margin`` heavier and lighter (none for margin 0)."""
+    m = _num(params, "payload_margin", 0.0, low=0.0, high=0.9)
+    if m == 0.0:
+        return []
+    if ctx.trim is None:
+        raise ScenarioError(_key("payload_margin"), "needs the trim of the design's crane "
+                            "with another load, which this design context cannot compute")
+    return [ctx.trim({"mL": 1.0 + m}), ctx.trim({"mL": 1.0 - m})]
 
 
 def _exact(comp, params: Mapping):
@@ -335,9 +353,13 @@ RECOMMENDED: dict[str, dict] = {
     # input-bias random walks x5: the bias states follow what the plant error and the
     # lag put on M, F (worst case 25.4 -> 32.5 dB over 31 runs of 600 s); order 2 does as
     # well as 4 with half the filter states; the design's noise x2: one more sample of
-    # delay at every vertex of the set (0 at the 128 with a 0.1 s lag without it)
+    # delay at every vertex of the set (0 at the 128 with a 0.1 s lag without it); the M
+    # weight from the headroom at a load 20 % heavier (the set's mL range: 1.17e8 N m
+    # instead of 1.68e8): every run of 3 x 64 draws stable (63 of 64 without it, the
+    # torque limit in a wave group at mL +19 %, Hs 3.4 m), the mean within 0.2 dB
     "jonswap": {"jonswap_order": 2, "tolerance": 0.01, "bias_drift": (5e5, 5e4),
-                "noise_factor": 2.0, "exact_output": True, "exact_dynamics": True},
+                "noise_factor": 2.0, "exact_output": True, "exact_dynamics": True,
+                "payload_margin": 0.2},
     # the harmonics' random walk x3, the same harmonics on M, F, 0.01 m and the design's
     # noise x10: no saturation at d -30 % with a 0.1 s lag (worst 2.7 -> 46.6 dB), one
     # more sample of delay at every vertex, MIMO disk margin 0.90

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
@@ -46,6 +47,7 @@ import numpy as np
 
 from crane_lti.analysis.equilibria import trim
 from crane_lti.analysis.linearization import LinearModel, linearize
+from crane_lti.checks import as_float
 from crane_lti.controllers.files import controller_from_dict, controller_to_dict
 from crane_lti.controllers.loops import feedback_loop
 from crane_lti.controllers.protocol import LinearController
@@ -66,6 +68,7 @@ from crane_lti.validation.specs import WaveSpec
 __all__ = [
     "OperatingPoint",
     "RunSpec",
+    "DesignTrim",
     "check_trim_limits",
     "design_context",
     "design_controller",
@@ -305,7 +308,45 @@ def design_context(scenario: Scenario, lin: LinearModel | None = None) -> Design
         waves=design_scenario(scenario).waves,
         base_dir=None if scenario.source is None else scenario.source.parent,
         time_constants=_design_lags(scenario, act.names),
+        trim=DesignTrim(scenario),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class DesignTrim:
+    """The trim inputs of a scenario's design crane with some parameters scaled.
+
+    ``DesignTrim(scenario)({"mL": 1.2})`` is ``{"Fw1": ..., "Fw2": ..., "M": ..., "F": ...}``
+    [N, N, N m, N]: :func:`operating_point` of the design's view of the scenario with its
+    ``[design] params`` and ``mL`` 1.2 times theirs (the recipes' ``payload_margin``).
+    Picklable (it holds the scenario), cached per process like every trim.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    """
+
+    scenario: Scenario
+
+    def __call__(self, scale: Mapping[str, float]) -> dict[str, float]:
+        """The trim inputs with the ``CraneParams`` fields of ``scale`` multiplied.
+
+        Parameters
+        ----------
+        scale : mapping
+            ``{field: factor}``, factors > 0.
+
+        Returns
+        -------
+        dict
+        """
+        params = self.scenario.design.crane_params()
+        changes = {k: getattr(params, k) * as_float(f, f"scale[{k!r}]", low=0.0,
+                                                    low_open=True)
+                   for k, f in scale.items()}
+        op = operating_point(design_scenario(self.scenario), replace(params, **changes))
+        return {n: float(v) for n, v in zip(("Fw1", "Fw2", "M", "F"), op.u, strict=True)}
 
 
 def _design_lags(scenario: Scenario, commands) -> dict | None:
