@@ -91,3 +91,20 @@ def test_the_shipped_table_is_the_benchmark_record():
 def test_an_unknown_shipped_table_names_the_shipped_ones():
     with pytest.raises(ScenarioError, match="ec_benchmark_A"):
         shipped_table("north_atlantic")
+
+
+def test_the_example_script_writes_what_the_library_bins(tmp_path, capsys):
+    import runpy
+    from pathlib import Path
+
+    rec = tmp_path / "record.txt"
+    rec.write_text("time; Hs (m); Tz (s)\n1996-01-01-00; 0.28; 4.72\n"
+                   "1996-01-01-01; 1.6; 7.1\n1996-01-01-02; 2.4; 9.0\n")
+    script = Path(__file__).resolve().parents[1] / "examples" / "scatter_from_hindcast.py"
+    main = runpy.run_path(str(script))["main"]
+    main([str(rec), str(tmp_path / "out.csv")])
+    got = read_scatter_csv(tmp_path / "out.csv")
+    want = scatter_from_records([0.28, 1.6, 2.4], [4.72, 7.1, 9.0], period="Tz")
+    np.testing.assert_array_equal(got.p, want.p)
+    np.testing.assert_array_equal(got.Tp, want.Tp)
+    assert "3 records" in capsys.readouterr().out
