@@ -75,6 +75,8 @@ __all__ = [
 RUN_TIMEOUT_S = 3600.0
 #: Default time to connect to a dask scheduler [s].
 CONNECT_TIMEOUT_S = 10.0
+#: Longest wait for a LocalCluster's workers to be running before it is closed [s].
+SETTLE_S = 30.0
 _FLAGS = ("missing", "non_numeric", "nan", "inf")
 
 
@@ -491,9 +493,29 @@ def open_executor(kind: str = "process", workers: int = 1, address: str | None =
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                 preload=["crane_lti.validation.workers"],
             ) as cluster, Client(cluster) as client:
-                yield client
+                try:
+                    yield client
+                finally:
+                    _settle(client, workers)
     else:
         raise ValueError(f"kind must be one of process, dask; got {kind!r}")
+
+
+def _settle(client, workers: int) -> None:
+    """Wait until a LocalCluster's workers are up before it closes.
+
+    A nanny restarting a worker (after a crash, a timed-out run, ``restart``) cannot be
+    closed before its new process has started (dask.distributed asserts "can only join a
+    started process", seen on a loaded machine); waiting up to :data:`SETTLE_S` for every
+    worker avoids it. A cluster that does not come back in time is closed anyway, with a
+    warning.
+    """
+    try:
+        client.wait_for_workers(workers, timeout=SETTLE_S)
+    except (TimeoutError, OSError) as exc:
+        warnings.warn(f"dask LocalCluster: {workers} worker(s) not running after "
+                      f"{SETTLE_S:g} s ({type(exc).__name__}); closing it anyway",
+                      RuntimeWarning, stacklevel=3)
 
 
 def sea_statistics(spec: Mapping, seed: int) -> dict:
