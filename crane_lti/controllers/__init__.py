@@ -40,6 +40,8 @@
   vertices, interior points and a searched worst point; disk margins at the plant input
   and output, delay margins by phase and by a direct sweep; flags):
   :class:`RobustnessReport`.
+* :mod:`.scheduled`: :class:`ScheduledController` (designs on a grid of poses run in
+  parallel, their commands blended bilinearly by the pose: bumpless), :class:`PoseReference`.
 * :mod:`.servo`: :func:`design_servo` (internal-model servo with anti-windup).
 * :mod:`.files`: :func:`save_controller`, :func:`load_controller`.
 
@@ -67,6 +69,7 @@ from crane_lti.controllers import (
     regions,
     robust,
     robustness,
+    scheduled,
     sdp,
     servo,
     statefeedback,
@@ -88,6 +91,7 @@ from crane_lti.controllers.protocol import *  # noqa: F403
 from crane_lti.controllers.regions import *  # noqa: F403
 from crane_lti.controllers.robust import *  # noqa: F403
 from crane_lti.controllers.robustness import *  # noqa: F403
+from crane_lti.controllers.scheduled import *  # noqa: F403
 from crane_lti.controllers.sdp import *  # noqa: F403
 from crane_lti.controllers.servo import *  # noqa: F403
 from crane_lti.controllers.statefeedback import *  # noqa: F403
@@ -110,6 +114,7 @@ __all__ = [
     *compensator.__all__,
     *exact.__all__,
     *robustness.__all__,
+    *scheduled.__all__,
     *servo.__all__,
     *protocol.__all__,
     *files.__all__,

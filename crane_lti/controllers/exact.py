@@ -363,6 +363,7 @@ class ExactOutputController:
         self._s = np.zeros(m["A"].shape[0])
         self._d = np.zeros(len(self.commands))
         self._xh: np.ndarray | None = None
+        self._du: np.ndarray | None = None
 
     def reset(self, context: LoopContext | None = None) -> None:
         """Zero the estimator state; check the loop's names and sample period.
@@ -375,6 +376,7 @@ class ExactOutputController:
         self._s = np.zeros(self.matrices["A"].shape[0])
         self._d = np.zeros(len(self.commands))
         self._xh = None
+        self._du = None
         if context is None:
             return
         check_context(self, context)
@@ -393,6 +395,16 @@ class ExactOutputController:
         coords = self._T @ x
         coords[:p] = z
         return -self._Knew @ coords - self._Frest @ xh
+
+    @property
+    def output_gain(self) -> np.ndarray:
+        """``K_z``: the gain on the regulated outputs, ``du = -F x_hat - K_z (z - C_z x)``.
+
+        :meth:`command_deviation` written without the transform: the exact output
+        ``z`` replaces ``C_z x`` through ``K_z = (F T^-1)[:, :p]``, shape
+        ``(n_commands, p)``.
+        """
+        return self._Knew[:, :self._p].copy()
 
     def correction(self, xh: np.ndarray, du: np.ndarray) -> np.ndarray:
         """The commands' part ``d_u`` of the dynamics correction (zero without dynamics).
@@ -447,7 +459,29 @@ class ExactOutputController:
         # the prediction x[k+d|k] (the command goes out over [t_k+d, t_k+d+1))
         self._xh = xh
         self._d = self.correction(xh if self.delay == 0 else self.prediction(), du)
+        self._du = du
         return self.u_op + du - self._d
+
+    def track(self, u_out: np.ndarray) -> None:
+        """Tell the estimator the command that went out after :meth:`update`, if another.
+
+        With a design delay the estimator's delay states are driven by the controller's
+        own command; when the loop sends another one (e.g. a scheduled blend of several
+        designs, :class:`~crane_lti.controllers.scheduled.ScheduledController`), they
+        are driven by its linear equivalent ``u_out - u_op + d_u`` instead, so the
+        estimate stays that of the loop that runs. Delay 0: nothing to do (the applied
+        command comes in at the next update).
+
+        Parameters
+        ----------
+        u_out : numpy.ndarray
+            The command sent (totals, in this controller's frame).
+        """
+        if self.delay == 0 or self._du is None:
+            return
+        du_out = np.asarray(u_out, dtype=float) - self.u_op + self._d
+        self._s = self._s + self.matrices["B"] @ (du_out - self._du)
+        self._du = du_out
 
     def prediction(self) -> np.ndarray:
         """``x[k+d|k]`` after an update: where a command of a design delay ``d`` acts.

@@ -54,6 +54,7 @@ from crane_lti.controllers.loops import FeedbackLoop, feedback_loop
 from crane_lti.controllers.margins import LoopMargins
 from crane_lti.controllers.protocol import MAX_LOOP_DELAY, LinearController, as_controller
 from crane_lti.controllers.robust import trimmed_linearization
+from crane_lti.controllers.scheduled import ScheduledController
 from crane_lti.params import CraneParams
 from crane_lti.uncertainty import UncertainPoint, Uncertainty
 
@@ -95,6 +96,8 @@ def linear_form(controller) -> LinearController:
         return controller.linear_controller()
     if isinstance(controller, Compensator):
         return controller.controller
+    if isinstance(controller, ScheduledController):  # its weights frozen at the reference
+        return controller.linear_controller()
     if isinstance(controller, control.StateSpace) and controller.dt not in (None, 0):
         return as_controller(controller)
     raise TypeError("controller must be a LinearController, a Compensator, an "

@@ -19,6 +19,7 @@ from crane_lti.validation import (
     runner,
     scatter,
     scenario_file,
+    scheduling,
     specs,
     study_file,
     workers,
@@ -34,6 +35,7 @@ from crane_lti.validation.run import *  # noqa: F403
 from crane_lti.validation.runner import *  # noqa: F403
 from crane_lti.validation.scatter import *  # noqa: F403
 from crane_lti.validation.scenario_file import *  # noqa: F403
+from crane_lti.validation.scheduling import *  # noqa: F403
 from crane_lti.validation.specs import *  # noqa: F403
 from crane_lti.validation.study_file import *  # noqa: F403
 from crane_lti.validation.workers import *  # noqa: F403
@@ -54,4 +56,5 @@ __all__ = [
     *scatter.__all__,
     *study_file.__all__,
     *workspace.__all__,
+    *scheduling.__all__,
 ]

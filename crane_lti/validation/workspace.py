@@ -53,7 +53,7 @@ from crane_lti.validation.runner import (
 from crane_lti.validation.scenario_file import load_scenario, parse_scenario
 from crane_lti.validation.specs import Scenario
 
-__all__ = ["WORKSPACE_SCENARIO", "WorkspaceMap", "workspace_map"]
+__all__ = ["WORKSPACE_SCENARIO", "WorkspaceMap", "nominal_attenuation_db", "workspace_map"]
 
 #: The default design of the map: the recommended compensator on the reduced crane at
 #: 10 Hz with one sample of delay, JONSWAP Hs 2 m, Tp 10 s (the compensation scenario's).
@@ -182,6 +182,31 @@ def _attenuation_db(loop, lin, w: np.ndarray, S: np.ndarray) -> float:
     else:
         ref, closed = (scipy.integrate.trapezoid(p, w) for p in power)
     return float(10.0 * np.log10(ref / closed))
+
+
+def nominal_attenuation_db(scenario: Scenario, controller) -> tuple[float, float]:
+    """A controller's nominal attenuation at the scenario's pose (module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The pose, the design's parameters and sea, the loop delay.
+    controller : DiscreteController
+        Anything with a linear form (:func:`~crane_lti.controllers.linear_form`), e.g. a
+        :class:`~crane_lti.controllers.ScheduledController` frozen at its reference.
+
+    Returns
+    -------
+    attenuation_db : float
+        Rigid-crane over closed-loop RMS of the load point [dB].
+    rho : float
+        Spectral radius of the nominal loop.
+    """
+    op = operating_point(design_scenario(scenario), scenario.design.crane_params())
+    loop = feedback_loop(op.lin, linear_form(controller), delay=scenario.loop_delay,
+                         performance=("xP", "yP", "y1", "th1"))
+    w, S = _force_spectrum(scenario.design.crane_params(), design_scenario(scenario).waves)
+    return _attenuation_db(loop, op.lin, w, S), spectral_radius(loop)
 
 
 def _design_pose(sc: Scenario, params, n_omega: int) -> dict:
