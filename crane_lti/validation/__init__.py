@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from crane_lti.validation import (
     isolation,
+    maneuver_metrics,
+    maneuver_run,
     metrics,
     montecarlo,
     operability,
@@ -26,6 +28,8 @@ from crane_lti.validation import (
     workspace,
 )
 from crane_lti.validation.isolation import *  # noqa: F403
+from crane_lti.validation.maneuver_metrics import *  # noqa: F403
+from crane_lti.validation.maneuver_run import *  # noqa: F403
 from crane_lti.validation.metrics import *  # noqa: F403
 from crane_lti.validation.montecarlo import *  # noqa: F403
 from crane_lti.validation.operability import *  # noqa: F403
@@ -57,4 +61,6 @@ __all__ = [
     *study_file.__all__,
     *workspace.__all__,
     *scheduling.__all__,
+    *maneuver_metrics.__all__,
+    *maneuver_run.__all__,
 ]

@@ -34,6 +34,7 @@ from crane_lti.errors import HullModelValidityWarning
 from crane_lti.outputs import OutputLock, atomic_write_json
 from crane_lti.plotting.validation import validation_figures
 from crane_lti.validation.loop_report import loop_report
+from crane_lti.validation.maneuver_run import maneuver_grid_of, run_maneuver
 from crane_lti.validation.montecarlo import open_executor, run_monte_carlo, spawn_seeds
 from crane_lti.validation.runner import (
     RunSpec,
@@ -61,6 +62,11 @@ UNITS = {
     "P_plant": "m", "delay": "samples", "design_delay": "samples", "saturation_lock": "bool",
     "open_loop_unstable": "bool", "draw.params": "SI (CraneParams units)", "draw.lag": "s",
     "draw.sea": "m, s, 1, rad",
+}
+#: Units of a maneuver run's columns (besides :data:`UNITS`).
+MANEUVER_UNITS = {
+    "rms_track_m": "m", "max_track_m": "m", "rms_after_m": "m", "settling_time_s": "s",
+    "attenuation_after_db": "dB", "window_after": "s", "grid.th2": "rad", "grid.s": "m",
 }
 
 
@@ -154,6 +160,8 @@ def validate(
 
 def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: bool) -> dict:
     """The body of :func:`validate`, in the locked folder ``out``."""
+    if sc.maneuver is not None:
+        return _validate_maneuver(sc, out, n_workers, progress)
     t_start = time.perf_counter()
     ctrl, lin = design_controller(sc)  # the nominal design (its sea: the scenario's)
     doc = controller_to_dict(ctrl, plant=lin)
@@ -194,4 +202,31 @@ def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: 
     results = _plain(results)
     atomic_write_json(out / "results.json", results)
     write_summary(results, out)
+    return results
+
+
+def _validate_maneuver(sc: Scenario, out: Path, n_workers: int, progress: bool) -> dict:
+    """A scenario with a ``[maneuver]``: :func:`run_maneuver` for its seeds (the
+    scheduled design is made in each worker, once), results.json with the maneuver (its
+    waypoints, profile, bounds) and the scheduling grid; no figures or summary yet."""
+    t_start = time.perf_counter()
+    th2, s = maneuver_grid_of(sc)
+    n_workers = min(n_workers, sc.runs)
+    with open_executor(sc.executor.kind, n_workers, sc.executor.address) as ex:
+        mc = run_monte_carlo(run_maneuver, RunSpec(sc, None), sc.runs, sc.seed, executor=ex,
+                             progress=progress, journal=out / "runs.jsonl")
+    grid = {"th2": th2, "s": s}
+    results = {
+        "scenario": sc.to_dict(),
+        "units": {**UNITS, **MANEUVER_UNITS},
+        "controller": {"kind": "ScheduledController", "Ts": sc.controller.Ts,
+                       "recipe": sc.controller.recipe,
+                       "parameters": dict(sc.controller.parameters), "grid": grid},
+        "maneuver": {**sc.maneuver.as_dict(), "grid": grid},
+        "executor": {"kind": sc.executor.kind, "workers": n_workers},
+        **mc.to_dict(),
+        "wall_time_s": time.perf_counter() - t_start,
+    }
+    results = _plain(results)
+    atomic_write_json(out / "results.json", results)
     return results

@@ -55,6 +55,12 @@ Example (every key but ``controller`` has the compensation scenario's default)::
     limits = [2e8, 3e7]       # |M| N m, |F| N
     time_constants = [0.05, 0.05]   # s, the real lags (the design models [design] ones)
 
+    [maneuver]                # optional: a load transfer (crane_lti.Maneuver rules)
+    waypoints = [[60.0, 0.3, 22.0], [150.0, 0.6, 24.0]]   # [t, th2, s] (s, rad, m)
+    profile = "jerk_limited"  # jerk_limited | cubic; recipe "compensator", scheduled
+                              # over a grid covering the path (controller.parameters
+                              # grid_th2 = [...], grid_s = [...] set it)
+
     [executor]
     kind = "process"          # process | dask
     workers = 2
@@ -75,6 +81,7 @@ from crane_lti.models.hull_validity import VALIDITIES
 from crane_lti.models.waves import SAMPLINGS
 from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import Actuators
+from crane_lti.simulation.maneuver import Maneuver
 from crane_lti.simulation.sensors import DEFAULT_SIGNALS, Sensors
 from crane_lti.uncertainty import SEA_KEYS, Uncertainty
 from crane_lti.validation.recipes import RECIPES
@@ -97,7 +104,7 @@ __all__ = ["load_scenario", "parse_scenario", "read_toml"]
 _TOP = (
     "name", "description", "duration", "window", "runs", "seed", "plant",
     "operating_point", "controller", "waves", "sensors", "actuators", "executor", "design",
-    "uncertainty",
+    "uncertainty", "maneuver",
 )
 _WAVE_KEYS = {
     "report": ("kind", "amplitude", "frequency"),
@@ -416,6 +423,26 @@ def _executor(data: Mapping) -> ExecutorSpec:
     return ExecutorSpec(kind, _int(sec, "workers", "executor", 1, low=1, high=1024), address)
 
 
+def _maneuver(data: Mapping, model: str, controller: ControllerSpec,
+              duration: float) -> Maneuver | None:
+    """``[maneuver]``: the waypoint rules (:class:`Maneuver`), s fixed on reduced_locked,
+    the last waypoint inside the run, the compensator recipe (scheduled over the path)."""
+    if "maneuver" not in data:
+        return None
+    man = Maneuver.from_table(data["maneuver"], _operating_point(data))
+    W = man.waypoints
+    if model == "reduced_locked" and W[:, 2].max() > W[:, 2].min():
+        raise ScenarioError("maneuver.waypoints", "moves s, which plant model "
+                            "'reduced_locked' holds: give model 'reduced' or 'dependent'")
+    if man.duration > duration:
+        raise ScenarioError("maneuver.waypoints", f"the last waypoint t = {man.duration:g} s "
+                            f"is after the end of the run (duration = {duration:g} s)")
+    if controller.recipe != "compensator":
+        raise ScenarioError("controller.recipe", "a [maneuver] is run by the compensator "
+                            "recipe scheduled over its path: give recipe = 'compensator'")
+    return man
+
+
 def parse_scenario(
     data: Mapping, *, base_dir: str | Path | None = None, check_files: bool = True
 ) -> Scenario:
@@ -480,6 +507,7 @@ def parse_scenario(
         design=_design(data),
         plant_delay=plant_delay,
         uncertainty=_uncertainty(data, waves),
+        maneuver=_maneuver(data, model, controller, duration),
     )
 
 

@@ -45,7 +45,7 @@ __all__ = ["GRID_STEP_S", "GRID_STEP_TH2", "grid_axis", "maneuver_grid", "pose_r
 GRID_STEP_TH2: float = 0.1
 GRID_STEP_S: float = 2.0
 #: The keys of ``controller.parameters`` that set the grid (not the recipe's).
-GRID_KEYS: tuple[str, ...] = ("grid_th2", "grid_s", "schedule")
+GRID_KEYS: tuple[str, ...] = ("grid_th2", "grid_s", "schedule", "blend")
 
 
 def grid_axis(low: float, high: float, step: float, name: str = "axis") -> list[float]:

@@ -19,6 +19,7 @@ from crane_lti.models.waves import report_wave_forces as _report_forces
 from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import Actuators
 from crane_lti.simulation.bounds import MAX_LOOP_SAMPLES, format_bytes, loop_periods
+from crane_lti.simulation.maneuver import Maneuver
 from crane_lti.simulation.sensors import Sensors
 from crane_lti.uncertainty import Uncertainty
 
@@ -305,6 +306,10 @@ class Scenario:
     uncertainty : Uncertainty or None
         What each run draws from its seed (plant parameters around :attr:`params`, lag,
         delay, sea state).
+    maneuver : Maneuver or None
+        A load transfer (``[maneuver]``: waypoints and profile), run by
+        :func:`~crane_lti.validation.maneuver_run.run_maneuver` with the recipe
+        scheduled over the path.
     source : pathlib.Path or None
         The file read.
     """
@@ -326,6 +331,7 @@ class Scenario:
     design: DesignSpec = field(default_factory=DesignSpec)
     plant_delay: int | None = None
     uncertainty: Uncertainty | None = None
+    maneuver: Maneuver | None = None
     source: Path | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -378,6 +384,7 @@ class Scenario:
                 "workers": self.executor.workers,
                 "address": self.executor.address,
             },
+            "maneuver": None if self.maneuver is None else self.maneuver.as_dict(),
             "source": None if self.source is None else str(self.source),
         }
 
