@@ -112,3 +112,29 @@ def test_short_maneuver_on_the_reduced_model(tmp_path):
     assert run["stable"] and run["rms_track_m"] < 0.02 and run["rms_after_m"] < 0.02
     assert run["attenuation_after_db"] > 20.0 and run["saturated_fraction"] < 0.05
     assert json.loads((tmp_path / "out" / "results.json").read_text())["n_completed"] == 1
+
+
+def test_reproduce_maneuver_section_keys():
+    """reproduce's ``control.maneuver``: the issue's keys; the scheduled design after
+    arrival within 3 dB of the static design at the final pose on the same sea (measured
+    18.43 against 18.42 dB on seed 2024, where F saturates at both)."""
+    from crane_lti.params import CraneParams
+    from crane_lti.report.maneuver_section import maneuver_section
+
+    data, md = maneuver_section(CraneParams())
+    keys = {"waypoints", "rms_track_m", "max_track_m", "rms_after_m", "settling_time_s",
+            "attenuation_after_db", "attenuation_static_db", "peak_M", "peak_F",
+            "saturated_fraction", "stable"}
+    assert keys <= set(data)
+    assert data["waypoints"] == [[60.0, 0.3, 22.0], [150.0, 0.6, 24.0]]
+    assert data["grid"] == {"th2": [0.3, 0.4, 0.5, 0.6], "s": [22.0, 24.0]}
+    assert abs(data["attenuation_after_db"] - data["attenuation_static_db"]) < 3.0
+    assert data["peak_F"] <= 3e7 and md[0] == "## Load-transfer maneuver"
+
+
+def test_reproduce_maneuver_not_run_when_the_path_is_infeasible():
+    from crane_lti.params import CraneParams
+    from crane_lti.report.maneuver_section import maneuver_section
+
+    data, md = maneuver_section(CraneParams().replace(mL=1e6))
+    assert "trim M" in data["not_run"] and "Not run with these parameters" in md[-1]

@@ -279,19 +279,19 @@ def test_reproduce_keeps_the_finished_sections_of_a_late_failure(tmp_path, monke
         report_run.reproduce(tmp_path, figures=False, t_final=5.0, control="quick")
     after1, after2 = snapshots
     assert after1["complete"] is False and after1["missing"] == ["problem2", "control",
-                                                                 "workspace"]
+                                                                 "workspace", "maneuver"]
     assert "problem1" in after1 and "problem2" not in after1 and "failed" not in after1
     assert "## Problem 1" in after1["md"] and "## Problem 2" not in after1["md"]
-    assert "missing: problem2, control, workspace" in after1["md"]
-    assert after2["missing"] == ["control", "workspace"] and "problem2" in after2
+    assert "missing: problem2, control, workspace, maneuver" in after1["md"]
+    assert after2["missing"] == ["control", "workspace", "maneuver"] and "problem2" in after2
     res = json.loads((tmp_path / "results.json").read_text())
-    assert res["complete"] is False and res["missing"] == ["control", "workspace"]
+    assert res["complete"] is False and res["missing"] == ["control", "workspace", "maneuver"]
     assert res["failed"] == {"section": "control", "error": "ImportError: No module named 'osqp'"}
     assert {"problem1", "problem2", "claims", "units"} <= set(res) and "control" not in res
     assert res["problem2"] == after2["problem2"] and len(res["claims"]) > 10
     md = (tmp_path / "report.md").read_text()
     assert ("**Incomplete run:** section control failed (ImportError: No module named "
-            "'osqp'); missing: control, workspace") in md
+            "'osqp'); missing: control, workspace, maneuver") in md
     assert "## Problem 1" in md and "## Problem 2" in md
     assert not (tmp_path / LOCK_NAME).exists()
 

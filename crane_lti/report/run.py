@@ -29,6 +29,7 @@ from crane_lti.plotting.animation import frame_times
 from crane_lti.report.context import ReportContext
 from crane_lti.report.control_statements import statements
 from crane_lti.report.figures import control_figures, problem1_figures, problem2_figures
+from crane_lti.report.maneuver_section import maneuver_section
 from crane_lti.report.markdown_control import control_markdown
 from crane_lti.report.markdown_problem1 import problem1_markdown
 from crane_lti.report.markdown_problem2 import problem2_markdown
@@ -43,9 +44,11 @@ __all__ = ["SECTIONS", "control_section", "reproduce"]
 ANIMATION = ("seed_scenario.gif", 10, 10.0)
 
 #: The sections of a run, in the order computed (``animation`` with ``animate=True``,
-#: ``control`` and ``workspace`` unless ``control="off"``); ``missing`` in results.json
-#: names them.
-SECTIONS = ("problem1", "problem2", "animation", "control", "workspace")
+#: ``control``, ``workspace`` and ``maneuver`` (``results["control"]["maneuver"]``)
+#: unless ``control="off"``); ``missing`` in results.json names them.
+SECTIONS = ("problem1", "problem2", "animation", "control", "workspace", "maneuver")
+#: The sections that run with the control level.
+_CONTROL_SECTIONS = ("control", "workspace", "maneuver")
 
 
 def _json_clean(value):
@@ -140,6 +143,7 @@ class _Run:
         self.md_animation: list[str] = []
         self.md_control: list[str] = []
         self.md_workspace: list[str] = []
+        self.md_maneuver: list[str] = []
         self.units: dict[str, str] = UNITS
 
     def missing(self) -> list[str]:
@@ -165,6 +169,8 @@ class _Run:
             md += ["", *self.md_control, ""]
         if "workspace" in res:
             md += ["", *self.md_workspace, ""]
+        if "maneuver" in res.get("control", {}):
+            md += ["", *self.md_maneuver, ""]
         return md
 
     def write(self, failed: dict | None = None) -> dict:
@@ -196,6 +202,9 @@ class _Run:
             self.md_control, self.units = [], UNITS
         elif section == "workspace":
             self.md_workspace = []
+        elif section == "maneuver":
+            self.results.get("control", {}).pop("maneuver", None)
+            self.md_maneuver = []
         try:
             self.write({"section": section, "error": _error_text(err)})
         except Exception as werr:  # noqa: BLE001 - reported on the original error
@@ -220,9 +229,11 @@ def _section(run: _Run, name: str, *, figures: bool, t_final: float, control: st
     elif name == "control":
         run.results["control"], run.md_control, run.units = control_section(
             params, control, out, figures)
-    else:  # the workspace map on the grid of the control level
+    elif name == "workspace":  # the workspace map on the grid of the control level
         run.results["workspace"], run.md_workspace = workspace_section(
             params, control, out, figures)
+    else:  # the load-transfer maneuver, into the control results
+        run.results["control"]["maneuver"], run.md_maneuver = maneuver_section(params)
 
 
 def reproduce(
@@ -264,7 +275,8 @@ def reproduce(
         report.md): ``"off"`` (default here), ``"quick"`` or ``"full"`` (see
         :func:`control_section`; the command line runs ``"full"`` by default); with it
         the workspace map (``results["workspace"]``, on the level's grid of
-        :data:`crane_lti.report.workspace_section.GRIDS`).
+        :data:`crane_lti.report.workspace_section.GRIDS`) and the load-transfer maneuver
+        (``results["control"]["maneuver"]``, :mod:`crane_lti.report.maneuver_section`).
     progress : bool, optional
         A progress bar over the sections on stderr, naming the one running (default
         True; the control section adds its own bars for its cases and sea realizations).
@@ -289,7 +301,7 @@ def reproduce(
     out = Path(out_dir)
     params = CraneParams() if params is None else params
     sections = [s for s in SECTIONS if (s != "animation" or animate)
-                and (s not in ("control", "workspace") or control != "off")]
+                and (s not in _CONTROL_SECTIONS or control != "off")]
     with OutputLock(out, "crane-lti reproduce"):
         run = _Run(out, params, sections)
         results: dict = {}

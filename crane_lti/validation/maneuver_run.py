@@ -38,7 +38,7 @@ from crane_lti.models.geometry import Kinematics
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.simulation.front import simulate
 from crane_lti.simulation.loop_spec import LoopSpec
-from crane_lti.validation.maneuver_metrics import compute_maneuver_metrics
+from crane_lti.validation.maneuver_metrics import AFTER_DELAY_S, compute_maneuver_metrics
 from crane_lti.validation.runner import (
     RunSpec,
     design_key,
@@ -54,7 +54,7 @@ from crane_lti.validation.scheduling import (
 from crane_lti.validation.specs import Scenario
 
 __all__ = ["REFERENCE_DT", "maneuver_controller", "maneuver_grid_of", "reference_load_point",
-           "run_maneuver"]
+           "run_maneuver", "static_counterpart"]
 
 #: Spacing of the reference trims along the path [s] (linear between them: the pose's
 #: interpolation error is below 3e-6 rad and 4e-5 m on the path of ``reproduce``).
@@ -256,3 +256,27 @@ def run_maneuver(spec: RunSpec, seed: int) -> dict:
                                            np.asarray(res["s"]) if n == 4 else
                                            np.full(t.shape, sc.operating_point["s"])], -1)}
     return out
+
+
+def static_counterpart(sc: Scenario) -> Scenario:
+    """The static design at a maneuver's final pose, the metric window its after window.
+
+    The scenario without the maneuver, its operating point the last waypoint's pose, its
+    window ``[t_last + 30 s, duration]``: run by
+    :func:`~crane_lti.validation.runner.run_closed_loop` on the same seed (the same sea
+    and noise streams), its ``attenuation_db`` is the ``attenuation_static_db`` a
+    maneuver's ``attenuation_after_db`` is judged against.
+
+    Parameters
+    ----------
+    sc : Scenario
+        With a maneuver.
+
+    Returns
+    -------
+    Scenario
+    """
+    W = sc.maneuver.waypoints
+    return replace(sc, maneuver=None, operating_point={"th2": float(W[-1, 1]),
+                                                        "s": float(W[-1, 2])},
+                   window=(float(W[-1, 0]) + AFTER_DELAY_S, sc.duration))

@@ -67,7 +67,7 @@ def grid_axis(low: float, high: float, step: float, name: str = "axis") -> list[
     low, high = as_float(low, f"{name} low"), as_float(high, f"{name} high", low=low)
     step = as_float(step, f"{name} step", low=0.0, low_open=True)
     n = max(1, math.ceil((high - low) / step - 1e-9))
-    return [float(v) for v in np.linspace(low, high, n + 1)] if high > low else [low]
+    return [round(float(v), 12) for v in np.linspace(low, high, n + 1)] if high > low else [low]
 
 
 def maneuver_grid(maneuver: Maneuver, th2_step: float = GRID_STEP_TH2,

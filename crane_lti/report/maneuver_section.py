@@ -1,0 +1,118 @@
+"""The maneuver of ``crane-lti reproduce``: ``results["control"]["maneuver"]`` and its
+lines in report.md.
+
+A load transfer on the 9-coordinate crane (:data:`MANEUVER_SCENARIO`): luff th2 0.3 ->
+0.6 rad with s 22 -> 24 m between t = 60 s and 150 s (jerk-limited), held to 330 s, in
+JONSWAP Hs 2 m, Tp 10 s, at 10 Hz with one sample of loop delay and the sensors' noise,
+by the recommended compensator scheduled over the path
+(:func:`~crane_lti.validation.maneuver_run.run_maneuver`); and the static design at the
+final pose on the same sea seed over the same after-arrival window
+(:func:`~crane_lti.validation.maneuver_run.static_counterpart`):
+``attenuation_static_db``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from crane_lti.errors import ScenarioError
+from crane_lti.params import CraneParams
+from crane_lti.validation.maneuver_metrics import MANEUVER_METRICS
+from crane_lti.validation.maneuver_run import run_maneuver, static_counterpart
+from crane_lti.validation.runner import RunSpec, run_closed_loop
+from crane_lti.validation.scenario_file import parse_scenario
+
+__all__ = ["MANEUVER_SCENARIO", "maneuver_markdown", "maneuver_section"]
+
+#: The reproduce maneuver (scenarios/maneuver_luff.toml is the same as a file).
+MANEUVER_SCENARIO: dict = {
+    "name": "maneuver_luff", "duration": 330.0, "seed": 2024,
+    "plant": {"model": "dependent"},
+    "operating_point": {"th2": 0.3, "s": 22.0},
+    "controller": {"recipe": "compensator", "Ts": 0.1, "delay": 1},
+    "waves": {"kind": "jonswap", "Hs": 2.0, "Tp": 10.0, "gamma": 3.3, "n_components": 400,
+              "sampling": "point"},
+    "sensors": {"names": ["y1", "th1", "th2", "s"], "sigma": [0.01, 3e-4, 1e-4, 1e-3]},
+    "actuators": {"limits": [2e8, 3e7]},
+    "maneuver": {"waypoints": [[60.0, 0.3, 22.0], [150.0, 0.6, 24.0]],
+                 "profile": "jerk_limited"},
+}
+_UNITS = {"waypoints": ["s", "rad", "m"], "rms_track_m": "m", "max_track_m": "m",
+          "rms_after_m": "m", "settling_time_s": "s", "attenuation_after_db": "dB",
+          "attenuation_static_db": "dB", "peak_M": "N m", "peak_F": "N",
+          "saturated_fraction": "1", "stable": "bool", "window_after": "s",
+          "grid": {"th2": "rad", "s": "m"}}
+
+
+def _scenario(params: CraneParams) -> dict:
+    """The maneuver with the run's parameter overrides (plant and design)."""
+    base = CraneParams().as_dict()
+    over = {k: v for k, v in params.as_dict().items() if v != base[k]}
+    return {**MANEUVER_SCENARIO, "plant": {**MANEUVER_SCENARIO["plant"], "params": over},
+            "design": {"params": over}}
+
+
+def maneuver_section(params: CraneParams) -> tuple[dict, list[str]]:
+    """``results["control"]["maneuver"]`` and the lines of its section.
+
+    Parameters
+    ----------
+    params : CraneParams
+        Parameters of the run.
+
+    Returns
+    -------
+    dict, list of str
+    """
+    sc = parse_scenario(_scenario(params))
+    try:
+        run = run_maneuver(RunSpec(sc), sc.seed)
+        static = run_closed_loop(RunSpec(static_counterpart(sc)), sc.seed)
+    except ScenarioError as exc:  # e.g. a trim along the path beyond a limit (heavy load)
+        result = {"waypoints": sc.maneuver.waypoints.tolist(), "not_run": str(exc)}
+        return result, maneuver_markdown(result)
+    result = {"waypoints": sc.maneuver.waypoints.tolist(),
+              **{k: run[k] for k in MANEUVER_METRICS},
+              "attenuation_static_db": static["attenuation_db"],
+              "profile": sc.maneuver.profile, "grid": run["grid"],
+              "window_after": run["window_after"], "loop_rho": run["loop_rho"],
+              "seed": sc.seed, "static": {k: static[k] for k in (
+                  "rms_ref", "peak_M", "peak_F", "saturated_fraction", "stable",
+                  "reference")},
+              "units": _UNITS}
+    return result, maneuver_markdown(result)
+
+
+def maneuver_markdown(data: Mapping) -> list[str]:
+    """The section's lines from ``results["control"]["maneuver"]``.
+
+    Parameters
+    ----------
+    data : mapping
+        ``results["control"]["maneuver"]``.
+
+    Returns
+    -------
+    list of str
+    """
+    (t0, a0, s0), (t1, a1, s1) = data["waypoints"][0], data["waypoints"][-1]
+    if "not_run" in data:
+        return ["## Load-transfer maneuver", "",
+                f"Not run with these parameters: {data['not_run']}"]
+    st = data["settling_time_s"]
+    return [
+        "## Load-transfer maneuver", "",
+        f"Luff th2 {a0:g} -> {a1:g} rad with s {s0:g} -> {s1:g} m between t = {t0:g} s "
+        f"and {t1:g} s ({data['profile']}) on the 9-coordinate crane, JONSWAP Hs 2 m, "
+        f"Tp 10 s, 10 Hz, one sample of loop delay, noise; the recommended compensator "
+        f"scheduled over th2 {data['grid']['th2']} rad x s {data['grid']['s']} m.", "",
+        f"- tracking |P - P_ref(t)| during the move: RMS {1e3 * data['rms_track_m']:.1f} mm, "
+        f"max {1e3 * data['max_track_m']:.1f} mm",
+        f"- after arrival ({data['window_after'][0]:g}-{data['window_after'][1]:g} s): RMS "
+        f"{1e3 * data['rms_after_m']:.1f} mm, attenuation {data['attenuation_after_db']:.1f} "
+        f"dB against {data['attenuation_static_db']:.1f} dB of the static design at the "
+        f"final pose (same sea); settling "
+        + ("never" if st is None else f"{st:.1f} s"),
+        f"- peak M {data['peak_M']:.3g} N m, peak F {data['peak_F']:.3g} N, saturated "
+        f"{100 * data['saturated_fraction']:.2f} % of the samples; stable: {data['stable']}",
+    ]
