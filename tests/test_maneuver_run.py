@@ -138,3 +138,11 @@ def test_reproduce_maneuver_not_run_when_the_path_is_infeasible():
 
     data, md = maneuver_section(CraneParams().replace(mL=1e6))
     assert "trim M" in data["not_run"] and "Not run with these parameters" in md[-1]
+
+
+def test_controller_cache_follows_the_maneuver(tmp_path):
+    from crane_lti.validation.maneuver_run import maneuver_controller
+
+    a = maneuver_controller(scenario(tmp_path))
+    b = maneuver_controller(scenario(tmp_path, maneuver=LUFF.replace("23.0]]", "22.0]]")))
+    assert a.reference.pose[-1, 1] == 23.0 and b.reference.pose[-1, 1] == 22.0

@@ -106,8 +106,18 @@ class PoseReference:
         return cls(np.zeros(1), *rows)
 
     def at(self, t: float) -> tuple:
-        """``pose, y, u, x`` at time ``t`` [s] (linear between samples, held outside;
-        ``x`` None if not given)."""
+        """``pose, y, u, x`` at a time (linear between samples, held outside).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        tuple
+            ``pose, y, u, x`` (``x`` None if not given).
+        """
         vals = (self.pose, self.y, self.u, self.x)
         if self.t.size == 1 or t <= self.t[0]:
             return tuple(None if v is None else v[0] for v in vals)
@@ -248,7 +258,13 @@ class ScheduledController:
         self.last_weights = np.zeros((self.th2_grid.size, self.s_grid.size))
 
     def weights(self, pose: Sequence[float]) -> np.ndarray:
-        """The grid's weights at a pose ``(th2, s)`` (:func:`bilinear_weights`)."""
+        """The grid's weights at a pose (:func:`bilinear_weights`).
+
+        Parameters
+        ----------
+        pose : sequence of float
+            ``(th2, s)`` [rad, m].
+        """
         return bilinear_weights(self.th2_grid, self.s_grid, pose[0], pose[1])
 
     def update(self, k: int, y: np.ndarray, u_applied: np.ndarray) -> np.ndarray:

@@ -57,7 +57,7 @@ __all__ = ["REFERENCE_DT", "maneuver_controller", "maneuver_grid_of", "reference
            "run_maneuver", "static_counterpart"]
 
 #: Spacing of the reference trims along the path [s] (linear between them: the pose's
-#: interpolation error is below 3e-6 rad and 4e-5 m on the path of ``reproduce``).
+#: interpolation error is below 7e-6 rad and 5e-5 m on the path of ``reproduce``).
 REFERENCE_DT: float = 0.5
 
 
@@ -117,7 +117,7 @@ def maneuver_controller(sc: Scenario):
     -------
     ScheduledController
     """
-    key = design_key(sc)
+    key = design_key(sc) + repr((sc.maneuver.waypoints.tolist(), sc.maneuver.profile))
     if key not in _CONTROLLERS:
         p = sc.controller.parameters
         th2, s = maneuver_grid_of(sc)

@@ -15,13 +15,13 @@ and accelerations, linearized at the pose with the boat at rest at its trim:
 ``S_a du = (M qdd_ref + D qd_ref)_a`` on the actuated rows ``a = (th2, s)`` (``M``,
 ``D``, ``S`` the pose's linearization; the Coriolis terms are of second order in the
 rates and left out). On the path of ``reproduce`` (th2 0.3 -> 0.6 rad, s 22 -> 24 m in
-90 s, jerk-limited) the inertial part peaks at about 9e5 N m on M (1.7 % of its trim)
-and 1.4e3 N on F.
+90 s, jerk-limited) this part peaks at 2.2e6 N m on M (5.5 % of the trim there, mostly
+the arm damper at the peak rate) and 4.2e4 N on F.
 
 :func:`maneuver_grid` is the default grid covering a path: ``th2`` by at most
-:data:`GRID_STEP_TH2` and ``s`` by at most :data:`GRID_STEP_S` (measured: midway
-between grid poses 0.1 rad apart the blend is within 2.4 dB of a design made there,
-docs/workspace.md).
+:data:`GRID_STEP_TH2` and ``s`` by at most :data:`GRID_STEP_S` (midway between
+grid poses 0.1 rad apart the blend is within 1.6 dB of a design made there, nominal
+and linear; docs/workspace.md).
 """
 
 from __future__ import annotations
