@@ -104,7 +104,8 @@ def test_short_maneuver_on_the_reduced_model(tmp_path):
     at 10 Hz with one sample of delay and noise: the engine's metrics under the issue's
     names, the grid in results.json, the load point within 2 cm RMS along the path."""
     sc = scenario(tmp_path)
-    res = validate(sc, tmp_path / "out", progress=False, figures=False)
+    res = validate(sc, tmp_path / "out", progress=False, figures=True)
+    assert res["figures"] == ["maneuver.png"] and (tmp_path / "out" / "maneuver.png").is_file()
     run = res["runs"][0]
     assert set(MANEUVER_METRICS) <= set(run) and set(MANEUVER_METRICS) - {"stable"} <= set(
         res["aggregate"])

@@ -14,9 +14,12 @@ final pose on the same sea seed over the same after-arrival window
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 
 from crane_lti.errors import ScenarioError
 from crane_lti.params import CraneParams
+from crane_lti.plotting.maneuver import plot_maneuver
+from crane_lti.report.figures import save_figure
 from crane_lti.validation.maneuver_metrics import MANEUVER_METRICS
 from crane_lti.validation.maneuver_run import run_maneuver, static_counterpart
 from crane_lti.validation.runner import RunSpec, run_closed_loop
@@ -52,21 +55,27 @@ def _scenario(params: CraneParams) -> dict:
             "design": {"params": over}}
 
 
-def maneuver_section(params: CraneParams) -> tuple[dict, list[str]]:
+def maneuver_section(params: CraneParams, out: Path | None = None,
+                     figures: bool = False) -> tuple[dict, list[str]]:
     """``results["control"]["maneuver"]`` and the lines of its section.
 
     Parameters
     ----------
     params : CraneParams
         Parameters of the run.
+    out : Path, optional
+        Output folder (the figure goes to ``out/figures/maneuver.png``).
+    figures : bool, optional
+        Draw the figure (needs ``out``).
 
     Returns
     -------
     dict, list of str
     """
     sc = parse_scenario(_scenario(params))
+    draw = figures and out is not None
     try:
-        run = run_maneuver(RunSpec(sc), sc.seed)
+        run = run_maneuver(RunSpec(sc, None, series_seed=sc.seed if draw else None), sc.seed)
         static = run_closed_loop(RunSpec(static_counterpart(sc)), sc.seed)
     except ScenarioError as exc:  # e.g. a trim along the path beyond a limit (heavy load)
         result = {"waypoints": sc.maneuver.waypoints.tolist(), "not_run": str(exc)}
@@ -80,16 +89,21 @@ def maneuver_section(params: CraneParams) -> tuple[dict, list[str]]:
                   "rms_ref", "peak_M", "peak_F", "saturated_fraction", "stable",
                   "reference")},
               "units": _UNITS}
-    return result, maneuver_markdown(result)
+    fig = None
+    if draw:
+        fig = save_figure(plot_maneuver(run.pop("series"), title="maneuver"), out, "maneuver")
+    return result, maneuver_markdown(result, fig)
 
 
-def maneuver_markdown(data: Mapping) -> list[str]:
+def maneuver_markdown(data: Mapping, figure: str | None = None) -> list[str]:
     """The section's lines from ``results["control"]["maneuver"]``.
 
     Parameters
     ----------
     data : mapping
         ``results["control"]["maneuver"]``.
+    figure : str, optional
+        Relative path of the figure.
 
     Returns
     -------
@@ -115,4 +129,4 @@ def maneuver_markdown(data: Mapping) -> list[str]:
         + ("never" if st is None else f"{st:.1f} s"),
         f"- peak M {data['peak_M']:.3g} N m, peak F {data['peak_F']:.3g} N, saturated "
         f"{100 * data['saturated_fraction']:.2f} % of the samples; stable: {data['stable']}",
-    ]
+    ] + ([] if figure is None else ["", f"![maneuver]({figure})"])

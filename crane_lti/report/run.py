@@ -233,7 +233,8 @@ def _section(run: _Run, name: str, *, figures: bool, t_final: float, control: st
         run.results["workspace"], run.md_workspace = workspace_section(
             params, control, out, figures)
     else:  # the load-transfer maneuver, into the control results
-        run.results["control"]["maneuver"], run.md_maneuver = maneuver_section(params)
+        run.results["control"]["maneuver"], run.md_maneuver = maneuver_section(
+            params, out, figures)
 
 
 def reproduce(

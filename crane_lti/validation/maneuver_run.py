@@ -219,7 +219,8 @@ def run_maneuver(spec: RunSpec, seed: int) -> dict:
         :data:`~crane_lti.validation.maneuver_metrics.MANEUVER_METRICS`,
         ``window_after``, ``loop_rho`` (the linearized loop at the final pose),
         ``grid`` (``th2``, ``s``), ``delay``, ``design_delay``, ``wave_seed``,
-        ``noise_seed``, ``draw``; ``series`` (t, P, P_ref, commands) when ``seed ==
+        ``noise_seed``, ``draw``; ``series`` (what
+        :func:`~crane_lti.plotting.maneuver.plot_maneuver` draws) when ``seed ==
         spec.series_seed``.
     """
     if not isinstance(spec, RunSpec) or spec.scenario.maneuver is None:
@@ -251,10 +252,14 @@ def run_maneuver(spec: RunSpec, seed: int) -> dict:
                delay=sc.loop_delay, design_delay=sc.design_delay, wave_seed=seed,
                noise_seed=noise_seed(seed), draw=None if point is None else point.as_dict())
     if spec.series_seed is not None and seed == spec.series_seed:
-        out["series"] = {"t": t, "P": P, "P_ref": P_ref, "applied": applied,
-                         "pose": np.stack([np.asarray(res["th2"]),
-                                           np.asarray(res["s"]) if n == 4 else
-                                           np.full(t.shape, sc.operating_point["s"])], -1)}
+        out["series"] = {
+            "t": t, "P": P, "P_ref": P_ref, "applied": applied,
+            "pose": np.stack([np.asarray(res["th2"]), np.asarray(res["s"]) if n == 4 else
+                              np.full(t.shape, sc.operating_point["s"])], -1),
+            "pose_ref": sc.maneuver.evaluate(t).pose,
+            "limits": {c: float(v) for c, v in zip(act.names, act.limits, strict=True)},
+            "waypoint_times": sc.maneuver.waypoints[:, 0].tolist(),
+            "window_after": out["window_after"]}
     return out
 
 

@@ -32,6 +32,7 @@ from crane_lti.checks import as_int
 from crane_lti.controllers.files import controller_to_dict
 from crane_lti.errors import HullModelValidityWarning
 from crane_lti.outputs import OutputLock, atomic_write_json
+from crane_lti.plotting.maneuver import maneuver_figure
 from crane_lti.plotting.validation import validation_figures
 from crane_lti.validation.loop_report import loop_report
 from crane_lti.validation.maneuver_run import maneuver_grid_of, run_maneuver
@@ -161,7 +162,7 @@ def validate(
 def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: bool) -> dict:
     """The body of :func:`validate`, in the locked folder ``out``."""
     if sc.maneuver is not None:
-        return _validate_maneuver(sc, out, n_workers, progress)
+        return _validate_maneuver(sc, out, n_workers, figures, progress)
     t_start = time.perf_counter()
     ctrl, lin = design_controller(sc)  # the nominal design (its sea: the scenario's)
     doc = controller_to_dict(ctrl, plant=lin)
@@ -205,16 +206,21 @@ def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: 
     return results
 
 
-def _validate_maneuver(sc: Scenario, out: Path, n_workers: int, progress: bool) -> dict:
+def _validate_maneuver(sc: Scenario, out: Path, n_workers: int, figures: bool,
+                       progress: bool) -> dict:
     """A scenario with a ``[maneuver]``: :func:`run_maneuver` for its seeds (the
     scheduled design is made in each worker, once), results.json with the maneuver (its
-    waypoints, profile, bounds) and the scheduling grid; no figures or summary yet."""
+    waypoints, profile, bounds) and the scheduling grid, ``maneuver.png`` of the first
+    run; no summary.md yet."""
     t_start = time.perf_counter()
     th2, s = maneuver_grid_of(sc)
     n_workers = min(n_workers, sc.runs)
+    first = spawn_seeds(sc.seed, sc.runs)[0]
+    spec = RunSpec(sc, None, series_seed=first if figures else None)
     with open_executor(sc.executor.kind, n_workers, sc.executor.address) as ex:
-        mc = run_monte_carlo(run_maneuver, RunSpec(sc, None), sc.runs, sc.seed, executor=ex,
+        mc = run_monte_carlo(run_maneuver, spec, sc.runs, sc.seed, executor=ex,
                              progress=progress, journal=out / "runs.jsonl")
+    series = mc.runs[0].pop("series", None) if mc.runs and mc.runs[0]["run"] == 0 else None
     grid = {"th2": th2, "s": s}
     results = {
         "scenario": sc.to_dict(),
@@ -227,6 +233,8 @@ def _validate_maneuver(sc: Scenario, out: Path, n_workers: int, progress: bool) 
         **mc.to_dict(),
         "wall_time_s": time.perf_counter() - t_start,
     }
+    if series is not None:
+        results["figures"] = [maneuver_figure(series, out, name=sc.name).name]
     results = _plain(results)
     atomic_write_json(out / "results.json", results)
     return results
