@@ -7,10 +7,11 @@ Printed, one line each:
   that of the recipe designed at the pose, for the two blends (``matrices``,
   ``outputs``): :func:`crane_lti.validation.workspace.nominal_attenuation_db` on the
   default workspace design (reduced crane, 10 Hz, one sample of delay, JONSWAP Hs 2 m);
-* the maneuver of scenarios/maneuver_luff.toml (the reproduce one) on seeds 2024 and
-  1, and ending at s = 22 m on seed 2024: its metrics, the RMS tracking error over 30 s
-  segments of the move, the static design at the final pose on the same seed, wall
-  times.
+* the maneuver of scenarios/maneuver_luff.toml (the reproduce one) on the first seed
+  spawned from its root seed 2024 (reproduce's run, and crane-lti validate's), on the
+  seeds 2024 and 1 themselves, and ending at s = 22 m on seed 2024: its metrics, the
+  RMS tracking error over 30 s segments of the move, the static design at the final
+  pose on the same seed, wall times.
 
 The last line is a JSON object. ``python benchmarks/scheduled_maneuver.py``.
 """
@@ -27,6 +28,7 @@ import numpy as np
 from crane_lti.controllers.scheduled import ScheduledController
 from crane_lti.simulation.maneuver import Maneuver
 from crane_lti.validation.maneuver_run import run_maneuver, static_counterpart
+from crane_lti.validation.montecarlo import spawn_seeds
 from crane_lti.validation.runner import RunSpec, design_controller, run_closed_loop
 from crane_lti.validation.scenario_file import load_scenario, parse_scenario
 from crane_lti.validation.scheduling import pose_reference, scheduled_controller
@@ -91,8 +93,10 @@ def maneuver(seed: int, final_s: float = 24.0) -> dict:
 
 
 def main() -> dict:
+    first = int(spawn_seeds(2024, 1)[0])  # reproduce's and crane-lti validate's run
     out = {"frozen": frozen(),
-           "maneuver": [maneuver(2024), maneuver(1), maneuver(2024, final_s=22.0)]}
+           "maneuver": [maneuver(first), maneuver(2024), maneuver(1),
+                        maneuver(2024, final_s=22.0)]}
     print(json.dumps(out))
     return out
 

@@ -127,8 +127,14 @@ def _validate(args) -> int:
 
     failed = f", {res['n_failed']} failed (results.json: failures)" if res.get("n_failed") \
         else ""
-    print(f"wrote {out}/results.json: {res.get('n_completed', res['n_runs'])} run(s){failed}, "
-          "attenuation "
+    head = f"wrote {out}/results.json: {res.get('n_completed', res['n_runs'])} run(s){failed}, "
+    if "maneuver" in res:  # a load transfer: tracking, after arrival
+        print(f"{head}maneuver RMS |P - P_ref(t)| {show('rms_track_m', '{:.4f}')} m, after "
+              f"arrival {show('rms_after_m', '{:.4f}')} m, "
+              f"{show('attenuation_after_db', '{:.1f}')} dB, stable "
+              f"{show('stable', '{:.0%}')}, in {res['wall_time_s']:.1f} s")
+        return 0
+    print(f"{head}attenuation "
           f"{show('attenuation_db', '{:.1f}')} dB, RMS |P - P_ref| "
           f"{show('rms_ref', '{:.4f}')} m, stable {show('stable', '{:.0%}')}, "
           f"in {res['wall_time_s']:.1f} s")

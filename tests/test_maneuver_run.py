@@ -5,10 +5,10 @@ import json
 
 import pytest
 
+from crane_lti.cli import main
 from crane_lti.errors import ScenarioError
 from crane_lti.validation.maneuver_metrics import MANEUVER_METRICS, settling_time
 from crane_lti.validation.maneuver_run import maneuver_grid_of
-from crane_lti.validation.run import validate
 from crane_lti.validation.scenario_file import load_scenario
 
 BASE = """
@@ -99,12 +99,15 @@ def test_settling_time_of_a_decaying_error():
     assert settling_time(t, np.full(t.shape, 1.0), 40.0, 0.5) is None
 
 
-def test_short_maneuver_on_the_reduced_model(tmp_path):
+def test_short_maneuver_on_the_reduced_model(tmp_path, capsys):
     """A luff 0.3 -> 0.4 rad with s 22 -> 23 m in 30 s, held to 80 s, in JONSWAP Hs 2 m
     at 10 Hz with one sample of delay and noise: the engine's metrics under the issue's
     names, the grid in results.json, the load point within 2 cm RMS along the path."""
-    sc = scenario(tmp_path)
-    res = validate(sc, tmp_path / "out", progress=False, figures=True)
+    scenario(tmp_path)
+    assert main(["validate", str(tmp_path / "man.toml"), "--out", str(tmp_path / "out"),
+                 "--no-progress"]) == 0
+    assert "maneuver RMS |P - P_ref(t)|" in capsys.readouterr().out
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
     assert res["figures"] == ["maneuver.png"] and (tmp_path / "out" / "maneuver.png").is_file()
     run = res["runs"][0]
     assert set(MANEUVER_METRICS) <= set(run) and set(MANEUVER_METRICS) - {"stable"} <= set(
@@ -112,13 +115,13 @@ def test_short_maneuver_on_the_reduced_model(tmp_path):
     assert res["maneuver"]["grid"] == {"th2": [0.3, 0.4], "s": [22.0, 23.0]}
     assert run["stable"] and run["rms_track_m"] < 0.02 and run["rms_after_m"] < 0.02
     assert run["attenuation_after_db"] > 20.0 and run["saturated_fraction"] < 0.05
-    assert json.loads((tmp_path / "out" / "results.json").read_text())["n_completed"] == 1
+    assert res["n_completed"] == 1
 
 
 def test_reproduce_maneuver_section_keys():
     """reproduce's ``control.maneuver``: the issue's keys; the scheduled design after
     arrival within 3 dB of the static design at the final pose on the same sea (measured
-    18.43 against 18.42 dB on seed 2024, where F saturates at both)."""
+    35.5 against 35.4 dB), the tracking within 2 cm RMS, stable."""
     from crane_lti.params import CraneParams
     from crane_lti.report.maneuver_section import maneuver_section
 
@@ -130,6 +133,7 @@ def test_reproduce_maneuver_section_keys():
     assert data["waypoints"] == [[60.0, 0.3, 22.0], [150.0, 0.6, 24.0]]
     assert data["grid"] == {"th2": [0.3, 0.4, 0.5, 0.6], "s": [22.0, 24.0]}
     assert abs(data["attenuation_after_db"] - data["attenuation_static_db"]) < 3.0
+    assert data["rms_track_m"] < 0.02 and data["stable"]
     assert data["peak_F"] <= 3e7 and md[0] == "## Load-transfer maneuver"
 
 

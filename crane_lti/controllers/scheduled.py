@@ -187,7 +187,8 @@ class ScheduledController:
         The reference trim over time (with ``x`` for exact-output designs blended by
         matrices).
     schedule : {"measured", "reference"}, optional
-        Weights from the measured ``th2``, ``s`` (default) or the reference pose.
+        Weights from the measured ``th2``, ``s`` (default; ``s`` of the reference when it
+        is not measured and the grid has one ``s``) or the reference pose.
     blend : {"matrices", "outputs"}, optional
         What is interpolated (default ``"matrices"``).
     recipe : dict, optional
@@ -227,8 +228,9 @@ class ScheduledController:
             if value not in accepted:
                 raise ValueError(f"{name} must be one of {', '.join(accepted)}, got "
                                  f"{value!r}")
-        if schedule == "measured":
-            check_names(("th2", "s"), self.measured, "measured signal")
+        if schedule == "measured":  # s only if the grid has more than one
+            check_names(("th2", "s") if self.s_grid.size > 1 else ("th2",), self.measured,
+                        "measured signal")
         self.schedule, self.blend = schedule, blend
         self.engine = MatrixBlend(flat) if blend == "matrices" else OutputBlend(flat)
         if blend == "matrices" and self.engine.exact and reference.x is None:
@@ -280,7 +282,8 @@ class ScheduledController:
         y = np.asarray(y, dtype=float)
         ref_pose, y_ref, u_ref, x_ref = self.reference.at(self._t0 + k * self.Ts)
         pose = ref_pose if self.schedule == "reference" else (
-            y[self.measured.index("th2")], y[self.measured.index("s")])
+            y[self.measured.index("th2")],
+            y[self.measured.index("s")] if "s" in self.measured else ref_pose[1])
         w = self.weights(pose)
         self.last_weights = w
         du = self.engine.step(k, y, np.asarray(u_applied, dtype=float), w.reshape(-1),

@@ -8,7 +8,8 @@ by the recommended compensator scheduled over the path
 (:func:`~crane_lti.validation.maneuver_run.run_maneuver`); and the static design at the
 final pose on the same sea seed over the same after-arrival window
 (:func:`~crane_lti.validation.maneuver_run.static_counterpart`):
-``attenuation_static_db``.
+``attenuation_static_db``. The run's seed is the first that ``crane-lti validate
+scenarios/maneuver_luff.toml`` spawns from the root seed 2024 (the same numbers).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from crane_lti.plotting.maneuver import plot_maneuver
 from crane_lti.report.figures import save_figure
 from crane_lti.validation.maneuver_metrics import MANEUVER_METRICS
 from crane_lti.validation.maneuver_run import run_maneuver, static_counterpart
+from crane_lti.validation.montecarlo import spawn_seeds
 from crane_lti.validation.runner import RunSpec, run_closed_loop
 from crane_lti.validation.scenario_file import parse_scenario
 
@@ -74,9 +76,10 @@ def maneuver_section(params: CraneParams, out: Path | None = None,
     """
     sc = parse_scenario(_scenario(params))
     draw = figures and out is not None
+    seed = int(spawn_seeds(sc.seed, 1)[0])  # the first run of crane-lti validate's
     try:
-        run = run_maneuver(RunSpec(sc, None, series_seed=sc.seed if draw else None), sc.seed)
-        static = run_closed_loop(RunSpec(static_counterpart(sc)), sc.seed)
+        run = run_maneuver(RunSpec(sc, None, series_seed=seed if draw else None), seed)
+        static = run_closed_loop(RunSpec(static_counterpart(sc)), seed)
     except ScenarioError as exc:  # e.g. a trim along the path beyond a limit (heavy load)
         result = {"waypoints": sc.maneuver.waypoints.tolist(), "not_run": str(exc)}
         return result, maneuver_markdown(result)
@@ -85,7 +88,7 @@ def maneuver_section(params: CraneParams, out: Path | None = None,
               "attenuation_static_db": static["attenuation_db"],
               "profile": sc.maneuver.profile, "grid": run["grid"],
               "window_after": run["window_after"], "loop_rho": run["loop_rho"],
-              "seed": sc.seed, "static": {k: static[k] for k in (
+              "seed": seed, "root_seed": sc.seed, "static": {k: static[k] for k in (
                   "rms_ref", "peak_M", "peak_F", "saturated_fraction", "stable",
                   "reference")},
               "units": _UNITS}
