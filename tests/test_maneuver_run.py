@@ -151,3 +151,16 @@ def test_controller_cache_follows_the_maneuver(tmp_path):
     a = maneuver_controller(scenario(tmp_path))
     b = maneuver_controller(scenario(tmp_path, maneuver=LUFF.replace("23.0]]", "22.0]]")))
     assert a.reference.pose[-1, 1] == 23.0 and b.reference.pose[-1, 1] == 22.0
+
+
+def test_locked_rod_luff_runs(tmp_path):
+    """A luff alone on the rod-locked model: scheduled over th2 by the measured th2 (the
+    rod's s is not measured there), stable."""
+    from crane_lti.validation.maneuver_run import run_maneuver
+    from crane_lti.validation.runner import RunSpec
+
+    sc = scenario(tmp_path, model="reduced_locked", duration=60.0,
+                  maneuver='waypoints = [[5.0, 0.3, 22.0], [25.0, 0.35, 22.0]]')
+    out = run_maneuver(RunSpec(sc), 3)
+    assert out["grid"] == {"th2": [0.3, 0.35], "s": [22.0]}
+    assert out["stable"] and out["peak_F"] is None
