@@ -58,6 +58,8 @@ def scenario(tmp_path, maneuver=LUFF, model="reduced", recipe="compensator", dur
     ('profile = "cubic"', "maneuver.waypoints", "required"),
     ('waypoints = [[5.0, 0.3, 22.0], [95.0, 0.4, 23.0]]', "maneuver.waypoints",
      "after the end of the run"),
+    ('waypoints = [[5.0, 0.3, 22.0], [55.0, 0.4, 23.0]]', "maneuver.waypoints",
+     "after-arrival window's 30 s"),
 ])
 def test_waypoint_rules_name_the_key(tmp_path, table, key, match):
     with pytest.raises(ScenarioError, match=match) as err:

@@ -14,7 +14,10 @@ from crane_lti.validation import spawn_seeds
 ROOT = Path(__file__).resolve().parents[1]
 #: The scenario files (an operability study, with [poses], is not one: tests/test_operability.py)
 SCENARIOS = sorted(p for p in (ROOT / "scenarios").glob("*.toml")
-                   if "poses" not in tomllib.loads(p.read_text()))
+                   if not {"poses", "maneuver"} & set(tomllib.loads(p.read_text())))
+#: Maneuver scenarios (their metrics: tests/test_maneuver_run.py).
+MANEUVERS = sorted(p for p in (ROOT / "scenarios").glob("*.toml")
+                   if "maneuver" in tomllib.loads(p.read_text()))
 COLUMNS = ("rms_ref", "peak_ref", "rms_mean", "rms_open", "attenuation_db", "peak_M",
            "saturated_fraction", "growth_ratio", "stable")
 
@@ -29,6 +32,14 @@ def _scenario(path):
     dask = tomllib.loads(path.read_text()).get("executor", {}).get("kind") == "dask"
     marks = [pytest.mark.slow, pytest.mark.xdist_group("dask")] if dask else []
     return pytest.param(path, id=path.stem, marks=marks)
+
+
+@pytest.mark.parametrize("path", MANEUVERS, ids=[p.stem for p in MANEUVERS])
+def test_example_maneuvers_refuse_a_run_too_short(path, tmp_path):
+    """``--duration`` shorter than the maneuver and its after window: one line naming
+    the key (the full runs: tests/test_maneuver_run.py and reproduce)."""
+    with pytest.raises(SystemExit, match="duration"):
+        validate(path, tmp_path, "--duration", "3", "--runs", "1", "--workers", "1")
 
 
 @pytest.mark.parametrize("path", [_scenario(p) for p in SCENARIOS])

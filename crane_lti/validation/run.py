@@ -30,11 +30,12 @@ import numpy as np
 
 from crane_lti.checks import as_int
 from crane_lti.controllers.files import controller_to_dict
-from crane_lti.errors import HullModelValidityWarning
+from crane_lti.errors import HullModelValidityWarning, ScenarioError
 from crane_lti.outputs import OutputLock, atomic_write_json
 from crane_lti.plotting.maneuver import maneuver_figure
 from crane_lti.plotting.validation import validation_figures
 from crane_lti.validation.loop_report import loop_report
+from crane_lti.validation.maneuver_metrics import AFTER_DELAY_S
 from crane_lti.validation.maneuver_run import maneuver_grid_of, run_maneuver
 from crane_lti.validation.montecarlo import open_executor, run_monte_carlo, spawn_seeds
 from crane_lti.validation.runner import (
@@ -213,6 +214,11 @@ def _validate_maneuver(sc: Scenario, out: Path, n_workers: int, figures: bool,
     waypoints, profile, bounds) and the scheduling grid, ``maneuver.png`` of the first
     run; no summary.md yet."""
     t_start = time.perf_counter()
+    end = sc.maneuver.duration + AFTER_DELAY_S
+    if not end < sc.duration:
+        raise ScenarioError("duration", f"must be longer than the maneuver's last waypoint "
+                            f"and the after-arrival window's {AFTER_DELAY_S:g} s "
+                            f"(> {end:g} s), got {sc.duration:g} s")
     th2, s = maneuver_grid_of(sc)
     n_workers = min(n_workers, sc.runs)
     first = spawn_seeds(sc.seed, sc.runs)[0]

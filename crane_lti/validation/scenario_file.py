@@ -84,6 +84,7 @@ from crane_lti.simulation.actuators import Actuators
 from crane_lti.simulation.maneuver import Maneuver
 from crane_lti.simulation.sensors import DEFAULT_SIGNALS, Sensors
 from crane_lti.uncertainty import SEA_KEYS, Uncertainty
+from crane_lti.validation.maneuver_metrics import AFTER_DELAY_S
 from crane_lti.validation.recipes import RECIPES
 from crane_lti.validation.specs import (
     EXECUTORS,
@@ -426,7 +427,8 @@ def _executor(data: Mapping) -> ExecutorSpec:
 def _maneuver(data: Mapping, model: str, controller: ControllerSpec,
               duration: float) -> Maneuver | None:
     """``[maneuver]``: the waypoint rules (:class:`Maneuver`), s fixed on reduced_locked,
-    the last waypoint inside the run, the compensator recipe (scheduled over the path)."""
+    the last waypoint and the after-arrival window inside the run, the compensator recipe
+    (scheduled over the path)."""
     if "maneuver" not in data:
         return None
     man = Maneuver.from_table(data["maneuver"], _operating_point(data))
@@ -434,9 +436,10 @@ def _maneuver(data: Mapping, model: str, controller: ControllerSpec,
     if model == "reduced_locked" and W[:, 2].max() > W[:, 2].min():
         raise ScenarioError("maneuver.waypoints", "moves s, which plant model "
                             "'reduced_locked' holds: give model 'reduced' or 'dependent'")
-    if man.duration > duration:
+    if not man.duration + AFTER_DELAY_S < duration:
         raise ScenarioError("maneuver.waypoints", f"the last waypoint t = {man.duration:g} s "
-                            f"is after the end of the run (duration = {duration:g} s)")
+                            f"plus the after-arrival window's {AFTER_DELAY_S:g} s is after "
+                            f"the end of the run (duration = {duration:g} s)")
     if controller.recipe != "compensator":
         raise ScenarioError("controller.recipe", "a [maneuver] is run by the compensator "
                             "recipe scheduled over its path: give recipe = 'compensator'")
