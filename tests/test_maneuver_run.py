@@ -166,3 +166,12 @@ def test_locked_rod_luff_runs(tmp_path):
     out = run_maneuver(RunSpec(sc), 3)
     assert out["grid"] == {"th2": [0.3, 0.35], "s": [22.0]}
     assert out["stable"] and out["peak_F"] is None
+
+
+def test_reproduce_maneuver_animation(tmp_path):
+    """``maneuver.gif``: the reproduce run animated with its sea (a few frames here)."""
+    from crane_lti.params import CraneParams
+    from crane_lti.report.maneuver_section import maneuver_animation
+
+    entry = maneuver_animation(CraneParams(), tmp_path, fps=1, speed=60.0)
+    assert entry["path"] == "maneuver.gif" and (tmp_path / "maneuver.gif").stat().st_size > 1e4

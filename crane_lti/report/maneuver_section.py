@@ -14,20 +14,26 @@ scenarios/maneuver_luff.toml`` spawns from the root seed 2024 (the same numbers)
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from pathlib import Path
 
 from crane_lti.errors import ScenarioError
 from crane_lti.params import CraneParams
+from crane_lti.plotting.animation import animate
 from crane_lti.plotting.maneuver import plot_maneuver
 from crane_lti.report.figures import save_figure
 from crane_lti.validation.maneuver_metrics import MANEUVER_METRICS
-from crane_lti.validation.maneuver_run import run_maneuver, static_counterpart
+from crane_lti.validation.maneuver_run import (
+    run_maneuver,
+    simulate_maneuver,
+    static_counterpart,
+)
 from crane_lti.validation.montecarlo import spawn_seeds
 from crane_lti.validation.runner import RunSpec, run_closed_loop
 from crane_lti.validation.scenario_file import parse_scenario
 
-__all__ = ["MANEUVER_SCENARIO", "maneuver_markdown", "maneuver_section"]
+__all__ = ["MANEUVER_SCENARIO", "maneuver_animation", "maneuver_markdown", "maneuver_section"]
 
 #: The reproduce maneuver (scenarios/maneuver_luff.toml is the same as a file).
 MANEUVER_SCENARIO: dict = {
@@ -57,8 +63,36 @@ def _scenario(params: CraneParams) -> dict:
             "design": {"params": over}}
 
 
+def maneuver_animation(params: CraneParams, out: Path, fps: int = 10,
+                       speed: float = 10.0) -> dict:
+    """``maneuver.gif``: the reproduce maneuver's run animated with its sea.
+
+    Parameters
+    ----------
+    params : CraneParams
+        Parameters of the run.
+    out : Path
+        Output folder.
+    fps : int, optional
+        Frames per second.
+    speed : float, optional
+        Simulated seconds per second of animation.
+
+    Returns
+    -------
+    dict
+        ``path``, ``fps``, ``speed``, ``wall_time_s``.
+    """
+    tic = time.perf_counter()
+    sc = parse_scenario(_scenario(params))
+    res, waves, _ = simulate_maneuver(sc, int(spawn_seeds(sc.seed, 1)[0]))
+    animate(res, Path(out) / "maneuver.gif", fps=fps, speed=speed, sea=waves)
+    return {"path": "maneuver.gif", "fps": fps, "speed": speed,
+            "wall_time_s": time.perf_counter() - tic}
+
+
 def maneuver_section(params: CraneParams, out: Path | None = None,
-                     figures: bool = False) -> tuple[dict, list[str]]:
+                     figures: bool = False, animation: bool = False) -> tuple[dict, list[str]]:
     """``results["control"]["maneuver"]`` and the lines of its section.
 
     Parameters
@@ -69,6 +103,8 @@ def maneuver_section(params: CraneParams, out: Path | None = None,
         Output folder (the figure goes to ``out/figures/maneuver.png``).
     figures : bool, optional
         Draw the figure (needs ``out``).
+    animation : bool, optional
+        Also write ``maneuver.gif`` (:func:`maneuver_animation`; needs ``out``).
 
     Returns
     -------
@@ -95,7 +131,12 @@ def maneuver_section(params: CraneParams, out: Path | None = None,
     fig = None
     if draw:
         fig = save_figure(plot_maneuver(run.pop("series"), title="maneuver"), out, "maneuver")
-    return result, maneuver_markdown(result, fig)
+    md = maneuver_markdown(result, fig)
+    if animation and out is not None:
+        result["animation"] = maneuver_animation(params, out)
+        md += ["", "Animation of the maneuver with its sea (10 s of simulated time per "
+               "second): [maneuver.gif](maneuver.gif)."]
+    return result, md
 
 
 def maneuver_markdown(data: Mapping, figure: str | None = None) -> list[str]:

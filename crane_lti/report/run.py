@@ -234,7 +234,7 @@ def _section(run: _Run, name: str, *, figures: bool, t_final: float, control: st
             params, control, out, figures)
     else:  # the load-transfer maneuver, into the control results
         run.results["control"]["maneuver"], run.md_maneuver = maneuver_section(
-            params, out, figures)
+            params, out, figures, animation="animation" in run.sections)
 
 
 def reproduce(

@@ -54,7 +54,7 @@ from crane_lti.validation.scheduling import (
 from crane_lti.validation.specs import Scenario
 
 __all__ = ["REFERENCE_DT", "maneuver_controller", "maneuver_grid_of", "reference_load_point",
-           "run_maneuver", "static_counterpart"]
+           "run_maneuver", "simulate_maneuver", "static_counterpart"]
 
 #: Spacing of the reference trims along the path [s] (linear between them: the pose's
 #: interpolation error is below 7e-6 rad and 5e-5 m on the path of ``reproduce``).
@@ -201,6 +201,36 @@ def _rigid_final(sc: Scenario, res) -> np.ndarray:
     return Kinematics(sc.params).positions(q, ["P"])[:, 0, :]
 
 
+def simulate_maneuver(sc: Scenario, seed: int):
+    """The closed loop of one maneuver run (no metrics), e.g. for an animation.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The run's scenario (with a maneuver; after :func:`realize`).
+    seed : int
+        The run's seed (sea and, through ``noise_seed``, the noise).
+
+    Returns
+    -------
+    result : SimulationResult
+    waves : WaveForces
+        The run's waves (their sea for :func:`crane_lti.plotting.animation.animate`).
+    controller : ScheduledController
+    """
+    op = operating_point(sc)
+    ctrl = maneuver_controller(sc)
+    waves = sc.waves.build(sc.params, q_ref=op.q, seed=seed if sc.waves.kind == "jonswap"
+                           else None)
+    n = 3 if sc.model == "reduced_locked" else 4
+    res = simulate(_plant(sc), (0.0, sc.duration), np.concatenate([op.q[:n], np.zeros(n)]),
+                   waves, controller=ctrl,
+                   loop=LoopSpec(sensors=sc.sensors, actuators=_actuators(sc, ctrl.commands),
+                                 delay=sc.loop_delay, seed=noise_seed(seed),
+                                 u_initial=ctrl.reference.u[0]))
+    return res, waves, ctrl
+
+
 def run_maneuver(spec: RunSpec, seed: int) -> dict:
     """One maneuver run of a scenario: the scheduled compensator along the path, metrics.
 
@@ -227,16 +257,9 @@ def run_maneuver(spec: RunSpec, seed: int) -> dict:
         raise TypeError("spec must be a RunSpec of a scenario with a [maneuver]")
     seed = int(seed)
     sc, point = realize(spec.scenario, seed)
-    op = operating_point(sc)
-    ctrl = maneuver_controller(sc)
-    waves = sc.waves.build(sc.params, q_ref=op.q, seed=seed if sc.waves.kind == "jonswap"
-                           else None)
+    res, waves, ctrl = simulate_maneuver(sc, seed)
     n = 3 if sc.model == "reduced_locked" else 4
     act = _actuators(sc, ctrl.commands)
-    res = simulate(_plant(sc), (0.0, sc.duration), np.concatenate([op.q[:n], np.zeros(n)]),
-                   waves, controller=ctrl,
-                   loop=LoopSpec(sensors=sc.sensors, actuators=act, delay=sc.loop_delay,
-                                 seed=noise_seed(seed), u_initial=ctrl.reference.u[0]))
     t = np.asarray(res.t)
     P = np.stack([np.asarray(res["xP"]), np.asarray(res["yP"])], axis=-1)
     P_ref = reference_load_point(sc, ctrl.reference, t)
