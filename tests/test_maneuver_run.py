@@ -118,6 +118,9 @@ def test_short_maneuver_on_the_reduced_model(tmp_path, capsys):
     assert run["stable"] and run["rms_track_m"] < 0.02 and run["rms_after_m"] < 0.02
     assert run["attenuation_after_db"] > 20.0 and run["saturated_fraction"] < 0.05
     assert res["n_completed"] == 1
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    assert summary.startswith("# Maneuver summary: ") and "## Maneuver" in summary
+    assert "from the first to the last waypoint" in summary and "## Metrics" in summary
 
 
 def test_reproduce_maneuver_section_keys():

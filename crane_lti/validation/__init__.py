@@ -12,6 +12,7 @@ from crane_lti.validation import (
     isolation,
     maneuver_metrics,
     maneuver_run,
+    maneuver_summary,
     metrics,
     montecarlo,
     operability,
@@ -30,6 +31,7 @@ from crane_lti.validation import (
 from crane_lti.validation.isolation import *  # noqa: F403
 from crane_lti.validation.maneuver_metrics import *  # noqa: F403
 from crane_lti.validation.maneuver_run import *  # noqa: F403
+from crane_lti.validation.maneuver_summary import *  # noqa: F403
 from crane_lti.validation.metrics import *  # noqa: F403
 from crane_lti.validation.montecarlo import *  # noqa: F403
 from crane_lti.validation.operability import *  # noqa: F403
@@ -63,4 +65,5 @@ __all__ = [
     *scheduling.__all__,
     *maneuver_metrics.__all__,
     *maneuver_run.__all__,
+    *maneuver_summary.__all__,
 ]

@@ -37,6 +37,7 @@ from crane_lti.plotting.validation import validation_figures
 from crane_lti.validation.loop_report import loop_report
 from crane_lti.validation.maneuver_metrics import AFTER_DELAY_S
 from crane_lti.validation.maneuver_run import maneuver_grid_of, run_maneuver
+from crane_lti.validation.maneuver_summary import summarize_maneuver
 from crane_lti.validation.montecarlo import open_executor, run_monte_carlo, spawn_seeds
 from crane_lti.validation.runner import (
     RunSpec,
@@ -212,7 +213,7 @@ def _validate_maneuver(sc: Scenario, out: Path, n_workers: int, figures: bool,
     """A scenario with a ``[maneuver]``: :func:`run_maneuver` for its seeds (the
     scheduled design is made in each worker, once), results.json with the maneuver (its
     waypoints, profile, bounds) and the scheduling grid, ``maneuver.png`` of the first
-    run; no summary.md yet."""
+    run, summary.md (:func:`~crane_lti.validation.maneuver_summary.summarize_maneuver`)."""
     t_start = time.perf_counter()
     end = sc.maneuver.duration + AFTER_DELAY_S
     if not end < sc.duration:
@@ -243,4 +244,5 @@ def _validate_maneuver(sc: Scenario, out: Path, n_workers: int, figures: bool,
         results["figures"] = [maneuver_figure(series, out, name=sc.name).name]
     results = _plain(results)
     atomic_write_json(out / "results.json", results)
+    write_summary(results, out, compose=summarize_maneuver)
     return results
