@@ -7,6 +7,9 @@ Printed, one line each:
   that of the recipe designed at the pose, for the two blends (``matrices``,
   ``outputs``): :func:`crane_lti.validation.workspace.nominal_attenuation_db` on the
   default workspace design (reduced crane, 10 Hz, one sample of delay, JONSWAP Hs 2 m);
+* a short luff on the reduced crane (th2 0.3 -> 0.4 rad, s 22 -> 23 m in 30 s, JONSWAP
+  Hs 2 m, 10 Hz, one sample of delay, noise, seed 7) by each blend: tracking and
+  after-arrival numbers;
 * the maneuver of scenarios/maneuver_luff.toml (the reproduce one) on the first seed
   spawned from its root seed 2024 (reproduce's run, and crane-lti validate's), on the
   seeds 2024 and 1 themselves, and ending at s = 22 m on seed 2024: its metrics, the
@@ -92,9 +95,33 @@ def maneuver(seed: int, final_s: float = 24.0) -> dict:
     return row
 
 
+#: A short luff on the reduced crane (the scenario of tests/test_maneuver_run.py).
+SHORT_LUFF = {
+    "name": "short_luff", "duration": 80.0, "plant": {"model": "reduced"},
+    "operating_point": {"th2": 0.3, "s": 22.0},
+    "controller": {"recipe": "compensator", "Ts": 0.1, "delay": 1},
+    "waves": {"kind": "jonswap", "Hs": 2.0, "Tp": 10.0},
+    "maneuver": {"waypoints": [[5.0, 0.3, 22.0], [35.0, 0.4, 23.0]]},
+}
+
+
+def blends_in_a_maneuver(seed: int = 7) -> list[dict]:
+    """The short luff by each blend (same grid, sea and noise)."""
+    rows = []
+    for blend in ("matrices", "outputs"):
+        data = {**SHORT_LUFF, "controller": {**SHORT_LUFF["controller"],
+                                             "parameters": {"blend": blend}}}
+        run = run_maneuver(RunSpec(parse_scenario(data)), seed)
+        row = {"blend": blend, "seed": seed, **{k: run[k] for k in (
+            "rms_track_m", "max_track_m", "rms_after_m", "attenuation_after_db")}}
+        print(json.dumps(row), flush=True)
+        rows.append(row)
+    return rows
+
+
 def main() -> dict:
     first = int(spawn_seeds(2024, 1)[0])  # reproduce's and crane-lti validate's run
-    out = {"frozen": frozen(),
+    out = {"frozen": frozen(), "blends": blends_in_a_maneuver(),
            "maneuver": [maneuver(first), maneuver(2024), maneuver(1),
                         maneuver(2024, final_s=22.0)]}
     print(json.dumps(out))
