@@ -21,9 +21,13 @@ What is interpolated (:mod:`crane_lti.controllers.blending`)
 
 Frozen at a pose, the linearization is the blend with frozen weights
 (:meth:`ScheduledController.linear_controller`): the weights' derivative multiplies
-terms that vanish at the reference trim. A sample's command change is bounded by
-``|du_ref| + |d(du)|``, with no switching term: the weights move with the pose, by
-``|dw| <= |d pose| / spacing`` per sample.
+terms that vanish at the reference trim. There is no switching: crossing into another
+cell changes no state and no matrix discontinuously, and the weights move with the
+pose by at most ``|d th2| / spacing_th2 + |d s| / spacing_s`` per sample (tested:
+the command step at a cell crossing is no larger than the run's largest step
+elsewhere, and the command is Lipschitz in the pose at a cell boundary). Measured
+(docs/workspace.md): midway between grid poses 0.1 rad apart the matrix blend loses at
+most 1.5 dB of nominal attenuation against a design made there, the output blend 2.2 dB.
 """
 
 from __future__ import annotations
