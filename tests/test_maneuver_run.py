@@ -128,9 +128,10 @@ def test_reproduce_maneuver_section_keys():
     arrival within 3 dB of the static design at the final pose on the same sea (measured
     35.5 against 35.4 dB), the tracking within 2 cm RMS, stable."""
     from crane_lti.params import CraneParams
-    from crane_lti.report.maneuver_section import maneuver_section
+    from crane_lti.report.maneuver_section import MANEUVER_UNITS, maneuver_section
 
     data, md = maneuver_section(CraneParams())
+    assert MANEUVER_UNITS["control.maneuver.rms_track_m"] == "m"
     keys = {"waypoints", "rms_track_m", "max_track_m", "rms_after_m", "settling_time_s",
             "attenuation_after_db", "attenuation_static_db", "peak_M", "peak_F",
             "saturated_fraction", "stable"}

@@ -33,7 +33,8 @@ from crane_lti.validation.montecarlo import spawn_seeds
 from crane_lti.validation.runner import RunSpec, run_closed_loop
 from crane_lti.validation.scenario_file import parse_scenario
 
-__all__ = ["MANEUVER_SCENARIO", "maneuver_animation", "maneuver_markdown", "maneuver_section"]
+__all__ = ["MANEUVER_SCENARIO", "MANEUVER_UNITS", "maneuver_animation", "maneuver_markdown",
+           "maneuver_section"]
 
 #: The reproduce maneuver (scenarios/maneuver_luff.toml is the same as a file).
 MANEUVER_SCENARIO: dict = {
@@ -53,6 +54,13 @@ _UNITS = {"waypoints": ["s", "rad", "m"], "rms_track_m": "m", "max_track_m": "m"
           "attenuation_static_db": "dB", "peak_M": "N m", "peak_F": "N",
           "saturated_fraction": "1", "stable": "bool", "window_after": "s",
           "grid": {"th2": "rad", "s": "m"}}
+
+
+#: The section's units in results.json's ``units`` map (``control.maneuver.<key>``).
+MANEUVER_UNITS: dict[str, str] = {
+    f"control.maneuver.{k}": v for k, v in _UNITS.items() if isinstance(v, str)}
+MANEUVER_UNITS.update({"control.maneuver.waypoints": "s, rad, m",
+                       "control.maneuver.grid.th2": "rad", "control.maneuver.grid.s": "m"})
 
 
 def _scenario(params: CraneParams) -> dict:

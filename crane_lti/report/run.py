@@ -29,7 +29,7 @@ from crane_lti.plotting.animation import frame_times
 from crane_lti.report.context import ReportContext
 from crane_lti.report.control_statements import statements
 from crane_lti.report.figures import control_figures, problem1_figures, problem2_figures
-from crane_lti.report.maneuver_section import maneuver_section
+from crane_lti.report.maneuver_section import MANEUVER_UNITS, maneuver_section
 from crane_lti.report.markdown_control import control_markdown
 from crane_lti.report.markdown_problem1 import problem1_markdown
 from crane_lti.report.markdown_problem2 import problem2_markdown
@@ -235,6 +235,7 @@ def _section(run: _Run, name: str, *, figures: bool, t_final: float, control: st
     else:  # the load-transfer maneuver, into the control results
         run.results["control"]["maneuver"], run.md_maneuver = maneuver_section(
             params, out, figures, animation="animation" in run.sections)
+        run.units = {**run.units, **MANEUVER_UNITS}
 
 
 def reproduce(
