@@ -10,6 +10,9 @@ from __future__ import annotations
 
 from crane_lti.validation import (
     isolation,
+    maneuver_metrics,
+    maneuver_run,
+    maneuver_summary,
     metrics,
     montecarlo,
     operability,
@@ -19,12 +22,16 @@ from crane_lti.validation import (
     runner,
     scatter,
     scenario_file,
+    scheduling,
     specs,
     study_file,
     workers,
     workspace,
 )
 from crane_lti.validation.isolation import *  # noqa: F403
+from crane_lti.validation.maneuver_metrics import *  # noqa: F403
+from crane_lti.validation.maneuver_run import *  # noqa: F403
+from crane_lti.validation.maneuver_summary import *  # noqa: F403
 from crane_lti.validation.metrics import *  # noqa: F403
 from crane_lti.validation.montecarlo import *  # noqa: F403
 from crane_lti.validation.operability import *  # noqa: F403
@@ -34,6 +41,7 @@ from crane_lti.validation.run import *  # noqa: F403
 from crane_lti.validation.runner import *  # noqa: F403
 from crane_lti.validation.scatter import *  # noqa: F403
 from crane_lti.validation.scenario_file import *  # noqa: F403
+from crane_lti.validation.scheduling import *  # noqa: F403
 from crane_lti.validation.specs import *  # noqa: F403
 from crane_lti.validation.study_file import *  # noqa: F403
 from crane_lti.validation.workers import *  # noqa: F403
@@ -54,4 +62,8 @@ __all__ = [
     *scatter.__all__,
     *study_file.__all__,
     *workspace.__all__,
+    *scheduling.__all__,
+    *maneuver_metrics.__all__,
+    *maneuver_run.__all__,
+    *maneuver_summary.__all__,
 ]

@@ -30,10 +30,14 @@ import numpy as np
 
 from crane_lti.checks import as_int
 from crane_lti.controllers.files import controller_to_dict
-from crane_lti.errors import HullModelValidityWarning
+from crane_lti.errors import HullModelValidityWarning, ScenarioError
 from crane_lti.outputs import OutputLock, atomic_write_json
+from crane_lti.plotting.maneuver import maneuver_figure
 from crane_lti.plotting.validation import validation_figures
 from crane_lti.validation.loop_report import loop_report
+from crane_lti.validation.maneuver_metrics import AFTER_DELAY_S
+from crane_lti.validation.maneuver_run import maneuver_grid_of, run_maneuver
+from crane_lti.validation.maneuver_summary import summarize_maneuver
 from crane_lti.validation.montecarlo import open_executor, run_monte_carlo, spawn_seeds
 from crane_lti.validation.runner import (
     RunSpec,
@@ -61,6 +65,11 @@ UNITS = {
     "P_plant": "m", "delay": "samples", "design_delay": "samples", "saturation_lock": "bool",
     "open_loop_unstable": "bool", "draw.params": "SI (CraneParams units)", "draw.lag": "s",
     "draw.sea": "m, s, 1, rad",
+}
+#: Units of a maneuver run's columns (besides :data:`UNITS`).
+MANEUVER_UNITS = {
+    "rms_track_m": "m", "max_track_m": "m", "rms_after_m": "m", "settling_time_s": "s",
+    "attenuation_after_db": "dB", "window_after": "s", "grid.th2": "rad", "grid.s": "m",
 }
 
 
@@ -154,6 +163,8 @@ def validate(
 
 def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: bool) -> dict:
     """The body of :func:`validate`, in the locked folder ``out``."""
+    if sc.maneuver is not None:
+        return _validate_maneuver(sc, out, n_workers, figures, progress)
     t_start = time.perf_counter()
     ctrl, lin = design_controller(sc)  # the nominal design (its sea: the scenario's)
     doc = controller_to_dict(ctrl, plant=lin)
@@ -194,4 +205,44 @@ def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: 
     results = _plain(results)
     atomic_write_json(out / "results.json", results)
     write_summary(results, out)
+    return results
+
+
+def _validate_maneuver(sc: Scenario, out: Path, n_workers: int, figures: bool,
+                       progress: bool) -> dict:
+    """A scenario with a ``[maneuver]``: :func:`run_maneuver` for its seeds (the
+    scheduled design is made in each worker, once), results.json with the maneuver (its
+    waypoints, profile, bounds) and the scheduling grid, ``maneuver.png`` of the first
+    run, summary.md (:func:`~crane_lti.validation.maneuver_summary.summarize_maneuver`)."""
+    t_start = time.perf_counter()
+    end = sc.maneuver.duration + AFTER_DELAY_S
+    if not end < sc.duration:
+        raise ScenarioError("duration", f"must be longer than the maneuver's last waypoint "
+                            f"and the after-arrival window's {AFTER_DELAY_S:g} s "
+                            f"(> {end:g} s), got {sc.duration:g} s")
+    th2, s = maneuver_grid_of(sc)
+    n_workers = min(n_workers, sc.runs)
+    first = spawn_seeds(sc.seed, sc.runs)[0]
+    spec = RunSpec(sc, None, series_seed=first if figures else None)
+    with open_executor(sc.executor.kind, n_workers, sc.executor.address) as ex:
+        mc = run_monte_carlo(run_maneuver, spec, sc.runs, sc.seed, executor=ex,
+                             progress=progress, journal=out / "runs.jsonl")
+    series = mc.runs[0].pop("series", None) if mc.runs and mc.runs[0]["run"] == 0 else None
+    grid = {"th2": th2, "s": s}
+    results = {
+        "scenario": sc.to_dict(),
+        "units": {**UNITS, **MANEUVER_UNITS},
+        "controller": {"kind": "ScheduledController", "Ts": sc.controller.Ts,
+                       "recipe": sc.controller.recipe,
+                       "parameters": dict(sc.controller.parameters), "grid": grid},
+        "maneuver": {**sc.maneuver.as_dict(), "grid": grid},
+        "executor": {"kind": sc.executor.kind, "workers": n_workers},
+        **mc.to_dict(),
+        "wall_time_s": time.perf_counter() - t_start,
+    }
+    if series is not None:
+        results["figures"] = [maneuver_figure(series, out, name=sc.name).name]
+    results = _plain(results)
+    atomic_write_json(out / "results.json", results)
+    write_summary(results, out, compose=summarize_maneuver)
     return results
