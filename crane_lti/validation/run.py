@@ -31,6 +31,7 @@ import numpy as np
 from crane_lti.checks import as_int
 from crane_lti.controllers.files import controller_to_dict
 from crane_lti.errors import HullModelValidityWarning, ScenarioError
+from crane_lti.models.geometry import INPUTS
 from crane_lti.outputs import OutputLock, atomic_write_json
 from crane_lti.plotting.maneuver import maneuver_figure
 from crane_lti.plotting.validation import validation_figures
@@ -191,7 +192,7 @@ def _validate(sc: Scenario, out: Path, n_workers: int, figures: bool, progress: 
                        "load_warnings": list(getattr(ctrl, "load_warnings", ()))},
         "operating_point": {"q": dict(zip(("y1", "th1", "th2", "s"), op.q.tolist(),
                                           strict=True)),
-                            "u": dict(zip(("Fw1", "Fw2", "M", "F"), op.u.tolist(), strict=True)),
+                            "u": dict(zip(INPUTS, op.u.tolist(), strict=True)),
                             "P_ref": target.P_ref.tolist(), "P_plant": op.P_ref.tolist()},
         "executor": {"kind": sc.executor.kind, "workers": n_workers},
         **mc.to_dict(),

@@ -54,7 +54,7 @@ from crane_lti.controllers.protocol import LinearController
 from crane_lti.controllers.robustness import linear_form, spectral_radius
 from crane_lti.errors import ScenarioError, SimulationError
 from crane_lti.models.dependent import DependentModel
-from crane_lti.models.geometry import Kinematics
+from crane_lti.models.geometry import INPUTS, Kinematics
 from crane_lti.models.nonlinear import CraneModel
 from crane_lti.params import CraneParams
 from crane_lti.simulation.actuators import stroke_report
@@ -272,7 +272,7 @@ def check_trim_limits(scenario: Scenario, op: OperatingPoint) -> None:
     act = scenario.actuators.actuators
     units = {"M": "N m", "F": "N"}
     for name, lim in zip(act.names, act.limits, strict=True):
-        u = float(op.u[("Fw1", "Fw2", "M", "F").index(name)])
+        u = float(op.u[INPUTS.index(name)])
         if abs(u) > lim:
             pose = scenario.operating_point
             raise ScenarioError("operating_point", (
@@ -346,7 +346,7 @@ class DesignTrim:
                                                     low_open=True)
                    for k, f in scale.items()}
         op = operating_point(design_scenario(self.scenario), replace(params, **changes))
-        return {n: float(v) for n, v in zip(("Fw1", "Fw2", "M", "F"), op.u, strict=True)}
+        return {n: float(v) for n, v in zip(INPUTS, op.u, strict=True)}
 
 
 def _design_lags(scenario: Scenario, commands) -> dict | None:

@@ -34,6 +34,7 @@ import numpy as np
 
 from crane_lti.checks import as_float
 from crane_lti.controllers.scheduled import PoseReference, ScheduledController
+from crane_lti.models.geometry import INPUTS
 from crane_lti.simulation.maneuver import Maneuver
 from crane_lti.validation.runner import design_controller, design_operating_point
 from crane_lti.validation.specs import Scenario
@@ -103,7 +104,7 @@ def _trim_row(scenario: Scenario, pose, commands, rate=None, acc=None) -> tuple:
     lin = op.lin
     x = lin.x0()
     y = lin.model.outputs(x, list(scenario.sensors.names))
-    cols = [("Fw1", "Fw2", "M", "F").index(c) for c in commands]
+    cols = [INPUTS.index(c) for c in commands]
     u = np.asarray(op.u, dtype=float)[cols]
     if rate is not None:
         keep = [j for j, c in enumerate(("th2", "s")) if c in lin.coords]
